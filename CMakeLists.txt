@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(umwelt VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+option(UMWELT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(UMWELT_BUILD_TESTS "Build the tests" ON)
+option(UMWELT_BUILD_BENCH "Build the benchmarks" ON)
+
+# Warnings for the project's own targets (generated code is exempt).
+add_library(umwelt_warnings INTERFACE)
+target_compile_options(umwelt_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wno-missing-field-initializers -Werror=unused-result)
+if(UMWELT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+set(UMWELT_VERSION "${PROJECT_VERSION}")
+
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(agents)
+add_subdirectory(client)
+if(UMWELT_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,3 @@
+add_subdirectory(el)
+add_subdirectory(rl)
+add_subdirectory(harness)

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Installs everything Umwelt's build, tests and tools need on Debian 12.
+# Idempotent: packages already present are left alone; safe to run again.
+# Used by the README, by .ci/run and by deploy/Dockerfile.
+#
+#   deploy/install-deps.sh            build, test and tool dependencies
+#   deploy/install-deps.sh --runtime  only the shared libraries the binaries need
+set -euo pipefail
+
+mode=full
+case "${1:-}" in
+  "") ;;
+  --runtime) mode=runtime ;;
+  *) echo "install-deps.sh: unknown option '$1' (expected --runtime or nothing)" >&2; exit 2 ;;
+esac
+
+if [ "$(id -u)" -eq 0 ]; then
+  SUDO=()
+elif command -v sudo >/dev/null 2>&1; then
+  SUDO=(sudo)
+else
+  echo "install-deps.sh: run as root or install sudo" >&2
+  exit 1
+fi
+
+runtime_pkgs=(libgrpc++1.51 libprotobuf32 libspdlog1.10 ca-certificates)
+build_pkgs=(
+  build-essential cmake ninja-build ccache pkg-config git
+  libgrpc++-dev libgrpc-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
+  libabsl-dev libspdlog-dev libcli11-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 clang-format-14 libclang-rt-14-dev
+  python3 python3-grpcio python3-protobuf
+  gnuplot-nox openssl
+)
+# Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.
+if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi
+if [ "$mode" = runtime ]; then pkgs=("${runtime_pkgs[@]}"); else pkgs=("${runtime_pkgs[@]}" "${build_pkgs[@]}"); fi
+
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "install-deps.sh: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  "${SUDO[@]}" apt-get update -qq
+  "${SUDO[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps.sh: Debian packages already installed"
+fi
+
+if [ "$mode" = full ]; then
+  # buf lints the protos; it ships as an npm package with its binary inside.
+  # The version is pinned by deploy/tools/package-lock.json.
+  tools=$(cd "$(dirname "${BASH_SOURCE[0]}")/tools" && pwd)
+  if [ ! -x "$tools/node_modules/.bin/buf" ]; then
+    echo "install-deps.sh: installing buf into $tools/node_modules"
+    (cd "$tools" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
+fi
+echo "install-deps.sh: done"

@@ -1,0 +1,6 @@
+# One test binary per area, registered with CTest.
+add_subdirectory(world)
+add_subdirectory(el)
+add_subdirectory(rl)
+add_subdirectory(server)
+add_subdirectory(bench)
