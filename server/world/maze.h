@@ -8,8 +8,10 @@
 // Text format (one line per row, all rows the same width, '\n' or "\r\n"):
 //   '#' wall   '.' free   'f' free, with food at tick 0
 //   'S' start facing east   '^' '>' 'v' '<' start facing N, E, S, W
-// Lines whose first character is ';' are comments and are skipped; trailing
-// empty lines are ignored. Everything outside the grid is wall.
+// Lines whose first character is ';' are comments and are skipped (they
+// still count in line numbers); trailing empty lines are ignored, while an
+// empty line followed by another row is an error. Everything outside the
+// grid is wall.
 #ifndef UMWELT_SERVER_WORLD_MAZE_H_
 #define UMWELT_SERVER_WORLD_MAZE_H_
 
@@ -44,6 +46,7 @@ Cell Ahead(Cell c, Heading h);
 struct StartCell {
   Cell cell;
   Heading heading = Heading::kEast;
+  friend bool operator==(const StartCell&, const StartCell&) = default;
 };
 
 // Limits a parser or generator enforces; the server passes its flags.
@@ -56,10 +59,15 @@ class Maze {
  public:
   // Parses the text format. Errors are INVALID_ARGUMENT and name the line
   // and column (1-based) of the first problem, e.g.
+  // clang-format off
   //   "maze line 3, column 7: unexpected character 'x' (expected one of # . f S ^ > v <)"
   //   "maze line 4: row has 9 cells, but row 1 has 10"
+  //   "maze line 5: empty row (only trailing empty lines are ignored)"
+  //   "maze has no rows"
   //   "maze has no free cell"
-  // and RESOURCE_EXHAUSTED when it exceeds `limits`.
+  // clang-format on
+  // ("row 1" is the first row of the grid, wherever its line is), and
+  // RESOURCE_EXHAUSTED naming the line where it exceeds `limits`.
   static absl::StatusOr<std::shared_ptr<const Maze>> Parse(
       std::string_view text, std::string name = "inline",
       const MazeLimits& limits = {});
@@ -76,6 +84,11 @@ class Maze {
   // to every other (4-neighbourhood); one start cell facing east at the
   // first free cell in reading order. INVALID_ARGUMENT for sides < 2 or a
   // density outside [0, 0.6); RESOURCE_EXHAUSTED beyond `limits`.
+  // Blocks have sides in [1, max(1, min(width, height) / 8)]; a block that
+  // would disconnect the free cells is rejected. The wall count reaches
+  // round(wall_density * cells) unless 256 + 4 * that many attempts run
+  // out first. The same arguments give the same maze everywhere: the
+  // draws are specified in docs/determinism.md.
   static absl::StatusOr<std::shared_ptr<const Maze>> Generate(
       int32_t width, int32_t height, uint64_t seed, double wall_density = 0.2,
       const MazeLimits& limits = {});
@@ -89,9 +102,7 @@ class Maze {
     return c.x >= 0 && c.y >= 0 && c.x < width_ && c.y < height_;
   }
   // Outside the grid counts as wall.
-  bool IsWall(Cell c) const {
-    return !InGrid(c) || walls_[Index(c)] != 0;
-  }
+  bool IsWall(Cell c) const { return !InGrid(c) || walls_[Index(c)] != 0; }
   // Row-major index of an in-grid cell.
   int64_t Index(Cell c) const { return int64_t{c.y} * width_ + c.x; }
   Cell CellAt(int64_t index) const {
@@ -107,8 +118,9 @@ class Maze {
   // Free cells in reading order.
   const std::vector<Cell>& free_cells() const { return free_cells_; }
 
-  // The maze in the text format (no comments); Parse(ToText()) gives an
-  // equal maze.
+  // The maze in the text format (no comments, '\n' after every row, east
+  // starts as 'S', the implicit start of a maze without one written out);
+  // Parse(ToText()) gives an equal maze.
   std::string ToText() const;
   // FNV-1a 64 of ToText(): identifies the maze in state hashes.
   uint64_t Fingerprint() const { return fingerprint_; }

@@ -11,6 +11,7 @@
 #define UMWELT_SERVER_WORLD_RNG_H_
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -24,6 +25,9 @@ uint64_t SplitMix64(uint64_t& state);
 // The seed of stream `stream` derived from `base`: SplitMix64 applied to
 // base ^ (stream * 0xd1b54a32d192ed03), twice. Used for per-agent and
 // per-trial seeds, so that streams of nearby numbers are unrelated.
+// "Twice" composes: with x = base ^ (stream * 0xd1b54a32d192ed03 mod 2^64),
+// s = x, y = SplitMix64(s), s = y, and the result is SplitMix64(s).
+// (docs/determinism.md spells out every step.)
 uint64_t DeriveSeed(uint64_t base, uint64_t stream);
 
 class Rng {
@@ -57,8 +61,8 @@ class Rng {
   // Uniform(i + 1).
   template <typename T>
   void Shuffle(std::vector<T>& v) {
-    for (size_t i = v.size(); i > 1; --i) {
-      size_t j = static_cast<size_t>(Uniform(i));
+    for (std::size_t i = v.size(); i > 1; --i) {
+      std::size_t j = static_cast<std::size_t>(Uniform(i));
       std::swap(v[i - 1], v[j]);
     }
   }

@@ -76,17 +76,19 @@ struct Outcome {
   double reward = 0.0;  // from the reward table (0 when idle)
   Cell cell;            // after the tick
   Heading heading = Heading::kEast;
-  uint32_t order = 0;   // place in this tick's resolution order
+  uint32_t order = 0;  // place in this tick's resolution order
 };
 
 // The resolution of tick `tick`: S_tick -> S_{tick+1}.
 struct TickReport {
   uint64_t tick = 0;
-  std::vector<Outcome> outcomes;  // by agent index; inactive agents: idle
-  std::vector<Cell> food_eaten;   // in resolution order
-  std::vector<Cell> food_added;   // in placement order
-  uint64_t state_hash = 0;        // of S_{tick+1}
-  bool ended = false;             // tick + 1 == tick_limit
+  // By agent index. Inactive agents: idle, order 0, their last cell and
+  // heading, and not counted in score.idles.
+  std::vector<Outcome> outcomes;
+  std::vector<Cell> food_eaten;  // in resolution order
+  std::vector<Cell> food_added;  // in placement order
+  uint64_t state_hash = 0;       // of S_{tick+1}
+  bool ended = false;            // tick + 1 == tick_limit
 };
 
 // The cells a scoped body perceives.
@@ -117,9 +119,11 @@ class World {
   // food and `food.initial` random food: S_0 without bodies.
   static absl::StatusOr<std::unique_ptr<World>> Create(WorldConfig config);
   // A world in the state `snapshot` (tick, bodies, food, RNG); the config's
-  // maze must match. INVALID_ARGUMENT when the snapshot does not fit the
-  // maze (a body or food on a wall or outside, two bodies on a cell,
-  // tick ≥ tick_limit).
+  // maze must match. INVALID_ARGUMENT when the config is invalid (as for
+  // Create) or the snapshot does not fit the maze (an active body or food
+  // on a wall or outside, two active bodies on a cell, food listed twice,
+  // a heading that is not one, an all-zero RNG state, tick ≥ tick_limit).
+  // Inactive bodies keep whatever cell they last held.
   static absl::StatusOr<std::unique_ptr<World>> Restore(
       WorldConfig config, const Snapshot& snapshot);
 
@@ -143,11 +147,22 @@ class World {
   // state the previous ones left: a step fails into a wall, outside the
   // grid, or a cell a body holds at that moment. Then, if (t+1) % period
   // == 0 and t+1 < tick_limit, a batch of food is placed. FAILED_PRECONDITION
-  // after the end.
+  // after the end (checked first); INVALID_ARGUMENT, with nothing changed,
+  // for an active agent's intent that is not an Experiment value.
+  // A successful step moves the body (steps + 1) and eats the food of the
+  // cell it enters (food + 1, reward food; otherwise reward free); a failed
+  // one bumps (bumps + 1, reward obstacle); a turn always succeeds (reward
+  // turn); an idle active agent counts an idle and gets reward 0. Each
+  // outcome's reward is added to the body's score.reward.
   absl::StatusOr<TickReport> Step(
       absl::Span<const std::optional<Experiment>> intents);
 
-  // What agent `agent` perceives within Euclidean distance `scope`.
+  // What agent `agent` perceives within Euclidean distance `scope`: every
+  // in-grid cell with dx² + dy² ≤ scope² (its own cell included), row-major;
+  // a body on a food cell shows as BODY, and the perceiving body's own cell
+  // as FREE. A negative or NaN scope, an unknown index or a removed body
+  // perceives no cells (`cell` and `heading` are then the body's last ones,
+  // or the defaults for an unknown index).
   Percept Perceive(int agent, double scope) const;
 
   // The canonical 64-bit hash of the current state: FNV-1a 64 over, in
@@ -179,12 +194,21 @@ class World {
   // Fisher–Yates (for k = 0 … n-1: swap candidate k with candidate
   // k + Uniform(count - k)) and the first n are placed, in that order.
   std::vector<Cell> PlaceFood(uint32_t n);
+  bool FoodAt(int64_t index) const {
+    return (food_[static_cast<size_t>(index) >> 6] >> (index & 63)) & 1;
+  }
+  void AddFood(int64_t index);
+  void RemoveFood(int64_t index);
 
   WorldConfig config_;
   uint64_t tick_ = 0;
   std::vector<Body> bodies_;
-  std::vector<uint8_t> food_;      // row-major, 1 = food
+  // Row-major bitset: cell i has food when bit i % 64 of word i / 64 is
+  // set. The state hash walks the set bits, so it costs what the food is.
+  std::vector<uint64_t> food_;
+  int64_t food_count_ = 0;         // set bits in food_
   std::vector<int32_t> occupant_;  // row-major, body index or -1
+  std::vector<int32_t> order_;     // Step's scratch: the resolution order
   Rng rng_;
 };
 

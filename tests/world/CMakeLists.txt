@@ -1,1 +1,9 @@
-# (filled in by the owner of this folder)
+# The world core's tests: one binary, registered with CTest.
+add_executable(world_test
+  rng_test.cc
+  maze_test.cc
+  world_test.cc
+  conformance_test.cc)
+target_link_libraries(world_test
+  PRIVATE umwelt_world GTest::gtest_main umwelt_warnings)
+gtest_discover_tests(world_test DISCOVERY_TIMEOUT 60)
