@@ -1,2 +1,6 @@
 add_subdirectory(world)
+add_subdirectory(wire)
 add_subdirectory(service)
+
+add_executable(umwelt-server main.cc)
+target_link_libraries(umwelt-server PRIVATE umwelt_service CLI11::CLI11 umwelt_warnings)

@@ -1,1 +1,6 @@
-# (filled in by the owner of this folder)
+# Benchmarks: built, never run as tests. `umwelt-bench` prints its figures
+# as ratios measured in one run (see README, "Performance").
+if(UMWELT_BUILD_BENCH)
+  add_executable(umwelt-bench bench_main.cc)
+  target_link_libraries(umwelt-bench PRIVATE umwelt_service CLI11::CLI11 umwelt_warnings)
+endif()

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Runs every check and test of Umwelt, as CI does:
+#   1. formatting (clang-format, Google style) of all C++ sources;
+#   2. buf lint (STANDARD rules) of the protos;
+#   3. the release build (warnings as errors) and every test under CTest;
+#   4. the unit and integration tests again in an ASan/UBSan build.
+# Run deploy/install-deps.sh first on a new machine.
+#   deploy/run-tests.sh [--no-asan]
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+asan=1
+case "${1:-}" in
+  "") ;;
+  --no-asan) asan=0 ;;
+  *) echo "run-tests.sh: unknown option '$1' (expected --no-asan)" >&2; exit 2 ;;
+esac
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "clang-format (Google style)"
+mapfile -t sources < <(git ls-files -- '*.cc' '*.h')
+clang_format=$(command -v clang-format-14 || command -v clang-format)
+"$clang_format" --dry-run -Werror "${sources[@]}"
+echo "${#sources[@]} files formatted"
+
+step "buf lint"
+(cd proto && ../deploy/tools/node_modules/.bin/buf lint)
+echo "protos lint clean"
+
+step "release build"
+cmake --preset release -DCMAKE_COMPILE_WARNING_AS_ERROR=ON >/dev/null
+cmake --build --preset release
+
+step "tests (release)"
+ctest --preset release
+
+if [ "$asan" = 1 ]; then
+  step "ASan/UBSan build"
+  cmake --preset asan -DCMAKE_COMPILE_WARNING_AS_ERROR=ON >/dev/null
+  cmake --build --preset asan
+  step "tests (ASan/UBSan)"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest --preset asan
+fi

@@ -1,0 +1,115 @@
+#include "server/service/registry.h"
+
+#include <sys/random.h>
+
+#include <algorithm>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/string_view.h"
+
+namespace umwelt::service {
+namespace {
+
+uint64_t RandomU64() {
+  uint64_t v = 0;
+  while (getrandom(&v, sizeof v, 0) != static_cast<ssize_t>(sizeof v)) {
+  }
+  return v;
+}
+
+}  // namespace
+
+Registry::Registry(RegistryOptions options) : options_(std::move(options)) {
+  ScheduleReap();
+}
+
+Registry::~Registry() { CloseAll("the server is shutting down"); }
+
+void Registry::ScheduleReap() {
+  // The registry outlives its timers (a member), so `this` is safe here.
+  timers_.At(absl::Now() + absl::Seconds(5), [this] {
+    Reap();
+    ScheduleReap();
+  });
+}
+
+absl::StatusOr<std::shared_ptr<Session>> Registry::Create(
+    const v1::SessionConfig& config) {
+  auto resolved = wire::Resolve(config, options_.limits, RandomU64());
+  if (!resolved.ok()) return resolved.status();
+  Reap();
+  std::string id;
+  {
+    absl::MutexLock lock(&mu_);
+    if (closed_) {
+      return absl::UnavailableError("the server is shutting down");
+    }
+    size_t running = 0;
+    for (const auto& [_, s] : sessions_) running += s->ended() ? 0 : 1;
+    if (running >= options_.limits.max_sessions) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("the server already runs its max_sessions=",
+                       options_.limits.max_sessions,
+                       " sessions; close one or wait for one to end"));
+    }
+    id = absl::StrFormat("s-%04d-%06x", ++created_, RandomU64() & 0xffffff);
+  }
+  auto session =
+      Session::Create(id, *std::move(resolved), options_.session, &timers_);
+  if (!session.ok()) return session.status();
+  absl::MutexLock lock(&mu_);
+  sessions_[id] = *session;
+  order_.push_back(id);
+  return *session;
+}
+
+absl::StatusOr<std::shared_ptr<Session>> Registry::Get(
+    const std::string& id) const {
+  absl::ReaderMutexLock lock(&mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) {
+    return absl::NotFoundError(absl::StrCat(
+        "no session '", id, "' (unknown, or ended and reaped after ",
+        absl::FormatDuration(options_.session_ttl), ")"));
+  }
+  return it->second;
+}
+
+std::vector<std::shared_ptr<Session>> Registry::List() const {
+  absl::ReaderMutexLock lock(&mu_);
+  std::vector<std::shared_ptr<Session>> out;
+  out.reserve(order_.size());
+  for (const auto& id : order_) out.push_back(sessions_.at(id));
+  return out;
+}
+
+void Registry::Reap() {
+  const absl::Time cutoff = absl::Now() - options_.session_ttl;
+  std::vector<std::shared_ptr<Session>> reaped;  // destroyed unlocked
+  absl::MutexLock lock(&mu_);
+  order_.erase(std::remove_if(order_.begin(), order_.end(),
+                              [&](const std::string& id) {
+                                auto it = sessions_.find(id);
+                                if (it->second->ended_at() > cutoff) {
+                                  return false;
+                                }
+                                reaped.push_back(std::move(it->second));
+                                sessions_.erase(it);
+                                return true;
+                              }),
+               order_.end());
+}
+
+void Registry::CloseAll(absl::string_view why) {
+  std::vector<std::shared_ptr<Session>> all;
+  {
+    absl::MutexLock lock(&mu_);
+    closed_ = true;
+    for (const auto& [_, s] : sessions_) all.push_back(s);
+  }
+  for (const auto& s : all) s->Close(why);
+}
+
+}  // namespace umwelt::service

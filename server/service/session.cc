@@ -1,0 +1,656 @@
+#include "server/service/session.h"
+
+#include <sys/random.h>
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+#include "server/wire/convert.h"
+
+namespace umwelt::service {
+namespace {
+
+std::string RandomHex(size_t bytes) {
+  std::string raw(bytes, '\0');
+  size_t got = 0;
+  while (got < bytes) {
+    ssize_t n = getrandom(raw.data() + got, bytes - got, 0);
+    if (n > 0) got += static_cast<size_t>(n);
+  }
+  return absl::BytesToHexString(raw);
+}
+
+// Compares secrets in time that depends only on their lengths.
+bool SecretEquals(absl::string_view a, absl::string_view b) {
+  if (a.size() != b.size()) return false;
+  unsigned char diff = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  }
+  return diff == 0;
+}
+
+const char* StatusName(v1::EpisodeStatus s) {
+  switch (s) {
+    case v1::EPISODE_STATUS_WAITING:
+      return "WAITING";
+    case v1::EPISODE_STATUS_RUNNING:
+      return "RUNNING";
+    case v1::EPISODE_STATUS_TRUNCATED:
+      return "TRUNCATED";
+    case v1::EPISODE_STATUS_CLOSED:
+      return "CLOSED";
+    default:
+      return "UNSPECIFIED";
+  }
+}
+
+}  // namespace
+
+bool Watcher::Push(TickEvent event) {
+  absl::MutexLock lock(&mu_);
+  if (finished_ || cancelled_) return false;
+  const bool was_empty = queue_.empty();
+  if (std::holds_alternative<std::shared_ptr<const v1::StreamEnd>>(event)) {
+    finished_ = true;
+  } else if (queue_.size() >= capacity_) {
+    queue_.clear();
+    auto end = std::make_shared<v1::StreamEnd>();
+    end->set_reason(v1::StreamEnd::REASON_TOO_SLOW);
+    end->set_message(absl::StrCat(
+        "this watcher fell ", capacity_,
+        " messages behind and was dropped; reconnect with from_tick to catch "
+        "up"));
+    queue_.push_back(std::move(end));
+    finished_ = true;
+    return true;
+  }
+  queue_.push_back(std::move(event));
+  return was_empty;
+}
+
+bool Watcher::Pop(TickEvent* out) {
+  absl::MutexLock lock(&mu_);
+  if (queue_.empty()) return false;
+  *out = std::move(queue_.front());
+  queue_.pop_front();
+  return true;
+}
+
+bool Watcher::finished() const {
+  absl::MutexLock lock(&mu_);
+  return finished_;
+}
+
+void Watcher::Cancel() {
+  absl::MutexLock lock(&mu_);
+  cancelled_ = true;
+  queue_.clear();
+}
+
+absl::StatusOr<std::shared_ptr<Session>> Session::Create(
+    std::string id, wire::ResolvedConfig config, SessionOptions options,
+    Timers* timers) {
+  auto world = world::World::Create(config.world);
+  if (!world.ok()) return world.status();
+  std::shared_ptr<Session> s(new Session(std::move(id), std::move(config),
+                                         options, timers, *std::move(world)));
+  absl::MutexLock lock(&s->mu_);
+  s->keyframes_[0] = s->MakeKeyframe();
+  return s;
+}
+
+Session::Session(std::string id, wire::ResolvedConfig config,
+                 SessionOptions options, Timers* timers,
+                 std::unique_ptr<world::World> world)
+    : id_(std::move(id)),
+      config_(std::move(config)),
+      options_(options),
+      timers_(timers),
+      maze_text_(world->maze().ToText()),
+      world_(std::move(world)) {}
+
+Session::~Session() = default;
+
+size_t Session::ActiveAgents() const {
+  size_t n = 0;
+  for (const auto& a : agents_) n += a.active ? 1 : 0;
+  return n;
+}
+
+absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
+  if (req.name().size() > 200) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "name has ", req.name().size(), " characters; at most 200"));
+  }
+  if (auto s = wire::ValidateBody(req.body()); !s.ok()) return s;
+  v1::BodySpec body = req.body();
+  if (body.kind_case() == v1::BodySpec::KIND_NOT_SET) {
+    body.mutable_enactive();
+  }
+
+  Wakes wakes;
+  v1::JoinResponse resp;
+  {
+    absl::MutexLock lock(&mu_);
+    if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
+        status_ == v1::EPISODE_STATUS_CLOSED) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("session ", id_, " has ended (", StatusName(status_),
+                       " at tick ", world_->tick(), "); create a new one"));
+    }
+    if (agents_.size() >= config_.max_agents) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "session ", id_, " already had its max_agents=", config_.max_agents,
+          " agents join"));
+    }
+    auto index = world_->AddAgent();
+    if (!index.ok()) return index.status();
+    Agent& a = agents_.emplace_back();
+    a.index = *index;
+    a.id = absl::StrCat("agent-", *index + 1);
+    a.token = RandomHex(16);
+    a.name = req.name();
+    a.body = body;
+    agent_index_[a.id] = a.index;
+
+    resp.set_session_id(id_);
+    resp.set_agent_id(a.id);
+    resp.set_agent_token(a.token);
+    auto* desc = resp.mutable_body();
+    *desc->mutable_spec() = body;
+    desc->add_experiments(v1::EXPERIMENT_TYPE_STEP);
+    desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_LEFT);
+    desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_RIGHT);
+    const bool scoped = body.kind_case() == v1::BodySpec::kScoped;
+    desc->set_has_percept(scoped);
+    desc->set_has_reward(scoped);
+    resp.set_next_tick(world_->tick());
+    resp.set_tick_limit(world_->config().tick_limit);
+    if (scoped) {
+      wire::ToProto(world_->Perceive(a.index, body.scoped().scope()),
+                    resp.mutable_percept());
+    }
+    if (status_ == v1::EPISODE_STATUS_WAITING &&
+        ActiveAgents() >= config_.agents) {
+      Start(wakes);
+    } else if (status_ == v1::EPISODE_STATUS_RUNNING) {
+      ArmTimer();
+    }
+    resp.set_status(status_);
+  }
+  Completions none;
+  Finish(none, wakes);
+  return resp;
+}
+
+absl::StatusOr<Session::Agent*> Session::Authenticate(
+    const std::string& agent_id, const std::string& token) {
+  auto it = agent_index_.find(agent_id);
+  if (it == agent_index_.end()) {
+    return absl::NotFoundError(
+        absl::StrCat("session ", id_, " has no agent '", agent_id, "'"));
+  }
+  Agent& a = agents_[it->second];
+  if (token.empty()) {
+    return absl::UnauthenticatedError(absl::StrCat(
+        "no agent token for ", agent_id, "; send the token Join returned"));
+  }
+  if (!SecretEquals(token, a.token)) {
+    return absl::UnauthenticatedError(
+        absl::StrCat("wrong agent token for ", agent_id));
+  }
+  return &a;
+}
+
+absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
+                                              const std::string& token) {
+  Completions done;
+  Wakes wakes;
+  v1::AgentScore score;
+  {
+    absl::MutexLock lock(&mu_);
+    auto agent = Authenticate(agent_id, token);
+    if (!agent.ok()) return agent.status();
+    Agent& a = **agent;
+    if (!a.active) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(agent_id, " has already left session ", id_));
+    }
+    if (a.pending) {
+      a.pending.reset();
+      --pending_;
+      for (auto& w : a.waiters) {
+        done.emplace_back(
+            std::move(w),
+            absl::FailedPreconditionError(absl::StrCat(
+                agent_id, " left before tick ", world_->tick(), " resolved")));
+      }
+      a.waiters.clear();
+    }
+    a.active = false;
+    if (auto s = world_->RemoveAgent(a.index); !s.ok()) return s;
+    score.set_agent_id(a.id);
+    wire::ToProto(world_->bodies()[a.index].score, &score);
+    // The others may have been waiting only for this agent.
+    MaybeResolve(done, wakes);
+  }
+  Finish(done, wakes);
+  return score;
+}
+
+void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
+  Completions done;
+  Wakes wakes;
+  {
+    absl::MutexLock lock(&mu_);
+    auto fail = [&](absl::Status s) {
+      done.emplace_back(std::move(done_cb), s);
+    };
+    auto agent = Authenticate(e.agent_id(), e.agent_token());
+    if (!agent.ok()) {
+      fail(agent.status());
+    } else if (Agent& a = **agent; !a.active) {
+      fail(absl::FailedPreconditionError(
+          absl::StrCat(a.id, " has left session ", id_)));
+    } else if (a.has_last && e.seq() == a.last_seq &&
+               e.tick() == a.last_result.tick()) {
+      // A repeat (for example after a reconnect): answered, not re-applied.
+      done.emplace_back(std::move(done_cb), a.last_result);
+    } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
+               status_ == v1::EPISODE_STATUS_CLOSED) {
+      fail(absl::FailedPreconditionError(absl::StrCat(
+          "session ", id_, " has ended (", StatusName(status_), " at tick ",
+          world_->tick(), "); no more experiments are accepted")));
+    } else if (e.tick() != world_->tick()) {
+      fail(absl::FailedPreconditionError(absl::StrCat(
+          "experiment for tick ", e.tick(), " but the open tick of session ",
+          id_, " is ", world_->tick(),
+          e.tick() < world_->tick() ? " (that tick is already resolved)"
+                                    : " (that tick is not open yet)")));
+    } else if (a.pending) {
+      if (a.pending->seq == e.seq()) {
+        a.waiters.push_back(std::move(done_cb));
+      } else {
+        fail(absl::FailedPreconditionError(
+            absl::StrCat(a.id, " already sent experiment seq=", a.pending->seq,
+                         " for tick ", e.tick(), "; one experiment per tick")));
+      }
+    } else if (a.has_last && e.seq() <= a.last_seq) {
+      fail(absl::FailedPreconditionError(
+          absl::StrCat("seq ", e.seq(), " of ", a.id,
+                       " is not greater than its last seq ", a.last_seq)));
+    } else if (auto type = wire::FromProto(e.experiment()); !type.ok()) {
+      fail(type.status());
+    } else {
+      a.pending = Agent::Pending{e.seq(), *type};
+      a.waiters.push_back(std::move(done_cb));
+      ++pending_;
+      MaybeResolve(done, wakes);
+    }
+  }
+  Finish(done, wakes);
+}
+
+void Session::MaybeResolve(Completions& done, Wakes& wakes) {
+  if (status_ != v1::EPISODE_STATUS_RUNNING ||
+      config_.clock != v1::CLOCK_MODE_LOCKSTEP) {
+    return;
+  }
+  const size_t active = ActiveAgents();
+  if (active > 0 && pending_ >= active) Resolve(done, wakes);
+}
+
+void Session::Start(Wakes& wakes) {
+  status_ = v1::EPISODE_STATUS_RUNNING;
+  auto kf = MakeKeyframe();
+  keyframes_[world_->tick()] = kf;
+  Publish(kf, wakes);
+  ArmTimer();
+}
+
+void Session::ArmTimer() {
+  const absl::Duration wait = absl::Milliseconds(
+      config_.clock == v1::CLOCK_MODE_LOCKSTEP ? config_.deadline_ms
+                                               : config_.period_ms);
+  deadline_ = absl::Now() + wait;
+  if (timer_armed_) return;  // OnTimer re-arms for the newer deadline
+  timer_armed_ = true;
+  std::weak_ptr<Session> weak = weak_from_this();
+  timers_->At(deadline_, [weak] {
+    if (auto s = weak.lock()) s->OnTimer();
+  });
+}
+
+void Session::OnTimer() {
+  Completions done;
+  Wakes wakes;
+  {
+    absl::MutexLock lock(&mu_);
+    timer_armed_ = false;
+    if (status_ != v1::EPISODE_STATUS_RUNNING) return;
+    if (absl::Now() < deadline_) {
+      // The tick this timer was for has resolved; wait for the open one.
+      timer_armed_ = true;
+      std::weak_ptr<Session> weak = weak_from_this();
+      timers_->At(deadline_, [weak] {
+        if (auto s = weak.lock()) s->OnTimer();
+      });
+      return;
+    }
+    // A lockstep session without agents pauses until one joins.
+    if (config_.clock == v1::CLOCK_MODE_LOCKSTEP && ActiveAgents() == 0) {
+      return;
+    }
+    Resolve(done, wakes);
+  }
+  Finish(done, wakes);
+}
+
+void Session::Resolve(Completions& done, Wakes& wakes) {
+  std::vector<std::optional<world::Experiment>> intents(agents_.size());
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    const Agent& a = agents_[i];
+    if (a.active && a.pending) {
+      intents[i] = a.pending->experiment;
+    }
+  }
+  const uint64_t t = world_->tick();
+  auto report = world_->Step(intents);
+  if (!report.ok()) {
+    End(v1::EPISODE_STATUS_CLOSED,
+        absl::StrCat("internal error at tick ", t, ": ",
+                     report.status().message()),
+        done, wakes);
+    return;
+  }
+  const bool ended = report->ended;
+  const uint64_t hash = report->state_hash;
+  const v1::EpisodeStatus after =
+      ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
+
+  TickRecord record;
+  record.active.reserve(agents_.size());
+  record.scores.reserve(agents_.size());
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    Agent& a = agents_[i];
+    record.active.push_back(a.active);
+    record.scores.push_back(world_->bodies()[i].score);
+    if (!a.active) continue;
+    const world::Outcome& o = report->outcomes[i];
+    a.lagging = o.idle;
+    if (!a.pending) continue;
+    v1::Result r;
+    r.set_session_id(id_);
+    r.set_agent_id(a.id);
+    r.set_tick(t);
+    r.set_seq(a.pending->seq);
+    r.set_experiment(wire::ToProto(a.pending->experiment));
+    r.set_success(o.success);
+    if (a.body.kind_case() == v1::BodySpec::kScoped) {
+      wire::ToProto(world_->Perceive(a.index, a.body.scoped().scope()),
+                    r.mutable_percept());
+      r.set_reward(o.reward);
+    }
+    r.set_status(after);
+    a.last_seq = a.pending->seq;
+    a.has_last = true;
+    a.pending.reset();
+    a.last_result = r;
+    for (size_t w = 0; w + 1 < a.waiters.size(); ++w) {
+      done.emplace_back(std::move(a.waiters[w]), r);
+    }
+    done.emplace_back(std::move(a.waiters.back()), std::move(r));
+    a.waiters.clear();
+  }
+  pending_ = 0;
+  record.report = *std::move(report);
+  record.status = after;
+  history_.push_back(std::move(record));
+  while (history_.size() > options_.tick_history) history_.pop_front();
+  // A keyframe is useful while every tick after it is held.
+  const uint64_t oldest = history_.front().report.tick;
+  while (!keyframes_.empty() && keyframes_.begin()->first < oldest) {
+    keyframes_.erase(keyframes_.begin());
+  }
+  // Tick messages are made only for those who watch; late watchers get
+  // theirs made from the history.
+  if (!watchers_.empty()) Publish(TickProto(history_.back()), wakes);
+  if (ended) {
+    status_ = after;
+    auto kf = MakeKeyframe(hash);
+    keyframes_[world_->tick()] = kf;
+    Publish(kf, wakes);
+    End(after,
+        absl::StrCat("tick limit ", world_->config().tick_limit, " reached"),
+        done, wakes);
+    return;
+  }
+  if (world_->tick() % config_.keyframe_interval == 0) {
+    auto kf = MakeKeyframe(hash);
+    keyframes_[world_->tick()] = kf;
+    Publish(kf, wakes);
+  }
+  ArmTimer();
+}
+
+void Session::End(v1::EpisodeStatus status, absl::string_view why,
+                  Completions& done, Wakes& wakes) {
+  status_ = status;
+  ended_at_ = absl::Now();
+  for (auto& a : agents_) {
+    if (!a.pending) continue;
+    a.pending.reset();
+    for (auto& w : a.waiters) {
+      done.emplace_back(std::move(w),
+                        absl::FailedPreconditionError(
+                            absl::StrCat("session ", id_, " ended before tick ",
+                                         world_->tick(), " resolved: ", why)));
+    }
+    a.waiters.clear();
+  }
+  pending_ = 0;
+  auto end = std::make_shared<v1::StreamEnd>();
+  end->set_reason(v1::StreamEnd::REASON_SESSION_ENDED);
+  end->set_message(absl::StrCat("session ", id_, " ended (", StatusName(status),
+                                " at tick ", world_->tick(), "): ", why));
+  end_ = end;
+  Publish(end, wakes);
+  watchers_.clear();
+}
+
+void Session::Close(absl::string_view why) {
+  Completions done;
+  Wakes wakes;
+  {
+    absl::MutexLock lock(&mu_);
+    if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
+        status_ == v1::EPISODE_STATUS_CLOSED) {
+      return;
+    }
+    End(v1::EPISODE_STATUS_CLOSED, why, done, wakes);
+  }
+  Finish(done, wakes);
+}
+
+void Session::Publish(TickEvent event, Wakes& wakes) {
+  auto it = watchers_.begin();
+  while (it != watchers_.end()) {
+    Watcher& w = **it;
+    if (w.Push(event)) wakes.push_back(w.wake_);
+    if (w.finished() || w.cancelled()) {
+      it = watchers_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
+    std::optional<uint64_t> from_tick, std::function<void()> wake) {
+  absl::MutexLock lock(&mu_);
+  watchers_.erase(std::remove_if(watchers_.begin(), watchers_.end(),
+                                 [](const auto& w) { return w->cancelled(); }),
+                  watchers_.end());
+  if (watchers_.size() >= config_.max_watchers) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "session ", id_, " has its max_watchers=", config_.max_watchers,
+        " watchers"));
+  }
+  std::vector<TickEvent> backlog;
+  if (!from_tick) {
+    backlog.push_back(MakeKeyframe());
+  } else {
+    if (*from_tick > world_->tick()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "from_tick ", *from_tick, " lies in the future; session ", id_,
+          " is at tick ", world_->tick()));
+    }
+    // The current state can always start a stream.
+    if (*from_tick == world_->tick()) {
+      keyframes_[world_->tick()] = MakeKeyframe();
+    }
+    auto kf = keyframes_.upper_bound(*from_tick);
+    if (kf == keyframes_.begin()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "tick ", *from_tick, " is no longer held by session ", id_,
+          "; the oldest tick a stream can start from is ",
+          keyframes_.empty() ? world_->tick() : keyframes_.begin()->first));
+    }
+    --kf;
+    backlog.push_back(kf->second);
+    for (const auto& record : history_) {
+      if (record.report.tick >= kf->first) backlog.push_back(TickProto(record));
+    }
+    // The keyframes that follow in the stream, as a live watcher sees them.
+    std::vector<TickEvent> merged;
+    auto next = std::next(kf);
+    for (auto& ev : backlog) {
+      merged.push_back(ev);
+      if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+        if (next != keyframes_.end() && next->first == (*t)->tick() + 1) {
+          merged.push_back(next->second);
+          ++next;
+        }
+      }
+    }
+    backlog = std::move(merged);
+  }
+  if (end_) backlog.push_back(end_);
+  auto w = std::make_shared<Watcher>(
+      options_.watcher_buffer + static_cast<uint32_t>(backlog.size()),
+      std::move(wake));
+  for (auto& ev : backlog) w->Push(std::move(ev));
+  if (!end_) watchers_.push_back(w);
+  return w;
+}
+
+std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
+    std::optional<uint64_t> hash) const {
+  auto kf = std::make_shared<v1::Keyframe>();
+  kf->set_session_id(id_);
+  kf->set_tick(world_->tick());
+  kf->set_maze_text(maze_text_);
+  kf->set_width(static_cast<uint32_t>(world_->maze().width()));
+  kf->set_height(static_cast<uint32_t>(world_->maze().height()));
+  for (const auto& c : world_->Food()) *kf->add_food() = wire::ToProto(c);
+  for (const auto& a : agents_) {
+    const world::Body& b = world_->bodies()[a.index];
+    auto* bs = kf->add_bodies();
+    bs->set_agent_id(a.id);
+    *bs->mutable_position() = wire::ToProto(b.cell);
+    bs->set_heading(wire::ToProto(b.heading));
+    bs->mutable_score()->set_agent_id(a.id);
+    wire::ToProto(b.score, bs->mutable_score());
+    bs->set_active(a.active);
+    *bs->mutable_spec() = a.body;
+  }
+  for (uint64_t w : world_->rng().state()) kf->add_rng_state(w);
+  kf->set_state_hash(hash ? *hash : world_->StateHash());
+  kf->set_status(status_);
+  return kf;
+}
+
+std::shared_ptr<const v1::Tick> Session::TickProto(
+    const TickRecord& record) const {
+  auto tick = std::make_shared<v1::Tick>();
+  tick->set_session_id(id_);
+  tick->set_tick(record.report.tick);
+  for (size_t i = 0; i < record.active.size(); ++i) {
+    if (!record.active[i]) continue;
+    const Agent& a = agents_[i];
+    const world::Outcome& o = record.report.outcomes[i];
+    auto* ev = tick->add_events();
+    ev->set_agent_id(a.id);
+    ev->set_idle(o.idle);
+    if (!o.idle) {
+      ev->set_experiment(wire::ToProto(o.experiment));
+      ev->set_success(o.success);
+      if (a.body.kind_case() == v1::BodySpec::kScoped) ev->set_reward(o.reward);
+    }
+    ev->set_ate_food(o.ate_food);
+    *ev->mutable_position() = wire::ToProto(o.cell);
+    ev->set_heading(wire::ToProto(o.heading));
+    ev->set_order(o.order);
+    auto* score = tick->add_scores();
+    score->set_agent_id(a.id);
+    wire::ToProto(record.scores[i], score);
+  }
+  for (const auto& c : record.report.food_eaten) {
+    *tick->add_food_eaten() = wire::ToProto(c);
+  }
+  for (const auto& c : record.report.food_added) {
+    *tick->add_food_added() = wire::ToProto(c);
+  }
+  tick->set_state_hash(record.report.state_hash);
+  tick->set_status(record.status);
+  return tick;
+}
+
+v1::SessionInfo Session::Info() const {
+  absl::MutexLock lock(&mu_);
+  v1::SessionInfo info;
+  info.set_session_id(id_);
+  *info.mutable_config() = config_.config;
+  info.set_status(status_);
+  info.set_tick(world_->tick());
+  for (const auto& a : agents_) {
+    auto* ai = info.add_agents();
+    ai->set_agent_id(a.id);
+    ai->set_name(a.name);
+    *ai->mutable_body() = a.body;
+    ai->mutable_score()->set_agent_id(a.id);
+    wire::ToProto(world_->bodies()[a.index].score, ai->mutable_score());
+    ai->set_active(a.active);
+    ai->set_lagging(a.lagging);
+  }
+  uint32_t watchers = 0;
+  for (const auto& w : watchers_) watchers += w->cancelled() ? 0 : 1;
+  info.set_watchers(watchers);
+  info.set_width(static_cast<uint32_t>(world_->maze().width()));
+  info.set_height(static_cast<uint32_t>(world_->maze().height()));
+  info.set_created_unix_s(absl::ToUnixSeconds(created_));
+  return info;
+}
+
+bool Session::ended() const {
+  absl::MutexLock lock(&mu_);
+  return status_ == v1::EPISODE_STATUS_TRUNCATED ||
+         status_ == v1::EPISODE_STATUS_CLOSED;
+}
+
+absl::Time Session::ended_at() const {
+  absl::MutexLock lock(&mu_);
+  return ended_at_;
+}
+
+void Session::Finish(Completions& done, Wakes& wakes) {
+  for (auto& [cb, result] : done) cb(std::move(result));
+  for (auto& w : wakes) w();
+}
+
+}  // namespace umwelt::service

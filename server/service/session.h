@@ -1,0 +1,215 @@
+// A session: one world, the agents in it, its clock, and the tick stream.
+//
+// Sessions are created and owned (through shared_ptr) by the Registry. All
+// methods are thread-safe; a session serialises its work with its own
+// mutex, so sessions never block each other. Callbacks passed in (results,
+// watcher wake-ups) are never called with the session's lock held and may
+// run on the caller's thread (when the experiment completes a tick), on
+// another agent's thread, or on the timer thread (deadlines).
+#ifndef UMWELT_SERVER_SERVICE_SESSION_H_
+#define UMWELT_SERVER_SERVICE_SESSION_H_
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/container/flat_hash_map.h"
+#include "absl/container/inlined_vector.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "server/service/timers.h"
+#include "server/wire/config.h"
+#include "server/world/world.h"
+#include "umwelt/v1/umwelt.pb.h"
+
+namespace umwelt::service {
+
+// Tuning that is not part of a session's config.
+struct SessionOptions {
+  // Ticks kept for late watchers.
+  uint32_t tick_history = 4096;
+  // Messages a watcher may fall behind before it is dropped.
+  uint32_t watcher_buffer = 1024;
+};
+
+// One message of a tick stream, shared between watchers without copies.
+using TickEvent = std::variant<std::shared_ptr<const v1::Keyframe>,
+                               std::shared_ptr<const v1::Tick>,
+                               std::shared_ptr<const v1::StreamEnd>>;
+
+// A watcher's queue. The session pushes into it; the stream reactor pops.
+// Thread-safe.
+class Watcher {
+ public:
+  explicit Watcher(uint32_t capacity, std::function<void()> wake)
+      : capacity_(capacity), wake_(std::move(wake)) {}
+  // Pops the next event; false when the queue is empty.
+  bool Pop(TickEvent* out);
+  // True once the last event (a StreamEnd) was queued.
+  bool finished() const;
+  // Cancels: the session forgets the watcher at its next publish.
+  void Cancel();
+  bool cancelled() const {
+    absl::MutexLock lock(&mu_);
+    return cancelled_;
+  }
+
+ private:
+  friend class Session;
+  // Queues an event (a StreamEnd finishes the watcher). Past the capacity
+  // the queue is replaced by a TOO_SLOW end. Returns true when the watcher
+  // should be woken.
+  bool Push(TickEvent event);
+
+  mutable absl::Mutex mu_;
+  std::deque<TickEvent> queue_ ABSL_GUARDED_BY(mu_);
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  const uint32_t capacity_;
+  const std::function<void()> wake_;
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  using ResultCallback = std::function<void(absl::StatusOr<v1::Result>)>;
+
+  static absl::StatusOr<std::shared_ptr<Session>> Create(
+      std::string id, wire::ResolvedConfig config, SessionOptions options,
+      Timers* timers);
+  ~Session();
+
+  const std::string& id() const { return id_; }
+
+  // Places a body. Errors: FAILED_PRECONDITION after the end,
+  // RESOURCE_EXHAUSTED at max_agents or with no free cell left,
+  // INVALID_ARGUMENT for a bad body or name.
+  absl::StatusOr<v1::JoinResponse> Join(const v1::JoinRequest& request);
+  // Removes the agent's body. NOT_FOUND, UNAUTHENTICATED,
+  // FAILED_PRECONDITION (already left).
+  absl::StatusOr<v1::AgentScore> Leave(const std::string& agent_id,
+                                       const std::string& token);
+
+  // Submits one experiment. `done` is called exactly once: at once for an
+  // error or a repeat of an already answered experiment, otherwise when the
+  // tick resolves (or the session closes: FAILED_PRECONDITION).
+  void Submit(const v1::Experiment& experiment, ResultCallback done);
+
+  // Starts watching from the newest keyframe at or before `from_tick`
+  // (unset: now). `wake` is called whenever the watcher's queue goes from
+  // empty to non-empty. RESOURCE_EXHAUSTED at max_watchers;
+  // FAILED_PRECONDITION when from_tick is not held.
+  absl::StatusOr<std::shared_ptr<Watcher>> Watch(
+      std::optional<uint64_t> from_tick, std::function<void()> wake);
+
+  // Ends the session (CLOSED): pending experiments fail, watchers end.
+  // No-op once ended.
+  void Close(absl::string_view why);
+
+  v1::SessionInfo Info() const;
+  bool ended() const;
+  // When the session ended; InfiniteFuture while it runs.
+  absl::Time ended_at() const;
+
+ private:
+  struct Agent {
+    std::string id;
+    std::string token;
+    std::string name;
+    v1::BodySpec body;
+    int index = 0;  // the world's body index
+    bool active = true;
+    bool lagging = false;
+    // The experiment waiting for the open tick, if any.
+    struct Pending {
+      uint64_t seq = 0;
+      world::Experiment experiment = world::Experiment::kStep;
+    };
+    std::optional<Pending> pending;
+    std::vector<ResultCallback> waiters;
+    // The last answered experiment, for repeats after a reconnect.
+    uint64_t last_seq = 0;
+    bool has_last = false;
+    v1::Result last_result;
+  };
+  // One resolved tick, kept compact; TickProto() makes its message.
+  struct TickRecord {
+    world::TickReport report;
+    std::vector<world::Score> scores;  // by agent index, after the tick
+    std::vector<bool> active;          // by agent index, at the tick
+    v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
+  };
+  using Completion = std::pair<ResultCallback, absl::StatusOr<v1::Result>>;
+  using Wake = std::function<void()>;
+  // What a locked section leaves to do once the lock is released.
+  using Completions = absl::InlinedVector<Completion, 2>;
+  using Wakes = absl::InlinedVector<Wake, 2>;
+
+  Session(std::string id, wire::ResolvedConfig config, SessionOptions options,
+          Timers* timers, std::unique_ptr<world::World> world);
+
+  // All of these run with mu_ held and collect what must be done after
+  // unlocking into `done` and `wakes`.
+  void MaybeResolve(Completions& done, Wakes& wakes)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void Resolve(Completions& done, Wakes& wakes)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void Start(Wakes& wakes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void End(v1::EpisodeStatus status, absl::string_view why, Completions& done,
+           Wakes& wakes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void Publish(TickEvent event, Wakes& wakes)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Sets the open tick's deadline (lockstep) or end (realtime) from now;
+  // one timer per session is outstanding at most.
+  void ArmTimer() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void OnTimer();
+  // The keyframe of the current state; `hash` saves recomputing it.
+  std::shared_ptr<const v1::Keyframe> MakeKeyframe(
+      std::optional<uint64_t> hash = std::nullopt) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  std::shared_ptr<const v1::Tick> TickProto(const TickRecord& record) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void FillResultBody(const Agent& agent, v1::Result* result) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  size_t ActiveAgents() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  absl::StatusOr<Agent*> Authenticate(const std::string& agent_id,
+                                      const std::string& token)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  static void Finish(Completions& done, Wakes& wakes);
+
+  const std::string id_;
+  const wire::ResolvedConfig config_;
+  const SessionOptions options_;
+  Timers* const timers_;
+  const absl::Time created_ = absl::Now();
+  const std::string maze_text_;
+
+  mutable absl::Mutex mu_;
+  std::unique_ptr<world::World> world_ ABSL_GUARDED_BY(mu_);
+  v1::EpisodeStatus status_ ABSL_GUARDED_BY(mu_) = v1::EPISODE_STATUS_WAITING;
+  absl::Time ended_at_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
+  std::vector<Agent> agents_ ABSL_GUARDED_BY(mu_);  // by world body index
+  absl::flat_hash_map<std::string, int> agent_index_ ABSL_GUARDED_BY(mu_);
+  size_t pending_ ABSL_GUARDED_BY(mu_) = 0;  // active agents with pending
+  absl::Time deadline_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
+  bool timer_armed_ ABSL_GUARDED_BY(mu_) = false;
+  // Held for late watchers: the last ticks, and keyframes at multiples of
+  // keyframe_interval (plus S_0) not older than the oldest held tick.
+  std::deque<TickRecord> history_ ABSL_GUARDED_BY(mu_);
+  std::map<uint64_t, std::shared_ptr<const v1::Keyframe>> keyframes_
+      ABSL_GUARDED_BY(mu_);
+  std::shared_ptr<const v1::StreamEnd> end_ ABSL_GUARDED_BY(mu_);
+  std::vector<std::shared_ptr<Watcher>> watchers_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace umwelt::service
+
+#endif  // UMWELT_SERVER_SERVICE_SESSION_H_

@@ -1,0 +1,20 @@
+// absl::Status <-> grpc::Status. Library code returns absl::Status; the
+// service converts once, at its boundary (gRPC 1.51 has no conversion).
+#ifndef UMWELT_SERVER_WIRE_STATUS_H_
+#define UMWELT_SERVER_WIRE_STATUS_H_
+
+#include <string>
+
+#include "absl/status/status.h"
+#include "grpcpp/support/status.h"
+
+namespace umwelt::wire {
+
+grpc::Status ToGrpc(const absl::Status& status);
+absl::Status FromGrpc(const grpc::Status& status);
+// "INVALID_ARGUMENT: maze line 3, column 7: …" for logs and CLIs.
+std::string Describe(const grpc::Status& status);
+
+}  // namespace umwelt::wire
+
+#endif  // UMWELT_SERVER_WIRE_STATUS_H_

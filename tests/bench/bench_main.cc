@@ -1,0 +1,335 @@
+// umwelt-bench: how fast the world and the server are, as ratios measured
+// in one run on this machine.
+//
+//   umwelt-bench [--seconds 2] [--agents 64]
+//
+// 1. World ticks per second in-process (World::Step, one agent, paper-8x10).
+// 2. A plain gRPC ping-pong on a bidirectional stream (a generic echo
+//    service, same payload size), and one agent in lockstep over
+//    ExperimentStream: the ratio should be at least 0.8.
+// 3. One ExperimentStream driving --agents agents in as many sessions, one
+//    batched request per tick: agent-ticks per second against the
+//    single-agent rate (target: at least 20 times).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <future>
+#include <string>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/generic/async_generic_service.h"
+#include "grpcpp/generic/generic_stub.h"
+#include "grpcpp/security/credentials.h"
+#include "grpcpp/security/server_credentials.h"
+#include "grpcpp/server_builder.h"
+#include "server/service/server.h"
+#include "server/world/world.h"
+#include "spdlog/spdlog.h"
+#include "umwelt/v1/umwelt.grpc.pb.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
+
+// Ping-pong on a client bidi reactor: writes request i, waits for its
+// answer (and for the write to complete), then writes request i+1, until
+// `seconds` have passed. Returns round trips per second.
+template <typename Req, typename Resp>
+class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
+ public:
+  using Fill = std::function<void(uint64_t round, Req* req)>;
+  PingPong(Fill fill, double seconds)
+      : fill_(std::move(fill)), seconds_(seconds) {}
+
+  template <typename StartFn>
+  double Run(StartFn start) {
+    ctx_.set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::seconds(static_cast<int>(seconds_) + 30));
+    start(&ctx_, this);
+    begin_ = Clock::now();
+    Next();
+    this->StartCall();
+    done_.get_future().wait();
+    return static_cast<double>(rounds_) / Seconds(end_ - begin_);
+  }
+
+  void OnWriteDone(bool ok) override { Step(ok); }
+  void OnReadDone(bool ok) override { Step(ok); }
+  void OnDone(const grpc::Status& s) override {
+    if (!s.ok())
+      std::fprintf(stderr, "stream ended: %s\n", s.error_message().c_str());
+    done_.set_value();
+  }
+  const Resp& last() const { return resp_; }
+  uint64_t rounds() const { return rounds_; }
+
+ private:
+  void Next() {
+    fill_(rounds_, &req_);
+    pending_ = 2;
+    this->StartWrite(&req_);
+    this->StartRead(&resp_);
+  }
+  void Step(bool ok) {
+    if (finishing_) return;  // the drain read at the end
+    if (!ok) failed_ = true;
+    if (--pending_ > 0) return;
+    ++rounds_;
+    if (failed_ || Seconds(Clock::now() - begin_) >= seconds_) {
+      end_ = Clock::now();
+      finishing_ = true;
+      this->StartWritesDone();
+      this->StartRead(&resp_);  // drains to the end of the stream
+      return;
+    }
+    Next();
+  }
+
+  Fill fill_;
+  const double seconds_;
+  grpc::ClientContext ctx_;
+  Req req_;
+  Resp resp_;
+  std::atomic<int> pending_{0};
+  bool failed_ = false;
+  bool finishing_ = false;
+  uint64_t rounds_ = 0;
+  Clock::time_point begin_, end_;
+  std::promise<void> done_;
+};
+
+// Echoes a fixed answer for every message: the plain gRPC baseline.
+class Echo final : public grpc::CallbackGenericService {
+ public:
+  explicit Echo(grpc::ByteBuffer answer) : answer_(std::move(answer)) {}
+  grpc::ServerGenericBidiReactor* CreateReactor(
+      grpc::GenericCallbackServerContext*) override {
+    class Reactor final : public grpc::ServerGenericBidiReactor {
+     public:
+      explicit Reactor(const grpc::ByteBuffer& answer) : answer_(answer) {
+        StartRead(&in_);
+      }
+      void OnReadDone(bool ok) override {
+        if (!ok) {
+          Finish(grpc::Status::OK);
+          return;
+        }
+        StartWrite(&answer_);
+      }
+      void OnWriteDone(bool) override { StartRead(&in_); }
+      void OnDone() override { delete this; }
+
+     private:
+      grpc::ByteBuffer in_;
+      grpc::ByteBuffer answer_;
+    };
+    return new Reactor(answer_);
+  }
+
+ private:
+  grpc::ByteBuffer answer_;
+};
+
+grpc::ByteBuffer Serialize(const google::protobuf::Message& m) {
+  std::string bytes = m.SerializeAsString();
+  grpc::Slice slice(bytes);
+  return grpc::ByteBuffer(&slice, 1);
+}
+
+double WorldTicksPerSecond(double seconds) {
+  umwelt::world::WorldConfig config;
+  config.maze = *umwelt::world::Maze::Builtin("paper-8x10");
+  config.tick_limit = uint64_t{1} << 40;
+  auto world = *umwelt::world::World::Create(config);
+  (void)*world->AddAgent();
+  umwelt::world::Rng rng(1);
+  std::vector<std::optional<umwelt::world::Experiment>> intents(1);
+  uint64_t ticks = 0;
+  const auto begin = Clock::now();
+  while (true) {
+    for (int i = 0; i < 4096; ++i) {
+      intents[0] = static_cast<umwelt::world::Experiment>(rng.Uniform(3));
+      auto r = world->Step(intents);
+      if (!r.ok()) return 0;
+    }
+    ticks += 4096;
+    if (Seconds(Clock::now() - begin) >= seconds) break;
+  }
+  return static_cast<double>(ticks) / Seconds(Clock::now() - begin);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 5;
+  int agents = 64;
+  CLI::App app{"umwelt-bench: world and server throughput, as ratios"};
+  app.add_option("--seconds", seconds, "duration of each measurement")
+      ->check(CLI::Range(0.1, 600.0));
+  app.add_option("--agents", agents, "agents (and sessions) in the batched run")
+      ->check(CLI::Range(1, 1024));
+  std::string only;
+  app.add_option("--only", only, "run one measurement (for profiling)")
+      ->check(CLI::IsMember({"world", "ping", "single", "batched"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+
+  auto wanted = [&](const char* name) { return only.empty() || only == name; };
+  const double world_rate = wanted("world") ? WorldTicksPerSecond(seconds) : 0;
+
+  umwelt::service::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.registry.limits.max_sessions = static_cast<uint32_t>(agents) + 8;
+  config.registry.limits.max_tick_limit = uint64_t{1} << 30;
+  auto server = umwelt::service::Server::Start(config);
+  if (!server.ok()) {
+    std::fprintf(stderr, "umwelt-bench: %s\n",
+                 server.status().ToString().c_str());
+    return 1;
+  }
+  auto channel = grpc::CreateChannel((*server)->address(),
+                                     grpc::InsecureChannelCredentials());
+  auto sessions = umwelt::v1::SessionService::NewStub(channel);
+  auto agent_stub = umwelt::v1::AgentService::NewStub(channel);
+
+  auto join_new_session = [&]() {
+    umwelt::v1::CreateSessionRequest create;
+    create.mutable_config()->set_tick_limit(uint64_t{1} << 30);
+    create.mutable_config()->mutable_food()->set_period(1000000);
+    umwelt::v1::CreateSessionResponse created;
+    grpc::ClientContext c1;
+    c1.set_deadline(std::chrono::system_clock::now() +
+                    std::chrono::seconds(10));
+    if (!sessions->CreateSession(&c1, create, &created).ok()) std::abort();
+    umwelt::v1::JoinRequest join;
+    join.set_session_id(created.session().session_id());
+    umwelt::v1::JoinResponse joined;
+    grpc::ClientContext c2;
+    c2.set_deadline(std::chrono::system_clock::now() +
+                    std::chrono::seconds(10));
+    if (!agent_stub->Join(&c2, join, &joined).ok()) std::abort();
+    return joined;
+  };
+  // Builds the batch once; each round only sets tick and seq, as a client
+  // driving many agents would.
+  auto fill_for = [](std::vector<umwelt::v1::JoinResponse> joined) {
+    return [joined](uint64_t round, umwelt::v1::ExperimentStreamRequest* req) {
+      if (req->experiments_size() != static_cast<int>(joined.size())) {
+        req->Clear();
+        for (const auto& j : joined) {
+          auto* e = req->add_experiments();
+          e->set_session_id(j.session_id());
+          e->set_agent_id(j.agent_id());
+          e->set_agent_token(j.agent_token());
+        }
+      }
+      for (auto& e : *req->mutable_experiments()) {
+        e.set_tick(round);
+        e.set_seq(round + 1);
+        e.set_experiment(round % 5 == 4 ? umwelt::v1::EXPERIMENT_TYPE_TURN_LEFT
+                                        : umwelt::v1::EXPERIMENT_TYPE_STEP);
+      }
+    };
+  };
+  // Plays `joined` agents on one stream for `secs`, continuing at `*tick`.
+  auto run_stream = [&](const std::vector<umwelt::v1::JoinResponse>& joined,
+                        uint64_t* tick, double secs) {
+    using R = PingPong<umwelt::v1::ExperimentStreamRequest,
+                       umwelt::v1::ExperimentStreamResponse>;
+    const uint64_t first = *tick;
+    auto fill = fill_for(joined);
+    R pp(
+        [&, first](uint64_t round, umwelt::v1::ExperimentStreamRequest* req) {
+          fill(first + round, req);
+        },
+        secs);
+    const double rate = pp.Run([&](grpc::ClientContext* ctx, R* r) {
+      agent_stub->async()->ExperimentStream(ctx, r);
+    });
+    *tick += pp.rounds();
+    for (const auto& o : pp.last().outcomes()) {
+      if (o.has_error()) {
+        std::fprintf(stderr, "umwelt-bench: %s\n", o.error().message().c_str());
+        std::exit(1);
+      }
+    }
+    return std::pair{rate, pp.last()};
+  };
+
+  // The baseline: the same request bytes, answered with a result-sized reply.
+  std::vector<umwelt::v1::JoinResponse> single{join_new_session()};
+  uint64_t single_tick = 0;
+  umwelt::v1::ExperimentStreamRequest sample;
+  fill_for(single)(0, &sample);
+  auto [warm_rate, sample_answer] = run_stream(single, &single_tick, 0.2);
+  (void)warm_rate;
+  Echo echo(Serialize(sample_answer));
+  grpc::ServerBuilder builder;
+  int echo_port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(),
+                           &echo_port);
+  builder.RegisterCallbackGenericService(&echo);
+  auto echo_server = builder.BuildAndStart();
+  auto echo_channel =
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(echo_port),
+                          grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(echo_channel);
+  const grpc::ByteBuffer request_bytes = Serialize(sample);
+  auto run_ping = [&](double secs) {
+    using G = PingPong<grpc::ByteBuffer, grpc::ByteBuffer>;
+    G ping([&](uint64_t, grpc::ByteBuffer* b) { *b = request_bytes; }, secs);
+    return ping.Run([&](grpc::ClientContext* ctx, G* r) {
+      generic.PrepareBidiStreamingCall(ctx, "/umwelt.bench.Echo/PingPong",
+                                       grpc::StubOptions(), r);
+    });
+  };
+
+  std::vector<umwelt::v1::JoinResponse> many;
+  for (int i = 0; i < agents; ++i) many.push_back(join_new_session());
+  uint64_t many_tick = 0;
+
+  // The machine is shared: the three measurements are interleaved in
+  // rounds, and each figure is the best of its rounds.
+  constexpr int kRounds = 5;
+  const double slice = seconds / kRounds;
+  double ping_rate = 0, single_rate = 0, batch_rounds = 0;
+  for (int r = 0; r < kRounds; ++r) {
+    if (wanted("ping")) ping_rate = std::max(ping_rate, run_ping(slice));
+    if (wanted("single")) {
+      single_rate =
+          std::max(single_rate, run_stream(single, &single_tick, slice).first);
+    }
+    if (wanted("batched")) {
+      batch_rounds =
+          std::max(batch_rounds, run_stream(many, &many_tick, slice).first);
+    }
+  }
+  const double batch_rate = batch_rounds * agents;
+
+  std::printf("umwelt-bench: %.1f s per measurement in %d rounds, %d cores\n",
+              seconds, kRounds,
+              static_cast<int>(std::thread::hardware_concurrency()));
+  std::printf("%-58s %14.0f\n",
+              "world ticks/s in-process (1 agent, paper-8x10)", world_rate);
+  std::printf("%-58s %14.0f\n",
+              "gRPC ping-pong round trips/s (bidi, same bytes)", ping_rate);
+  std::printf("%-58s %14.0f   %.2f x ping-pong (target >= 0.8)\n",
+              "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
+              single_rate / ping_rate);
+  std::printf("%-58s %14.0f   %.1f x single agent (target >= 20)\n",
+              ("agent-ticks/s, " + std::to_string(agents) +
+               " agents in as many sessions, one stream, batched")
+                  .c_str(),
+              batch_rate, batch_rate / single_rate);
+  echo_server->Shutdown(std::chrono::system_clock::now());
+  (*server)->Shutdown(absl::Seconds(1));
+  return 0;
+}

@@ -1,0 +1,485 @@
+// Integration tests against a real umwelt-server on 127.0.0.1:0, through
+// real gRPC clients.
+#include "server/service/server.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <thread>
+
+#include "google/protobuf/text_format.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
+#include "gtest/gtest.h"
+#include "umwelt/v1/umwelt.grpc.pb.h"
+
+namespace umwelt::service {
+namespace {
+
+std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 10) {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  ctx->set_deadline(std::chrono::system_clock::now() +
+                    std::chrono::seconds(seconds));
+  return ctx;
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    config.registry.limits.max_message_bytes = 64 << 10;
+    config.registry.limits.max_sessions = 80;
+    config.registry.limits.max_batch = 64;
+    auto s = Server::Start(config);
+    ASSERT_TRUE(s.ok()) << s.status();
+    server_ = *std::move(s);
+    channel_ = grpc::CreateChannel(server_->address(),
+                                   grpc::InsecureChannelCredentials());
+    sessions_ = v1::SessionService::NewStub(channel_);
+    agents_ = v1::AgentService::NewStub(channel_);
+    info_ = v1::ServerService::NewStub(channel_);
+  }
+
+  v1::SessionInfo Create(const std::string& text) {
+    v1::CreateSessionRequest req;
+    EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(
+        text, req.mutable_config()));
+    v1::CreateSessionResponse resp;
+    auto st = sessions_->CreateSession(Ctx().get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.session();
+  }
+
+  v1::JoinResponse Join(const std::string& session, double scope = 0) {
+    v1::JoinRequest req;
+    req.set_session_id(session);
+    if (scope > 0) req.mutable_body()->mutable_scoped()->set_scope(scope);
+    v1::JoinResponse resp;
+    auto st = agents_->Join(Ctx().get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp;
+  }
+
+  static v1::Experiment Exp(
+      const v1::JoinResponse& j, uint64_t tick, uint64_t seq,
+      v1::ExperimentType type = v1::EXPERIMENT_TYPE_STEP) {
+    v1::Experiment e;
+    e.set_session_id(j.session_id());
+    e.set_agent_id(j.agent_id());
+    e.set_agent_token(j.agent_token());
+    e.set_tick(tick);
+    e.set_seq(seq);
+    e.set_experiment(type);
+    return e;
+  }
+
+  grpc::Status Unary(const v1::Experiment& e, v1::Result* out = nullptr,
+                     int seconds = 10) {
+    v1::ExperimentRequest req;
+    *req.mutable_experiment() = e;
+    v1::ExperimentResponse resp;
+    auto st = agents_->Experiment(Ctx(seconds).get(), req, &resp);
+    if (out) *out = resp.result();
+    return st;
+  }
+
+  // Plays `ticks` ticks for one agent over its own ExperimentStream.
+  std::vector<v1::Result> PlayStream(const v1::JoinResponse& j,
+                                     uint64_t ticks) {
+    auto ctx = Ctx(30);
+    auto stream = agents_->ExperimentStream(ctx.get());
+    std::vector<v1::Result> results;
+    for (uint64_t t = 0; t < ticks; ++t) {
+      v1::ExperimentStreamRequest req;
+      *req.add_experiments() = Exp(j, t, t + 1,
+                                   t % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_RIGHT
+                                              : v1::EXPERIMENT_TYPE_STEP);
+      if (!stream->Write(req)) break;
+      v1::ExperimentStreamResponse resp;
+      if (!stream->Read(&resp)) break;
+      EXPECT_EQ(resp.outcomes_size(), 1);
+      if (resp.outcomes(0).has_error()) {
+        ADD_FAILURE() << resp.outcomes(0).error().message();
+        break;
+      }
+      results.push_back(resp.outcomes(0).result());
+    }
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
+    return results;
+  }
+
+  std::unique_ptr<Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::SessionService::Stub> sessions_;
+  std::unique_ptr<v1::AgentService::Stub> agents_;
+  std::unique_ptr<v1::ServerService::Stub> info_;
+};
+
+TEST_F(ServerTest, ServerInfoNamesProtocolAndCapabilities) {
+  v1::GetServerInfoResponse resp;
+  ASSERT_TRUE(info_->GetServerInfo(Ctx().get(), {}, &resp).ok());
+  EXPECT_EQ(resp.protocol(), "umwelt.v1");
+  EXPECT_EQ(resp.server_version(), kServerVersion);
+  EXPECT_GE(resp.protocol_revision(), 1u);
+  EXPECT_EQ(resp.builtin_mazes(0), "paper-8x10");
+  EXPECT_EQ(resp.limits().max_message_bytes(), 64u << 10);
+  std::set<std::string> caps(resp.capabilities().begin(),
+                             resp.capabilities().end());
+  EXPECT_TRUE(caps.count("lockstep") && caps.count("batching"));
+}
+
+TEST_F(ServerTest, HealthIsServing) {
+  auto health = grpc::health::v1::Health::NewStub(channel_);
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  ASSERT_TRUE(health->Check(Ctx().get(), req, &resp).ok());
+  EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+}
+
+TEST_F(ServerTest, TwoAgentsInLockstep) {
+  auto s = Create("agents: 2 tick_limit: 60");
+  auto a = Join(s.session_id()), b = Join(s.session_id(), 3);
+  std::vector<v1::Result> ra, rb;
+  std::thread ta([&] { ra = PlayStream(a, 60); });
+  std::thread tb([&] { rb = PlayStream(b, 60); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(ra.size(), 60u);
+  ASSERT_EQ(rb.size(), 60u);
+  for (uint64_t t = 0; t < 60; ++t) {
+    EXPECT_EQ(ra[t].tick(), t);
+    EXPECT_EQ(rb[t].tick(), t);
+    EXPECT_TRUE(rb[t].has_reward());
+    EXPECT_FALSE(ra[t].has_reward());
+  }
+  EXPECT_EQ(ra.back().status(), v1::EPISODE_STATUS_TRUNCATED);
+  v1::GetSessionRequest req;
+  req.set_session_id(s.session_id());
+  v1::GetSessionResponse info;
+  ASSERT_TRUE(sessions_->GetSession(Ctx().get(), req, &info).ok());
+  EXPECT_EQ(info.session().tick(), 60u);
+  EXPECT_EQ(info.session().status(), v1::EPISODE_STATUS_TRUNCATED);
+  EXPECT_EQ(info.session().agents(0).score().idles(), 0u);
+}
+
+TEST_F(ServerTest, OneStreamBatchesManySessionsWithPipelining) {
+  constexpr int kSessions = 16;
+  constexpr uint64_t kTicks = 40;
+  std::vector<v1::JoinResponse> joined;
+  for (int i = 0; i < kSessions; ++i) {
+    joined.push_back(Join(Create("tick_limit: 40").session_id()));
+  }
+  auto ctx = Ctx(30);
+  auto stream = agents_->ExperimentStream(ctx.get());
+  // Pipelined: the first two batches go out before any answer is read.
+  auto batch = [&](uint64_t t) {
+    v1::ExperimentStreamRequest req;
+    for (const auto& j : joined) *req.add_experiments() = Exp(j, t, t + 1);
+    return req;
+  };
+  // Pipelined: every tick's batch goes out before any answer is read. With
+  // one agent per session each batch resolves as it is read, in order.
+  for (uint64_t t = 0; t < kTicks; ++t) ASSERT_TRUE(stream->Write(batch(t)));
+  for (uint64_t t = 0; t < kTicks; ++t) {
+    v1::ExperimentStreamResponse resp;
+    ASSERT_TRUE(stream->Read(&resp));
+    ASSERT_EQ(resp.outcomes_size(), kSessions);
+    for (int i = 0; i < kSessions; ++i) {
+      ASSERT_TRUE(resp.outcomes(i).has_result())
+          << resp.outcomes(i).error().message();
+      EXPECT_EQ(resp.outcomes(i).result().session_id(), joined[i].session_id());
+      EXPECT_EQ(resp.outcomes(i).result().tick(), t);
+      EXPECT_EQ(resp.outcomes(i).result().status(),
+                t + 1 == kTicks ? v1::EPISODE_STATUS_TRUNCATED
+                                : v1::EPISODE_STATUS_RUNNING);
+    }
+  }
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(ServerTest, ErrorsInABatchLeaveTheStreamAndTheOthersAlone) {
+  auto good = Join(Create("").session_id());
+  auto ctx = Ctx();
+  auto stream = agents_->ExperimentStream(ctx.get());
+  v1::ExperimentStreamRequest req;
+  *req.add_experiments() = Exp(good, 0, 1);
+  auto bad = Exp(good, 0, 1);
+  bad.set_session_id("s-nope");
+  *req.add_experiments() = bad;
+  auto bad_token = Exp(good, 0, 1);
+  bad_token.set_agent_token("ffff");
+  *req.add_experiments() = bad_token;
+  ASSERT_TRUE(stream->Write(req));
+  v1::ExperimentStreamResponse resp;
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_EQ(resp.outcomes_size(), 3);
+  EXPECT_TRUE(resp.outcomes(0).has_result());
+  EXPECT_EQ(resp.outcomes(1).error().code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(resp.outcomes(1).error().session_id(), "s-nope");
+  EXPECT_EQ(resp.outcomes(2).error().code(), grpc::StatusCode::UNAUTHENTICATED);
+  // An empty request and an oversized batch are answered, not fatal.
+  ASSERT_TRUE(stream->Write(v1::ExperimentStreamRequest()));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_EQ(resp.outcomes_size(), 1);
+  EXPECT_EQ(resp.outcomes(0).error().code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  v1::ExperimentStreamRequest big;
+  for (int i = 0; i < 65; ++i) *big.add_experiments() = Exp(good, 1, 2 + i);
+  ASSERT_TRUE(stream->Write(big));
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_EQ(resp.outcomes_size(), 65);
+  EXPECT_EQ(resp.outcomes(0).error().code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(resp.outcomes(0).error().message().find("max_batch=64"),
+            std::string::npos);
+  // Still usable.
+  v1::ExperimentStreamRequest next;
+  *next.add_experiments() = Exp(good, 1, 2);
+  ASSERT_TRUE(stream->Write(next));
+  ASSERT_TRUE(stream->Read(&resp));
+  EXPECT_TRUE(resp.outcomes(0).has_result());
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(ServerTest, LateWatcherSeesKeyframeThenTicksToTheEnd) {
+  auto s = Create("tick_limit: 30 keyframe_interval: 10");
+  auto a = Join(s.session_id());
+  v1::Result r;
+  for (uint64_t t = 0; t < 15; ++t)
+    ASSERT_TRUE(Unary(Exp(a, t, t + 1), &r).ok());
+  v1::StreamTicksRequest req;
+  req.set_session_id(s.session_id());
+  req.set_from_tick(12);
+  auto ctx = Ctx();
+  auto reader = sessions_->StreamTicks(ctx.get(), req);
+  v1::StreamTicksResponse msg;
+  ASSERT_TRUE(reader->Read(&msg));
+  ASSERT_TRUE(msg.has_keyframe());
+  EXPECT_EQ(msg.keyframe().tick(), 10u);
+  EXPECT_EQ(msg.keyframe().width(), 10u);
+  EXPECT_FALSE(msg.keyframe().maze_text().empty());
+  std::thread player([&] {
+    for (uint64_t t = 15; t < 30; ++t)
+      ASSERT_TRUE(Unary(Exp(a, t, t + 1)).ok());
+  });
+  uint64_t expect = 10;
+  bool ended = false;
+  while (reader->Read(&msg)) {
+    if (msg.has_tick()) {
+      EXPECT_EQ(msg.tick().tick(), expect++);
+    } else if (msg.has_end()) {
+      EXPECT_EQ(msg.end().reason(), v1::StreamEnd::REASON_SESSION_ENDED);
+      ended = true;
+    }
+  }
+  player.join();
+  EXPECT_TRUE(ended);
+  EXPECT_EQ(expect, 30u);
+  EXPECT_TRUE(reader->Finish().ok());
+}
+
+TEST_F(ServerTest, AgentThatStopsAnsweringIdlesAtTheDeadline) {
+  auto s = Create("agents: 2 clock { deadline_ms: 100 }");
+  auto a = Join(s.session_id()), b = Join(s.session_id());
+  v1::Result r;
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(Unary(Exp(a, 0, 1), &r).ok());
+  ASSERT_TRUE(Unary(Exp(a, 1, 2), &r).ok());
+  EXPECT_GE(std::chrono::steady_clock::now() - start,
+            std::chrono::milliseconds(190));
+  v1::GetSessionRequest req;
+  req.set_session_id(s.session_id());
+  v1::GetSessionResponse info;
+  ASSERT_TRUE(sessions_->GetSession(Ctx().get(), req, &info).ok());
+  EXPECT_EQ(info.session().tick(), 2u);
+  EXPECT_TRUE(info.session().agents(1).lagging());
+  EXPECT_EQ(info.session().agents(1).score().idles(), 2u);
+  // The lagging agent catches up at the open tick.
+  std::thread ta([&] { EXPECT_TRUE(Unary(Exp(a, 2, 3)).ok()); });
+  EXPECT_TRUE(Unary(Exp(b, 2, 1)).ok());
+  ta.join();
+}
+
+TEST_F(ServerTest, ReconnectWithTokenResumes) {
+  auto s = Create("");
+  auto a = Join(s.session_id());
+  v1::Result first;
+  ASSERT_TRUE(Unary(Exp(a, 0, 1), &first).ok());
+  // A new connection, the same credentials: the repeat is answered, not
+  // applied again, and the agent goes on where it was.
+  auto channel = grpc::CreateChannel(server_->address(),
+                                     grpc::InsecureChannelCredentials());
+  auto stub = v1::AgentService::NewStub(channel);
+  v1::ExperimentRequest req;
+  *req.mutable_experiment() = Exp(a, 0, 1);
+  v1::ExperimentResponse again;
+  ASSERT_TRUE(stub->Experiment(Ctx().get(), req, &again).ok());
+  EXPECT_EQ(again.result().SerializeAsString(), first.SerializeAsString());
+  *req.mutable_experiment() = Exp(a, 1, 2);
+  ASSERT_TRUE(stub->Experiment(Ctx().get(), req, &again).ok());
+  EXPECT_EQ(again.result().tick(), 1u);
+}
+
+TEST_F(ServerTest, EachErrorHasItsCodeAndTheServerStillServes) {
+  auto s = Create("tick_limit: 2");
+  auto a = Join(s.session_id());
+  auto code = [](const grpc::Status& st) { return st.error_code(); };
+
+  auto unknown = Exp(a, 0, 1);
+  unknown.set_session_id("s-9999-000000");
+  EXPECT_EQ(code(Unary(unknown)), grpc::StatusCode::NOT_FOUND);
+  auto empty = Exp(a, 0, 1);
+  empty.set_session_id("");
+  EXPECT_EQ(code(Unary(empty)), grpc::StatusCode::INVALID_ARGUMENT);
+  auto wrong = Exp(a, 0, 1);
+  wrong.set_agent_token(std::string(32, '0'));
+  EXPECT_EQ(code(Unary(wrong)), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(code(Unary(Exp(a, 0, 1, v1::EXPERIMENT_TYPE_UNSPECIFIED))),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  ASSERT_TRUE(Unary(Exp(a, 0, 1)).ok());
+  ASSERT_TRUE(Unary(Exp(a, 1, 2)).ok());
+  auto after = Unary(Exp(a, 2, 3));
+  EXPECT_EQ(code(after), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(after.error_message().find("has ended"), std::string::npos);
+
+  // Oversize message: refused by the transport's limit.
+  v1::CreateSessionRequest big;
+  big.mutable_config()->mutable_maze()->set_text(std::string(100 << 10, '.'));
+  v1::CreateSessionResponse resp;
+  EXPECT_EQ(code(sessions_->CreateSession(Ctx().get(), big, &resp)),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+  // Bad config.
+  v1::CreateSessionRequest bad;
+  bad.mutable_config()->mutable_maze()->set_text("..\n.x.\n");
+  auto st = sessions_->CreateSession(Ctx().get(), bad, &resp);
+  EXPECT_EQ(code(st), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("line 2"), std::string::npos);
+  // Join unknown session, Leave with a wrong token, close unknown.
+  v1::JoinRequest jr;
+  jr.set_session_id("s-nope");
+  v1::JoinResponse jresp;
+  EXPECT_EQ(code(agents_->Join(Ctx().get(), jr, &jresp)),
+            grpc::StatusCode::NOT_FOUND);
+  v1::LeaveRequest lr;
+  lr.set_session_id(s.session_id());
+  lr.set_agent_id(a.agent_id());
+  lr.set_agent_token("x");
+  v1::LeaveResponse lresp;
+  EXPECT_EQ(code(agents_->Leave(Ctx().get(), lr, &lresp)),
+            grpc::StatusCode::UNAUTHENTICATED);
+  v1::CloseSessionRequest cr;
+  cr.set_session_id("s-nope");
+  v1::CloseSessionResponse cresp;
+  EXPECT_EQ(code(sessions_->CloseSession(Ctx().get(), cr, &cresp)),
+            grpc::StatusCode::NOT_FOUND);
+  // Too many sessions.
+  std::vector<std::string> ids;
+  grpc::Status last;
+  for (int i = 0; i < 90 && last.ok(); ++i) {
+    v1::CreateSessionRequest req;
+    last = sessions_->CreateSession(Ctx().get(), req, &resp);
+    if (last.ok()) ids.push_back(resp.session().session_id());
+  }
+  EXPECT_EQ(code(last), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(last.error_message().find("max_sessions=80"), std::string::npos);
+  for (const auto& id : ids) {
+    cr.set_session_id(id);
+    ASSERT_TRUE(sessions_->CloseSession(Ctx().get(), cr, &cresp).ok());
+  }
+
+  // And the server still serves a fresh session.
+  auto s2 = Create("tick_limit: 5");
+  auto a2 = Join(s2.session_id());
+  EXPECT_EQ(PlayStream(a2, 5).size(), 5u);
+}
+
+TEST_F(ServerTest, CloseSessionEndsItsStreams) {
+  auto s = Create("agents: 2");
+  auto a = Join(s.session_id());
+  Join(s.session_id());
+  grpc::Status pending;
+  std::thread t([&] { pending = Unary(Exp(a, 0, 1)); });
+  absl::SleepFor(absl::Milliseconds(100));
+  v1::CloseSessionRequest cr;
+  cr.set_session_id(s.session_id());
+  v1::CloseSessionResponse cresp;
+  ASSERT_TRUE(sessions_->CloseSession(Ctx().get(), cr, &cresp).ok());
+  t.join();
+  EXPECT_EQ(pending.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(cresp.session().status(), v1::EPISODE_STATUS_CLOSED);
+}
+
+TEST_F(ServerTest, ShutdownEndsPendingCallsPromptly) {
+  auto s = Create("agents: 2");
+  auto a = Join(s.session_id());
+  Join(s.session_id());
+  grpc::Status pending;
+  std::thread t([&] { pending = Unary(Exp(a, 0, 1), nullptr, 30); });
+  absl::SleepFor(absl::Milliseconds(100));
+  const absl::Time start = absl::Now();
+  server_->Shutdown(absl::Seconds(2));
+  t.join();
+  EXPECT_LT(absl::Now() - start, absl::Seconds(3));
+  EXPECT_FALSE(pending.ok());
+}
+
+TEST(ServerStart, BadListenAddressesAreRefused) {
+  ServerConfig c;
+  c.listen = "127.0.0.1";
+  EXPECT_EQ(Server::Start(c).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  c.listen = "127.0.0.1:99999";
+  EXPECT_EQ(Server::Start(c).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  c.listen = "127.0.0.1:0";
+  auto first = Server::Start(c);
+  ASSERT_TRUE(first.ok());
+  c.listen = (*first)->address();  // taken
+  auto second = Server::Start(c);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+}
+
+// The binary: first line names the port, SIGTERM exits 0 promptly.
+TEST(ServerBinary, PrintsPortAndStopsOnSigterm) {
+  int out[2];
+  ASSERT_EQ(pipe(out), 0);
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    dup2(out[1], 1);
+    close(out[0]);
+    execl(UMWELT_SERVER_PATH, UMWELT_SERVER_PATH, "--listen", "127.0.0.1:0",
+          "--log-level", "warn", nullptr);
+    _exit(127);
+  }
+  close(out[1]);
+  FILE* f = fdopen(out[0], "r");
+  char line[256] = {0};
+  ASSERT_NE(fgets(line, sizeof line, f), nullptr);
+  std::string first(line);
+  EXPECT_EQ(first.rfind("listening on 127.0.0.1:", 0), 0u) << first;
+  const std::string address = first.substr(13, first.size() - 14);
+  auto channel =
+      grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  auto stub = v1::ServerService::NewStub(channel);
+  v1::GetServerInfoResponse resp;
+  EXPECT_TRUE(stub->GetServerInfo(Ctx().get(), {}, &resp).ok());
+  const auto start = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  EXPECT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  fclose(f);
+}
+
+}  // namespace
+}  // namespace umwelt::service

@@ -1,0 +1,390 @@
+// Sessions driven directly, without gRPC: the lockstep and realtime clocks,
+// exactly-once experiments, watchers.
+#include "server/service/session.h"
+
+#include <future>
+
+#include "google/protobuf/text_format.h"
+#include "gtest/gtest.h"
+
+namespace umwelt::service {
+namespace {
+
+using v1::EXPERIMENT_TYPE_STEP;
+using v1::EXPERIMENT_TYPE_TURN_LEFT;
+
+class SessionTest : public ::testing::Test {
+ protected:
+  std::shared_ptr<Session> Make(const std::string& text_config,
+                                SessionOptions options = {}) {
+    v1::SessionConfig c;
+    EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text_config, &c));
+    auto r = wire::Resolve(c, wire::Limits(), 7);
+    EXPECT_TRUE(r.ok()) << r.status();
+    auto s = Session::Create("s-test", *std::move(r), options, &timers_);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return *s;
+  }
+
+  static v1::JoinResponse Join(Session& s, bool scoped = false) {
+    v1::JoinRequest req;
+    if (scoped) req.mutable_body()->mutable_scoped()->set_scope(2);
+    auto r = s.Join(req);
+    EXPECT_TRUE(r.ok()) << r.status();
+    return *r;
+  }
+
+  static v1::Experiment Exp(const v1::JoinResponse& j, uint64_t tick,
+                            uint64_t seq,
+                            v1::ExperimentType type = EXPERIMENT_TYPE_STEP) {
+    v1::Experiment e;
+    e.set_session_id(j.session_id());
+    e.set_agent_id(j.agent_id());
+    e.set_agent_token(j.agent_token());
+    e.set_tick(tick);
+    e.set_seq(seq);
+    e.set_experiment(type);
+    return e;
+  }
+
+  // Submits and returns a future of the result.
+  static std::future<absl::StatusOr<v1::Result>> Send(Session& s,
+                                                      const v1::Experiment& e) {
+    auto p = std::make_shared<std::promise<absl::StatusOr<v1::Result>>>();
+    auto f = p->get_future();
+    s.Submit(e,
+             [p](absl::StatusOr<v1::Result> r) { p->set_value(std::move(r)); });
+    return f;
+  }
+
+  static bool Ready(const std::future<absl::StatusOr<v1::Result>>& f) {
+    return f.wait_for(std::chrono::milliseconds(0)) ==
+           std::future_status::ready;
+  }
+
+  Timers timers_;
+};
+
+TEST_F(SessionTest, StartsWhenTheConfiguredAgentsHaveJoined) {
+  auto s = Make("agents: 2");
+  EXPECT_EQ(s->Info().status(), v1::EPISODE_STATUS_WAITING);
+  auto a = Join(*s);
+  EXPECT_EQ(a.status(), v1::EPISODE_STATUS_WAITING);
+  EXPECT_EQ(a.next_tick(), 0u);
+  EXPECT_EQ(a.tick_limit(), 1000u);
+  EXPECT_EQ(a.agent_token().size(), 32u);  // 128 bits, hex
+  auto b = Join(*s);
+  EXPECT_EQ(b.status(), v1::EPISODE_STATUS_RUNNING);
+  EXPECT_NE(a.agent_token(), b.agent_token());
+  EXPECT_EQ(a.agent_id(), "agent-1");
+  EXPECT_EQ(b.agent_id(), "agent-2");
+}
+
+TEST_F(SessionTest, LockstepTickWaitsForEveryActiveAgent) {
+  auto s = Make("agents: 2");
+  auto a = Join(*s), b = Join(*s);
+  auto fa = Send(*s, Exp(a, 0, 1));
+  EXPECT_FALSE(Ready(fa));
+  EXPECT_EQ(s->Info().tick(), 0u);
+  auto fb = Send(*s, Exp(b, 0, 1, EXPERIMENT_TYPE_TURN_LEFT));
+  ASSERT_TRUE(Ready(fa));
+  ASSERT_TRUE(Ready(fb));
+  auto ra = fa.get(), rb = fb.get();
+  ASSERT_TRUE(ra.ok()) << ra.status();
+  ASSERT_TRUE(rb.ok()) << rb.status();
+  EXPECT_EQ(ra->tick(), 0u);
+  EXPECT_EQ(rb->experiment(), EXPERIMENT_TYPE_TURN_LEFT);
+  EXPECT_TRUE(rb->success());
+  EXPECT_EQ(s->Info().tick(), 1u);
+  // The enactive body perceives nothing and gets no reward.
+  EXPECT_FALSE(ra->has_percept());
+  EXPECT_FALSE(ra->has_reward());
+}
+
+TEST_F(SessionTest, ScopedBodyGetsPerceptAndReward) {
+  auto s = Make("");
+  auto a = Join(*s, /*scoped=*/true);
+  EXPECT_TRUE(a.body().has_percept());
+  EXPECT_TRUE(a.has_percept());
+  EXPECT_GT(a.percept().cells_size(), 0);
+  auto r = Send(*s, Exp(a, 0, 1, EXPERIMENT_TYPE_TURN_LEFT)).get();
+  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r->has_reward());
+  EXPECT_DOUBLE_EQ(r->reward(), 0.04);
+  EXPECT_DOUBLE_EQ(r->percept().scope(), 2.0);
+  for (const auto& c : r->percept().cells()) {
+    const int dx = c.position().x() - r->percept().position().x();
+    const int dy = c.position().y() - r->percept().position().y();
+    EXPECT_LE(dx * dx + dy * dy, 4);
+  }
+}
+
+TEST_F(SessionTest, RepeatedExperimentIsAppliedOnce) {
+  auto s = Make("");
+  auto a = Join(*s);
+  auto first = Send(*s, Exp(a, 0, 5)).get();
+  ASSERT_TRUE(first.ok());
+  EXPECT_EQ(s->Info().tick(), 1u);
+  auto again = Send(*s, Exp(a, 0, 5)).get();
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->SerializeAsString(), first->SerializeAsString());
+  EXPECT_EQ(s->Info().tick(), 1u);
+  EXPECT_EQ(
+      s->Info().agents(0).score().steps() + s->Info().agents(0).score().bumps(),
+      1u);
+}
+
+TEST_F(SessionTest, RepeatWhilePendingWaitsForTheSameTick) {
+  auto s = Make("agents: 2");
+  auto a = Join(*s), b = Join(*s);
+  auto f1 = Send(*s, Exp(a, 0, 1));
+  auto f2 = Send(*s, Exp(a, 0, 1));  // a reconnect resends
+  EXPECT_FALSE(Ready(f1));
+  EXPECT_FALSE(Ready(f2));
+  ASSERT_TRUE(Send(*s, Exp(b, 0, 1)).get().ok());
+  auto r1 = f1.get(), r2 = f2.get();
+  ASSERT_TRUE(r1.ok() && r2.ok());
+  EXPECT_EQ(r1->SerializeAsString(), r2->SerializeAsString());
+}
+
+TEST_F(SessionTest, ExperimentErrorsNameTheProblem) {
+  auto s = Make("agents: 2");
+  auto a = Join(*s), b = Join(*s);
+  auto expect = [&](v1::Experiment e, absl::StatusCode code,
+                    const std::string& part) {
+    auto r = Send(*s, e).get();
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.status().code(), code) << r.status();
+    EXPECT_NE(std::string(r.status().message()).find(part), std::string::npos)
+        << r.status();
+  };
+  auto wrong = Exp(a, 0, 1);
+  wrong.set_agent_token("00");
+  expect(wrong, absl::StatusCode::kUnauthenticated, "wrong agent token");
+  auto other = Exp(a, 0, 1);
+  other.set_agent_token(b.agent_token());  // another agent's token
+  expect(other, absl::StatusCode::kUnauthenticated, "wrong agent token");
+  auto none = Exp(a, 0, 1);
+  none.set_agent_token("");
+  expect(none, absl::StatusCode::kUnauthenticated, "no agent token");
+  auto unknown = Exp(a, 0, 1);
+  unknown.set_agent_id("agent-9");
+  expect(unknown, absl::StatusCode::kNotFound, "agent-9");
+  expect(Exp(a, 3, 1), absl::StatusCode::kFailedPrecondition,
+         "the open tick of session s-test is 0");
+  expect(Exp(a, 0, 1, v1::EXPERIMENT_TYPE_UNSPECIFIED),
+         absl::StatusCode::kInvalidArgument, "UNSPECIFIED");
+  expect(Exp(a, 0, 1, static_cast<v1::ExperimentType>(99)),
+         absl::StatusCode::kInvalidArgument, "99");
+  auto pending = Send(*s, Exp(a, 0, 2));
+  expect(Exp(a, 0, 3), absl::StatusCode::kFailedPrecondition,
+         "already sent experiment seq=2");
+  ASSERT_TRUE(Send(*s, Exp(b, 0, 1)).get().ok());
+  ASSERT_TRUE(pending.get().ok());
+  expect(Exp(a, 1, 2), absl::StatusCode::kFailedPrecondition,
+         "not greater than its last seq 2");
+  expect(Exp(a, 0, 9), absl::StatusCode::kFailedPrecondition,
+         "already resolved");
+  // Nothing above changed the world.
+  EXPECT_EQ(s->Info().tick(), 1u);
+}
+
+TEST_F(SessionTest, AbsentAgentIdlesAtTheDeadlineAndIsLagging) {
+  auto s = Make("agents: 2 clock { deadline_ms: 50 }");
+  auto a = Join(*s), b = Join(*s);
+  const absl::Time start = absl::Now();
+  auto r = Send(*s, Exp(a, 0, 1)).get();  // b never answers
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(45));
+  auto info = s->Info();
+  EXPECT_EQ(info.tick(), 1u);
+  EXPECT_FALSE(info.agents(0).lagging());
+  EXPECT_TRUE(info.agents(1).lagging());
+  EXPECT_EQ(info.agents(1).score().idles(), 1u);
+}
+
+TEST_F(SessionTest, AgentThatLeftNeverBlocksTheOthers) {
+  auto s = Make("agents: 2 clock { deadline_ms: 60000 }");
+  auto a = Join(*s), b = Join(*s);
+  auto fa = Send(*s, Exp(a, 0, 1));
+  EXPECT_FALSE(Ready(fa));
+  ASSERT_TRUE(s->Leave(b.agent_id(), b.agent_token()).ok());
+  ASSERT_TRUE(Ready(fa));  // resolved as soon as b left
+  EXPECT_TRUE(fa.get().ok());
+  ASSERT_TRUE(Send(*s, Exp(a, 1, 2)).get().ok());
+  EXPECT_EQ(s->Info().tick(), 2u);
+  EXPECT_FALSE(s->Leave(b.agent_id(), b.agent_token()).ok());
+  EXPECT_EQ(s->Leave(a.agent_id(), "bad").status().code(),
+            absl::StatusCode::kUnauthenticated);
+}
+
+TEST_F(SessionTest, EndsAtTheTickLimit) {
+  auto s = Make("tick_limit: 3");
+  auto a = Join(*s);
+  for (uint64_t t = 0; t < 3; ++t) {
+    auto r = Send(*s, Exp(a, t, t + 1, EXPERIMENT_TYPE_TURN_LEFT)).get();
+    ASSERT_TRUE(r.ok());
+    EXPECT_EQ(r->status(), t == 2 ? v1::EPISODE_STATUS_TRUNCATED
+                                  : v1::EPISODE_STATUS_RUNNING);
+  }
+  EXPECT_TRUE(s->ended());
+  auto late = Send(*s, Exp(a, 3, 4)).get();
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(late.status().message()).find("has ended"),
+            std::string::npos);
+  EXPECT_EQ(s->Join(v1::JoinRequest()).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+TEST_F(SessionTest, CloseFailsPendingExperiments) {
+  auto s = Make("agents: 2");
+  auto a = Join(*s);
+  Join(*s);
+  auto f = Send(*s, Exp(a, 0, 1));
+  s->Close("test");
+  auto r = f.get();
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->Info().status(), v1::EPISODE_STATUS_CLOSED);
+}
+
+TEST_F(SessionTest, RealtimeClockTicksWithoutExperiments) {
+  auto s =
+      Make("clock { mode: CLOCK_MODE_REALTIME period_ms: 10 } tick_limit: 5");
+  auto a = Join(*s);
+  const absl::Time deadline = absl::Now() + absl::Seconds(5);
+  while (!s->ended() && absl::Now() < deadline)
+    absl::SleepFor(absl::Milliseconds(5));
+  ASSERT_TRUE(s->ended());
+  EXPECT_EQ(s->Info().tick(), 5u);
+  EXPECT_EQ(s->Info().agents(0).score().idles(), 5u);
+  EXPECT_EQ(s->Info().status(), v1::EPISODE_STATUS_TRUNCATED);
+}
+
+TEST_F(SessionTest, MaxAgentsIsEnforced) {
+  auto s = Make("limits { max_agents: 1 }");
+  Join(*s);
+  EXPECT_EQ(s->Join(v1::JoinRequest()).status().code(),
+            absl::StatusCode::kResourceExhausted);
+}
+
+std::vector<TickEvent> Drain(Watcher& w) {
+  std::vector<TickEvent> out;
+  TickEvent ev;
+  while (w.Pop(&ev)) out.push_back(ev);
+  return out;
+}
+
+TEST_F(SessionTest, LateWatcherGetsKeyframeThenEveryTick) {
+  auto s = Make("keyframe_interval: 4");
+  auto a = Join(*s);
+  for (uint64_t t = 0; t < 10; ++t) {
+    ASSERT_TRUE(Send(*s, Exp(a, t, t + 1)).get().ok());
+  }
+  auto w = s->Watch(uint64_t{6}, [] {});
+  ASSERT_TRUE(w.ok()) << w.status();
+  auto events = Drain(**w);
+  ASSERT_FALSE(events.empty());
+  auto* kf = std::get_if<std::shared_ptr<const v1::Keyframe>>(&events[0]);
+  ASSERT_NE(kf, nullptr);
+  EXPECT_EQ((*kf)->tick(), 4u);  // the newest keyframe at or before 6
+  std::vector<uint64_t> ticks;
+  for (auto& ev : events) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      ticks.push_back((*t)->tick());
+    }
+  }
+  EXPECT_EQ(ticks, (std::vector<uint64_t>{4, 5, 6, 7, 8, 9}));
+  // The keyframe of S_8 follows tick 7 and carries the same state hash.
+  bool found = false;
+  for (size_t i = 0; i + 1 < events.size(); ++i) {
+    auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&events[i]);
+    if (t == nullptr || (*t)->tick() != 7) continue;
+    auto* next =
+        std::get_if<std::shared_ptr<const v1::Keyframe>>(&events[i + 1]);
+    ASSERT_NE(next, nullptr);
+    EXPECT_EQ((*next)->tick(), 8u);
+    EXPECT_EQ((*next)->state_hash(), (*t)->state_hash());
+    found = true;
+  }
+  EXPECT_TRUE(found);
+  // Live from now on.
+  ASSERT_TRUE(Send(*s, Exp(a, 10, 11)).get().ok());
+  auto more = Drain(**w);
+  ASSERT_EQ(more.size(), 1u);
+  EXPECT_EQ(std::get<std::shared_ptr<const v1::Tick>>(more[0])->tick(), 10u);
+}
+
+TEST_F(SessionTest, WatcherFromTheFutureOrForgottenPastIsRefused) {
+  SessionOptions opts;
+  opts.tick_history = 5;
+  auto s = Make("keyframe_interval: 100", opts);
+  auto a = Join(*s);
+  for (uint64_t t = 0; t < 20; ++t)
+    ASSERT_TRUE(Send(*s, Exp(a, t, t + 1)).get().ok());
+  EXPECT_EQ(s->Watch(uint64_t{50}, [] {}).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  auto old = s->Watch(uint64_t{3}, [] {});
+  EXPECT_EQ(old.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(old.status().message()).find("no longer held"),
+            std::string::npos);
+}
+
+TEST_F(SessionTest, SlowWatcherIsDroppedAndTheWorldGoesOn) {
+  SessionOptions opts;
+  opts.watcher_buffer = 8;
+  auto s = Make("", opts);
+  auto a = Join(*s);
+  auto w = s->Watch(std::nullopt, [] {});
+  ASSERT_TRUE(w.ok());
+  for (uint64_t t = 0; t < 50; ++t)
+    ASSERT_TRUE(Send(*s, Exp(a, t, t + 1)).get().ok());
+  EXPECT_EQ(s->Info().tick(), 50u);
+  auto events = Drain(**w);
+  ASSERT_EQ(events.size(), 1u);
+  auto* end = std::get_if<std::shared_ptr<const v1::StreamEnd>>(&events[0]);
+  ASSERT_NE(end, nullptr);
+  EXPECT_EQ((*end)->reason(), v1::StreamEnd::REASON_TOO_SLOW);
+  EXPECT_EQ(s->Info().watchers(), 0u);
+}
+
+TEST_F(SessionTest, MaxWatchersIsEnforced) {
+  auto s = Make("limits { max_watchers: 1 }");
+  auto w = s->Watch(std::nullopt, [] {});
+  ASSERT_TRUE(w.ok());
+  EXPECT_EQ(s->Watch(std::nullopt, [] {}).status().code(),
+            absl::StatusCode::kResourceExhausted);
+  (*w)->Cancel();
+  EXPECT_TRUE(s->Watch(std::nullopt, [] {}).ok());
+}
+
+TEST_F(SessionTest, TickHashesAreReproducible) {
+  auto run = [&] {
+    auto s = Make("agents: 2 seed: 99");
+    auto a = Join(*s), b = Join(*s);
+    auto w = s->Watch(std::nullopt, [] {});
+    std::vector<uint64_t> hashes;
+    for (uint64_t t = 0; t < 300; ++t) {
+      auto fa = Send(
+          *s, Exp(a, t, t + 1,
+                  t % 3 ? EXPERIMENT_TYPE_STEP : EXPERIMENT_TYPE_TURN_LEFT));
+      EXPECT_TRUE(Send(*s, Exp(b, t, t + 1,
+                               t % 5 ? EXPERIMENT_TYPE_STEP
+                                     : v1::EXPERIMENT_TYPE_TURN_RIGHT))
+                      .get()
+                      .ok());
+      EXPECT_TRUE(fa.get().ok());
+      for (auto& ev : Drain(**w)) {
+        if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+          hashes.push_back((*t)->state_hash());
+        }
+      }
+    }
+    return hashes;
+  };
+  auto h1 = run(), h2 = run();
+  EXPECT_EQ(h1.size(), 300u);
+  EXPECT_EQ(h1, h2);
+}
+
+}  // namespace
+}  // namespace umwelt::service
