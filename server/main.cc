@@ -5,10 +5,11 @@
 // The first line on stdout is "listening on HOST:PORT". SIGINT and SIGTERM
 // stop it cleanly: health goes NOT_SERVING, sessions end, calls drain, exit 0.
 #include <signal.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <iostream>
-#include <thread>
 
 #include "CLI/CLI.hpp"
 #include "server/service/server.h"
@@ -16,6 +17,14 @@
 #include "spdlog/spdlog.h"
 
 namespace {
+
+int signal_pipe[2] = {-1, -1};
+
+void OnSignal(int sig) {
+  const unsigned char byte = static_cast<unsigned char>(sig);
+  // Nothing else is async-signal-safe here; a full pipe loses nothing.
+  (void)!write(signal_pipe[1], &byte, 1);
+}
 
 int Run(int argc, char** argv) {
   using umwelt::service::ServerConfig;
@@ -82,13 +91,18 @@ int Run(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt-server"));
   spdlog::set_level(spdlog::level::from_str(log_level));
 
-  // Signals are taken by a thread of our own (sigwait), so that the
-  // shutdown runs as ordinary code, not in a signal handler.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // The handler only writes the signal's number to a pipe (a thread of a
+  // library may be the one the signal is delivered to); the shutdown runs
+  // as ordinary code in main, which waits on the pipe.
+  if (pipe(signal_pipe) != 0) {
+    std::cerr << "umwelt-server: cannot create a pipe for signals\n";
+    return 1;
+  }
+  struct sigaction action = {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
 
   auto server = umwelt::service::Server::Start(config);
   if (!server.ok()) {
@@ -99,8 +113,9 @@ int Run(int argc, char** argv) {
   spdlog::info("umwelt-server {} listening on {}",
                umwelt::service::kServerVersion, (*server)->address());
 
-  int sig = 0;
-  sigwait(&signals, &sig);
+  unsigned char sig = 0;
+  while (read(signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
+  }
   spdlog::info("received {}, shutting down",
                sig == SIGINT ? "SIGINT" : "SIGTERM");
   (*server)->Shutdown(absl::Seconds(2));

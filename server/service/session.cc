@@ -116,6 +116,14 @@ Session::Session(std::string id, wire::ResolvedConfig config,
 
 Session::~Session() = default;
 
+void Session::ScoreToProto(const Agent& agent, const world::Score& score,
+                           v1::AgentScore* out) {
+  out->set_agent_id(agent.id);
+  wire::ToProto(score, out);
+  // The world sums rewards for every body; only scoped bodies receive them.
+  if (agent.body.kind_case() != v1::BodySpec::kScoped) out->set_reward(0);
+}
+
 size_t Session::ActiveAgents() const {
   size_t n = 0;
   for (const auto& a : agents_) n += a.active ? 1 : 0;
@@ -234,8 +242,7 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
     }
     a.active = false;
     if (auto s = world_->RemoveAgent(a.index); !s.ok()) return s;
-    score.set_agent_id(a.id);
-    wire::ToProto(world_->bodies()[a.index].score, &score);
+    ScoreToProto(a, world_->bodies()[a.index].score, &score);
     // The others may have been waiting only for this agent.
     MaybeResolve(done, wakes);
   }
@@ -564,8 +571,7 @@ std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
     bs->set_agent_id(a.id);
     *bs->mutable_position() = wire::ToProto(b.cell);
     bs->set_heading(wire::ToProto(b.heading));
-    bs->mutable_score()->set_agent_id(a.id);
-    wire::ToProto(b.score, bs->mutable_score());
+    ScoreToProto(a, b.score, bs->mutable_score());
     bs->set_active(a.active);
     *bs->mutable_spec() = a.body;
   }
@@ -597,8 +603,7 @@ std::shared_ptr<const v1::Tick> Session::TickProto(
     ev->set_heading(wire::ToProto(o.heading));
     ev->set_order(o.order);
     auto* score = tick->add_scores();
-    score->set_agent_id(a.id);
-    wire::ToProto(record.scores[i], score);
+    ScoreToProto(a, record.scores[i], score);
   }
   for (const auto& c : record.report.food_eaten) {
     *tick->add_food_eaten() = wire::ToProto(c);
@@ -623,8 +628,7 @@ v1::SessionInfo Session::Info() const {
     ai->set_agent_id(a.id);
     ai->set_name(a.name);
     *ai->mutable_body() = a.body;
-    ai->mutable_score()->set_agent_id(a.id);
-    wire::ToProto(world_->bodies()[a.index].score, ai->mutable_score());
+    ScoreToProto(a, world_->bodies()[a.index].score, ai->mutable_score());
     ai->set_active(a.active);
     ai->set_lagging(a.lagging);
   }

@@ -183,6 +183,8 @@ class Session : public std::enable_shared_from_this<Session> {
   absl::StatusOr<Agent*> Authenticate(const std::string& agent_id,
                                       const std::string& token)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  static void ScoreToProto(const Agent& agent, const world::Score& score,
+                           v1::AgentScore* out);
   static void Finish(Completions& done, Wakes& wakes);
 
   const std::string id_;

@@ -96,9 +96,11 @@ TEST_F(SessionTest, LockstepTickWaitsForEveryActiveAgent) {
   EXPECT_EQ(rb->experiment(), EXPERIMENT_TYPE_TURN_LEFT);
   EXPECT_TRUE(rb->success());
   EXPECT_EQ(s->Info().tick(), 1u);
-  // The enactive body perceives nothing and gets no reward.
+  // The enactive body perceives nothing and gets no reward, not even in
+  // its score.
   EXPECT_FALSE(ra->has_percept());
   EXPECT_FALSE(ra->has_reward());
+  EXPECT_DOUBLE_EQ(s->Info().agents(0).score().reward(), 0.0);
 }
 
 TEST_F(SessionTest, ScopedBodyGetsPerceptAndReward) {
@@ -111,6 +113,7 @@ TEST_F(SessionTest, ScopedBodyGetsPerceptAndReward) {
   ASSERT_TRUE(r.ok());
   ASSERT_TRUE(r->has_reward());
   EXPECT_DOUBLE_EQ(r->reward(), 0.04);
+  EXPECT_DOUBLE_EQ(s->Info().agents(0).score().reward(), 0.04);
   EXPECT_DOUBLE_EQ(r->percept().scope(), 2.0);
   for (const auto& c : r->percept().cells()) {
     const int dx = c.position().x() - r->percept().position().x();

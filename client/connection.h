@@ -1,0 +1,113 @@
+// Connecting to an umwelt server: the channel, deadlines, and the check
+// every client makes at connect (GetServerInfo: right protocol, recent
+// enough revision).
+//
+//   ConnectOptions options{.server = "127.0.0.1:50051"};
+//   auto conn = Connection::Open(options);
+//   if (!conn.ok()) return conn.status();  // names the server and the cause
+//   grpc::ClientContext ctx;
+//   SetDeadline(&ctx, options.timeout);
+//   (*conn)->sessions().GetSession(&ctx, request, &response);
+//
+// A Connection is immutable after Open; its stubs may be used from any
+// thread (gRPC stubs are thread-safe).
+#ifndef UMWELT_CLIENT_CONNECTION_H_
+#define UMWELT_CLIENT_CONNECTION_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/time/time.h"
+#include "grpcpp/channel.h"
+#include "grpcpp/client_context.h"
+#include "grpcpp/security/credentials.h"
+#include "umwelt/v1/umwelt.grpc.pb.h"
+
+namespace umwelt::client {
+
+// The protocol this client speaks, and the oldest revision of it that it
+// can work with (GetServerInfoResponse.protocol_revision).
+inline constexpr char kProtocol[] = "umwelt.v1";
+inline constexpr uint32_t kProtocolRevision = 1;
+
+// How the channel is secured. Only plaintext exists today; TLS (a CA
+// bundle, optionally a client certificate) will be another value here and
+// another case in MakeCredentials.
+enum class Transport { kInsecure };
+
+struct ConnectOptions {
+  // HOST:PORT of the server.
+  std::string server = "127.0.0.1:50051";
+  // The deadline of each unary call, including the connect-time check.
+  absl::Duration timeout = absl::Seconds(10);
+  Transport transport = Transport::kInsecure;
+};
+
+// The channel credentials for `options.transport`.
+std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
+    const ConnectOptions& options);
+
+// A channel to options.server. Connecting is lazy: nothing is sent until
+// the first call. Received messages may be as large as 256 MiB (keyframes
+// of large mazes).
+std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options);
+
+// Sets `ctx`'s deadline to now + `timeout`.
+void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout);
+
+// Whether a server that answered `info` can be used by this client:
+// FAILED_PRECONDITION naming `server` when its protocol is not kProtocol
+// or its revision is older than kProtocolRevision.
+absl::Status CheckServerInfo(const v1::GetServerInfoResponse& info,
+                             absl::string_view server);
+
+// The status of a failed call to `server`, with its code and the server's
+// sentence kept, and the message prefixed so that a person can tell which
+// server did not answer: UNAVAILABLE becomes "cannot reach the umwelt
+// server at HOST:PORT: …", DEADLINE_EXCEEDED "no answer from the umwelt
+// server at HOST:PORT within 10s"; other codes pass through unchanged.
+absl::Status CallError(const grpc::Status& status, absl::string_view server,
+                       absl::Duration timeout);
+
+class Connection {
+ public:
+  // Makes the channel and calls GetServerInfo with options.timeout.
+  // Errors: UNAVAILABLE (nothing listens there), DEADLINE_EXCEEDED (no
+  // answer in time), UNIMPLEMENTED (something that is not an umwelt
+  // server), FAILED_PRECONDITION (see CheckServerInfo); every message
+  // names the server.
+  static absl::StatusOr<std::unique_ptr<Connection>> Open(
+      const ConnectOptions& options);
+
+  const ConnectOptions& options() const { return options_; }
+  const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
+  // The server's answer at connect.
+  const v1::GetServerInfoResponse& server_info() const { return info_; }
+
+  v1::ServerService::Stub& server() const { return *server_; }
+  v1::SessionService::Stub& sessions() const { return *sessions_; }
+  v1::AgentService::Stub& agents() const { return *agents_; }
+
+  // CallError for this connection's server and timeout.
+  absl::Status Error(const grpc::Status& status) const {
+    return CallError(status, options_.server, options_.timeout);
+  }
+
+ private:
+  Connection() = default;
+
+  ConnectOptions options_;
+  std::shared_ptr<grpc::Channel> channel_;
+  v1::GetServerInfoResponse info_;
+  std::unique_ptr<v1::ServerService::Stub> server_;
+  std::unique_ptr<v1::SessionService::Stub> sessions_;
+  std::unique_ptr<v1::AgentService::Stub> agents_;
+};
+
+}  // namespace umwelt::client
+
+#endif  // UMWELT_CLIENT_CONNECTION_H_

@@ -1,0 +1,242 @@
+// umwelt: the command-line tool of the Umwelt maze service.
+//
+//   umwelt [--server HOST:PORT] [--timeout SECONDS] COMMAND …
+//     server-info [--json]
+//     session create [--config FILE] [--maze NAME | --maze-file FILE]
+//                    [--seed N] [--ticks N] [--agents N]
+//                    [--clock lockstep|realtime] [--deadline-ms N]
+//                    [--period-ms N] [--name TEXT] [--json]
+//     session list [--json]
+//     session show ID [--json]
+//     session close ID [--json]
+//     watch SESSION [--from-tick N] [--once] [--lines] [--max-seconds S]
+//
+// Exit codes: 0 success, 1 a call failed (the message names the status
+// code and the server's sentence), 2 a usage error (the command line, or
+// a file it names).
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <iostream>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "client/commands.h"
+#include "client/connection.h"
+
+namespace {
+
+using umwelt::client::kExitOk;
+using umwelt::client::kExitUsage;
+
+// A whole number of at least 1 (CLI11's PositiveNumber prints its range
+// as a 300-digit double).
+CLI::Validator AtLeastOne() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        uint64_t n = 0;
+        if (value.empty() || value[0] == '-' ||
+            !CLI::detail::lexical_cast(value, n) || n == 0) {
+          return "must be a whole number, at least 1 (got " + value + ")";
+        }
+        return std::string();
+      },
+      "N>=1");
+}
+
+// A whole number, 0 or more (a leading '-' would wrap around).
+CLI::Validator WholeNumber() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        uint64_t n = 0;
+        if (value.empty() || value[0] == '-' ||
+            !CLI::detail::lexical_cast(value, n)) {
+          return "must be a whole number, 0 or more (got " + value + ")";
+        }
+        return std::string();
+      },
+      "N>=0");
+}
+
+int Run(int argc, char** argv) {
+  umwelt::client::ConnectOptions connect;
+  double timeout_s = 10;
+
+  CLI::App app{
+      "umwelt: create, inspect and watch sessions of an Umwelt maze server"};
+  app.set_version_flag(
+      "--version", std::string("umwelt ") + UMWELT_VERSION + " (protocol " +
+                       umwelt::client::kProtocol + " revision " +
+                       std::to_string(umwelt::client::kProtocolRevision) + ")");
+  app.fallthrough();
+  app.require_subcommand(1);
+  app.add_option("--server", connect.server, "the server's HOST:PORT")
+      ->capture_default_str();
+  app.add_option("--timeout", timeout_s,
+                 "seconds to wait for the answer to each call")
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 86400.0));
+
+  bool json = false;
+
+  auto* info = app.add_subcommand(
+      "server-info", "the server's versions, capabilities, mazes and limits");
+  info->add_flag("--json", json, "print the response as JSON");
+
+  auto* session = app.add_subcommand("session", "create and manage sessions");
+  session->require_subcommand(1);
+
+  umwelt::client::CreateSessionFlags create;
+  uint64_t seed = 0, ticks = 0;
+  uint32_t agents = 0, deadline_ms = 0, period_ms = 0;
+  std::string clock, name;
+  auto* create_cmd = session->add_subcommand(
+      "create",
+      "create a session; prints its id on the first line, then a summary");
+  create_cmd
+      ->add_option("--config", create.config_file,
+                   "a SessionConfig in protobuf text format (.txtpb, "
+                   ".textproto, .pbtxt, .cfg) or JSON (.json, or content "
+                   "starting with '{'); the flags below override it")
+      ->check(CLI::ExistingFile);
+  auto* maze_opt = create_cmd->add_option(
+      "--maze", create.maze,
+      "a built-in maze, e.g. paper-8x10 (server-info lists them)");
+  auto* maze_file_opt =
+      create_cmd
+          ->add_option("--maze-file", create.maze_file,
+                       "a maze in the text format ('#' wall, '.' free, 'f' "
+                       "food, 'S' start)")
+          ->check(CLI::ExistingFile);
+  maze_opt->excludes(maze_file_opt);
+  auto* seed_opt =
+      create_cmd->add_option("--seed", seed, "the world's RNG seed")
+          ->check(WholeNumber());
+  auto* ticks_opt =
+      create_cmd->add_option("--ticks", ticks, "the tick limit (default 1000)")
+          ->check(AtLeastOne());
+  auto* agents_opt =
+      create_cmd
+          ->add_option(
+              "--agents", agents,
+              "agents that must join before the first tick (default 1)")
+          ->check(AtLeastOne());
+  auto* clock_opt =
+      create_cmd
+          ->add_option("--clock", clock,
+                       "lockstep (a tick when every agent has sent its "
+                       "experiment) or realtime (a tick every period)")
+          ->check(CLI::IsMember({"lockstep", "realtime"}, CLI::ignore_case));
+  auto* deadline_opt =
+      create_cmd
+          ->add_option("--deadline-ms", deadline_ms,
+                       "lockstep: how long a tick waits for absent agents")
+          ->check(AtLeastOne());
+  auto* period_opt =
+      create_cmd
+          ->add_option("--period-ms", period_ms, "realtime: the tick period")
+          ->check(AtLeastOne());
+  auto* name_opt = create_cmd->add_option("--name", name, "a label for people");
+  create_cmd->add_flag("--json", create.json,
+                       "print the new session's SessionInfo as JSON instead");
+
+  auto* list_cmd = session->add_subcommand("list", "the server's sessions");
+  list_cmd->add_flag("--json", json, "print the response as JSON");
+
+  std::string session_id;
+  auto* show_cmd = session->add_subcommand(
+      "show", "a session: status, tick, agents and scores, config");
+  show_cmd->add_option("id", session_id, "the session id")->required();
+  show_cmd->add_flag("--json", json, "print the SessionInfo as JSON");
+
+  auto* close_cmd =
+      session->add_subcommand("close", "end a session (status CLOSED)");
+  close_cmd->add_option("id", session_id, "the session id")->required();
+  close_cmd->add_flag("--json", json, "print the SessionInfo as JSON");
+
+  umwelt::client::WatchFlags watch;
+  uint64_t from_tick = 0;
+  double max_seconds = 86400;
+  auto* watch_cmd = app.add_subcommand(
+      "watch",
+      "follow a session's ticks: frames redrawn in place on a terminal, one "
+      "line per tick otherwise");
+  watch_cmd->add_option("session", watch.session_id, "the session id")
+      ->required();
+  auto* from_opt =
+      watch_cmd
+          ->add_option(
+              "--from-tick", from_tick,
+              "start at this tick (from the newest keyframe at or before it)")
+          ->check(WholeNumber());
+  watch_cmd->add_flag("--once", watch.once,
+                      "print the frame of the current state (or of "
+                      "--from-tick) and exit");
+  watch_cmd->add_flag("--lines", watch.lines,
+                      "one plain line per tick even on a terminal");
+  watch_cmd->footer(
+      "Frames: '#' wall (the border is the wall around the grid), '.' free, "
+      "'*' food; the first agent is an arrow showing its heading (^ north, "
+      "> east, v south, < west), the n-th agent (n >= 2) the digit n (then "
+      "a-z for 10-35). Exit status: 0 when the session ended, 1 when the "
+      "stream failed or was dropped (too slow, server stopping).");
+  watch_cmd
+      ->add_option("--max-seconds", max_seconds,
+                   "stop watching after this long")
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 1e9));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // Help and version exit 0; every other parse error is a usage error.
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+  connect.timeout = absl::Seconds(timeout_s);
+
+  auto& out = std::cout;
+  auto& err = std::cerr;
+  if (info->parsed()) {
+    return umwelt::client::ServerInfoCommand(connect, json, out, err);
+  }
+  if (create_cmd->parsed()) {
+    if (seed_opt->count() > 0) create.seed = seed;
+    if (ticks_opt->count() > 0) create.ticks = ticks;
+    if (agents_opt->count() > 0) create.agents = agents;
+    if (clock_opt->count() > 0) create.clock = clock;
+    if (deadline_opt->count() > 0) create.deadline_ms = deadline_ms;
+    if (period_opt->count() > 0) create.period_ms = period_ms;
+    if (name_opt->count() > 0) create.name = name;
+    return umwelt::client::CreateSessionCommand(connect, create, out, err);
+  }
+  if (list_cmd->parsed()) {
+    return umwelt::client::ListSessionsCommand(connect, json, out, err);
+  }
+  if (show_cmd->parsed()) {
+    return umwelt::client::ShowSessionCommand(connect, session_id, json, out,
+                                              err);
+  }
+  if (close_cmd->parsed()) {
+    return umwelt::client::CloseSessionCommand(connect, session_id, json, out,
+                                               err);
+  }
+  if (watch_cmd->parsed()) {
+    if (from_opt->count() > 0) watch.from_tick = from_tick;
+    watch.max_duration = absl::Seconds(max_seconds);
+    watch.terminal = isatty(STDOUT_FILENO) == 1;
+    struct winsize ws {};
+    if (watch.terminal && ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0) {
+      watch.terminal_columns = ws.ws_col;
+      watch.terminal_rows = ws.ws_row;
+    }
+    return umwelt::client::WatchCommand(connect, watch, out, err);
+  }
+  std::cerr << app.help();
+  return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return Run(argc, argv); }

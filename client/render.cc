@@ -1,0 +1,238 @@
+#include "client/render.h"
+
+#include <algorithm>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+
+namespace umwelt::client {
+namespace {
+
+std::string CellText(world::Cell c) {
+  return absl::StrCat("(", c.x, ",", c.y, ")");
+}
+
+// The first index of a window of `size` cells out of `total` that keeps
+// `focus` near its middle.
+int32_t WindowStart(int32_t total, int32_t size, int32_t focus) {
+  if (size <= 0 || size >= total) return 0;
+  return std::clamp(focus - size / 2, 0, total - size);
+}
+
+std::string EventText(const v1::AgentEvent& ev) {
+  if (ev.idle()) return "idle";
+  return absl::StrCat(ExperimentName(ev.experiment()),
+                      ev.success() ? " ok" : " fail");
+}
+
+std::string ScoreText(const v1::AgentScore& s, const char* sep,
+                      const char* eq) {
+  return absl::StrCat("food", eq, s.food(), sep, "bumps", eq, s.bumps(), sep,
+                      "steps", eq, s.steps(), sep, "idles", eq, s.idles());
+}
+
+}  // namespace
+
+const char* HeadingLetter(v1::Heading heading) {
+  switch (heading) {
+    case v1::HEADING_NORTH:
+      return "N";
+    case v1::HEADING_EAST:
+      return "E";
+    case v1::HEADING_SOUTH:
+      return "S";
+    case v1::HEADING_WEST:
+      return "W";
+    default:
+      return "?";
+  }
+}
+
+char BodySymbol(size_t index, v1::Heading heading) {
+  if (index == 0) {
+    switch (heading) {
+      case v1::HEADING_NORTH:
+        return '^';
+      case v1::HEADING_EAST:
+        return '>';
+      case v1::HEADING_SOUTH:
+        return 'v';
+      case v1::HEADING_WEST:
+        return '<';
+      default:
+        return '?';
+    }
+  }
+  constexpr char kDigits[] = "0123456789abcdefghijklmnopqrstuvwxyz";
+  const size_t n = index + 1;
+  return n < 36 ? kDigits[n] : '@';
+}
+
+std::string StatusName(v1::EpisodeStatus status) {
+  std::string name = v1::EpisodeStatus_Name(status);
+  absl::string_view short_name = name;
+  if (!absl::ConsumePrefix(&short_name, "EPISODE_STATUS_")) {
+    return absl::StrCat("status ", static_cast<int>(status));
+  }
+  return std::string(short_name);
+}
+
+std::string ExperimentName(v1::ExperimentType experiment) {
+  switch (experiment) {
+    case v1::EXPERIMENT_TYPE_STEP:
+      return "step";
+    case v1::EXPERIMENT_TYPE_TURN_LEFT:
+      return "turn_left";
+    case v1::EXPERIMENT_TYPE_TURN_RIGHT:
+      return "turn_right";
+    case v1::EXPERIMENT_TYPE_UNSPECIFIED:
+      return "none";
+    default:
+      return absl::StrCat("experiment ", static_cast<int>(experiment));
+  }
+}
+
+std::string RenderFrame(const WorldView& view, const RenderOptions& options) {
+  if (!view.synced()) return "waiting for the first keyframe\n";
+  const int32_t width = view.width();
+  const int32_t height = view.height();
+  const auto& bodies = view.bodies();
+
+  // The window: the whole maze, or a part centred on the first active body.
+  world::Cell focus{0, 0};
+  for (const BodyView& b : bodies) {
+    if (b.active) {
+      focus = b.cell;
+      break;
+    }
+  }
+  const int32_t cols =
+      options.max_columns > 0 ? std::min(width, options.max_columns) : width;
+  const int32_t rows =
+      options.max_rows > 0 ? std::min(height, options.max_rows) : height;
+  const int32_t x0 = WindowStart(width, cols, focus.x);
+  const int32_t y0 = WindowStart(height, rows, focus.y);
+
+  std::string out =
+      absl::StrCat("session ", view.session_id(), "  tick ", view.tick());
+  if (options.tick_limit) absl::StrAppend(&out, "/", *options.tick_limit);
+  absl::StrAppend(&out, "  ", StatusName(view.status()), "  food ",
+                  view.food_count());
+  if (cols < width || rows < height) {
+    absl::StrAppend(&out, "  (columns ", x0, "-", x0 + cols - 1, " of ", width,
+                    ", rows ", y0, "-", y0 + rows - 1, " of ", height, ")");
+  }
+  out.push_back('\n');
+
+  const std::string border(static_cast<size_t>(cols) + 2, '#');
+  absl::StrAppend(&out, border, "\n");
+  // Bodies by cell, so that a row costs its width, not width x bodies.
+  std::vector<int> body_at(static_cast<size_t>(cols) * rows, -1);
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const BodyView& b = bodies[i];
+    if (!b.active) continue;
+    const int32_t x = b.cell.x - x0;
+    const int32_t y = b.cell.y - y0;
+    if (x < 0 || y < 0 || x >= cols || y >= rows) continue;
+    int& slot = body_at[static_cast<size_t>(y) * cols + x];
+    if (slot < 0) slot = static_cast<int>(i);
+  }
+  for (int32_t y = 0; y < rows; ++y) {
+    out.push_back('#');
+    for (int32_t x = 0; x < cols; ++x) {
+      const world::Cell c{x0 + x, y0 + y};
+      const int body = body_at[static_cast<size_t>(y) * cols + x];
+      if (body >= 0) {
+        out.push_back(
+            BodySymbol(static_cast<size_t>(body), bodies[body].heading));
+      } else if (view.IsWall(c)) {
+        out.push_back('#');
+      } else if (view.HasFood(c)) {
+        out.push_back('*');
+      } else {
+        out.push_back('.');
+      }
+    }
+    absl::StrAppend(&out, "#\n");
+  }
+  absl::StrAppend(&out, border, "\n");
+
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const BodyView& b = bodies[i];
+    if (!b.active) {
+      absl::StrAppend(&out, "- ", b.agent_id, "  left  ",
+                      ScoreText(b.score, "  ", " "), "\n");
+      continue;
+    }
+    absl::StrAppend(&out, std::string(1, BodySymbol(i, b.heading)), " ",
+                    b.agent_id, "  ", CellText(b.cell), " ",
+                    HeadingLetter(b.heading), "  ",
+                    ScoreText(b.score, "  ", " "));
+    if (b.spec.has_scoped() || (b.has_event && b.event.has_reward())) {
+      absl::StrAppend(&out, "  reward ", b.score.reward());
+    }
+    if (b.has_event) {
+      absl::StrAppend(&out, "  ", EventText(b.event));
+      if (b.event.idle()) absl::StrAppend(&out, " (lagging)");
+      if (b.event.ate_food()) absl::StrAppend(&out, " ate");
+    }
+    out.push_back('\n');
+  }
+  if (options.legend) {
+    absl::StrAppend(
+        &out, "# wall  . free  * food  ^ > v < ",
+        bodies.empty() ? std::string("the first agent") : bodies[0].agent_id,
+        " facing N E S W");
+    if (bodies.size() > 1) absl::StrAppend(&out, "  2-9 a-z agents 2-35");
+    out.push_back('\n');
+  }
+  return out;
+}
+
+std::string FormatTickLine(const v1::Tick& tick) {
+  std::string out = absl::StrCat("tick ", tick.tick());
+  for (int i = 0; i < tick.events_size(); ++i) {
+    const v1::AgentEvent& ev = tick.events(i);
+    const world::Cell c{ev.position().x(), ev.position().y()};
+    absl::StrAppend(&out, i == 0 ? " " : " | ", ev.agent_id(), " ",
+                    EventText(ev), " ", CellText(c), " ",
+                    HeadingLetter(ev.heading()));
+    // Scores are in join order, like the events; match them by id anyway.
+    const v1::AgentScore* score = nullptr;
+    if (i < tick.scores_size() && tick.scores(i).agent_id() == ev.agent_id()) {
+      score = &tick.scores(i);
+    } else {
+      for (const auto& s : tick.scores()) {
+        if (s.agent_id() == ev.agent_id()) score = &s;
+      }
+    }
+    if (score != nullptr) {
+      absl::StrAppend(&out, " ", ScoreText(*score, " ", "="));
+      if (ev.has_reward()) absl::StrAppend(&out, " reward=", score->reward());
+    }
+    if (ev.ate_food()) absl::StrAppend(&out, " ate");
+  }
+  if (tick.food_added_size() > 0) {
+    absl::StrAppend(&out, " food_added=", tick.food_added_size());
+  }
+  if (tick.status() != v1::EPISODE_STATUS_RUNNING) {
+    absl::StrAppend(&out, " ", StatusName(tick.status()));
+  }
+  return out;
+}
+
+std::string FormatKeyframeLine(const v1::Keyframe& keyframe) {
+  int active = 0;
+  for (const auto& b : keyframe.bodies()) active += b.active() ? 1 : 0;
+  std::string out = absl::StrCat(
+      "keyframe ", keyframe.tick(), " ", StatusName(keyframe.status()), " ",
+      keyframe.width(), "x", keyframe.height(), " food=", keyframe.food_size(),
+      " agents=", active);
+  if (active != keyframe.bodies_size()) {
+    absl::StrAppend(&out, " left=", keyframe.bodies_size() - active);
+  }
+  return out;
+}
+
+}  // namespace umwelt::client
