@@ -123,7 +123,13 @@ absl::StatusOr<std::unique_ptr<World>> World::Create(WorldConfig config) {
   std::unique_ptr<World> world(new World(std::move(config)));
   const Maze& maze = world->maze();
   for (const Cell& c : maze.initial_food()) world->AddFood(maze.Index(c));
+  // The bodies that are about to join stand on the start cells: the initial
+  // food avoids them as later food avoids bodies.
+  for (const StartCell& s : maze.starts())
+    world->occupant_[maze.Index(s.cell)] = 0;
   world->PlaceFood(world->config_.food.initial);
+  for (const StartCell& s : maze.starts())
+    world->occupant_[maze.Index(s.cell)] = -1;
   return world;
 }
 

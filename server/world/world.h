@@ -116,7 +116,8 @@ class World {
  public:
   // Validates the config (INVALID_ARGUMENT naming the field: no maze,
   // tick_limit 0, period 0, non-finite rewards) and places the maze's 'f'
-  // food and `food.initial` random food: S_0 without bodies.
+  // food and `food.initial` random food on free cells other than the start
+  // cells (where the bodies will stand): S_0 without bodies.
   static absl::StatusOr<std::unique_ptr<World>> Create(WorldConfig config);
   // A world in the state `snapshot` (tick, bodies, food, RNG); the config's
   // maze must match. INVALID_ARGUMENT when the config is invalid (as for
@@ -131,8 +132,9 @@ class World {
 
   // Places a new body and returns its index (0, 1, …; indices are never
   // reused). It takes the first start cell not held by a body, else the
-  // first free cell (reading order) without a body or food. The start
-  // cell's food, if any, stays. RESOURCE_EXHAUSTED when no cell is left;
+  // first free cell (reading order) without a body or food. A start cell's
+  // food (only an 'f' there, or food left after an earlier body moved on)
+  // stays. RESOURCE_EXHAUSTED when no cell is left;
   // FAILED_PRECONDITION after the end.
   absl::StatusOr<int> AddAgent();
   // Removes a body from the maze; its index stays, inactive.

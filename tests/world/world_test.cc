@@ -487,14 +487,25 @@ TEST(WorldRules, AddAgentTakesStartCellsThenFreeCells) {
   EXPECT_EQ(world->bodies().size(), 6u);
 }
 
+TEST(WorldRules, InitialFoodAvoidsStartCells) {
+  // Random initial food asks for more than the maze holds: every free cell
+  // gets food but the start cell, where the body will stand.
+  WorldConfig config = Config(ParseMaze("S..\n"), 1, 10);
+  auto world = MustCreate(config);
+  ASSERT_NE(world, nullptr);
+  EXPECT_FALSE(world->HasFood({0, 0}));
+  EXPECT_EQ(world->Food().size(), 2u);
+}
+
 TEST(WorldRules, AddAgentOnStartCellKeepsItsFood) {
-  // Random initial food fills every cell of this small maze, the start
-  // cell included; the body is placed there anyway and the food stays.
-  WorldConfig config = Config(ParseMaze("S.\n"), 1, 10);
+  // A start cell marked with food keeps it under the body ('f' is placed,
+  // not drawn; the start is the implicit first free cell).
+  WorldConfig config = Config(ParseMaze("f.\n"), 1, 10);
   auto world = MustCreate(config);
   ASSERT_NE(world, nullptr);
   ASSERT_TRUE(world->HasFood({0, 0}));
   ASSERT_TRUE(world->AddAgent().ok());
+  EXPECT_EQ(world->bodies()[0].cell, (Cell{0, 0}));
   EXPECT_TRUE(world->HasFood({0, 0}));
   EXPECT_EQ(world->Food().size(), 2u);
   // No other start cell and no free cell without food: exhausted.
