@@ -18,6 +18,9 @@ esac
 
 step() { printf '\n== %s\n' "$*"; }
 
+# ccache hits across clones in other folders (CI builds a fresh clone).
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
+
 step "clang-format (Google style)"
 mapfile -t sources < <(git ls-files -- '*.cc' '*.h')
 clang_format=$(command -v clang-format-14 || command -v clang-format)

@@ -3,3 +3,13 @@ target_link_libraries(server_test PRIVATE umwelt_service GTest::gtest_main umwel
 target_compile_definitions(server_test PRIVATE UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>")
 add_dependencies(server_test umwelt-server)
 gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+# A generic gRPC client through reflection (buf, installed by deploy/install-deps.sh).
+find_program(BUF_PROGRAM buf HINTS ${PROJECT_SOURCE_DIR}/deploy/tools/node_modules/.bin NO_DEFAULT_PATH)
+if(BUF_PROGRAM)
+  add_test(NAME ServerReflection.BufCurlListsAndCalls
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reflection_test.sh $<TARGET_FILE:umwelt-server> ${BUF_PROGRAM})
+  set_tests_properties(ServerReflection.BufCurlListsAndCalls PROPERTIES TIMEOUT 60)
+else()
+  message(WARNING "buf not found: run deploy/install-deps.sh; the reflection test is not registered")
+endif()
