@@ -109,7 +109,7 @@ void Registry::CloseAll(absl::string_view why) {
     closed_ = true;
     for (const auto& [_, s] : sessions_) all.push_back(s);
   }
-  for (const auto& s : all) s->Close(why);
+  for (const auto& s : all) s->Close(why, /*server_stopping=*/true);
 }
 
 }  // namespace umwelt::service

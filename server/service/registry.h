@@ -43,7 +43,9 @@ class Registry {
   std::vector<std::shared_ptr<Session>> List() const;
   // Forgets sessions that ended more than session_ttl ago.
   void Reap();
-  // Closes every session (for shutdown); later Creates fail UNAVAILABLE.
+  // Closes every session for shutdown (pending experiments fail
+  // UNAVAILABLE, watchers are told the server stops); later Creates fail
+  // UNAVAILABLE.
   void CloseAll(absl::string_view why);
 
   const RegistryOptions& options() const { return options_; }

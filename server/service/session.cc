@@ -446,23 +446,27 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
 }
 
 void Session::End(v1::EpisodeStatus status, absl::string_view why,
-                  Completions& done, Wakes& wakes) {
+                  Completions& done, Wakes& wakes, bool server_stopping) {
   status_ = status;
   ended_at_ = absl::Now();
   for (auto& a : agents_) {
     if (!a.pending) continue;
     a.pending.reset();
     for (auto& w : a.waiters) {
+      const std::string message =
+          absl::StrCat("session ", id_, " ended before tick ", world_->tick(),
+                       " resolved: ", why);
       done.emplace_back(std::move(w),
-                        absl::FailedPreconditionError(
-                            absl::StrCat("session ", id_, " ended before tick ",
-                                         world_->tick(), " resolved: ", why)));
+                        server_stopping
+                            ? absl::UnavailableError(message)
+                            : absl::FailedPreconditionError(message));
     }
     a.waiters.clear();
   }
   pending_ = 0;
   auto end = std::make_shared<v1::StreamEnd>();
-  end->set_reason(v1::StreamEnd::REASON_SESSION_ENDED);
+  end->set_reason(server_stopping ? v1::StreamEnd::REASON_SERVER_STOPPING
+                                  : v1::StreamEnd::REASON_SESSION_ENDED);
   end->set_message(absl::StrCat("session ", id_, " ended (", StatusName(status),
                                 " at tick ", world_->tick(), "): ", why));
   end_ = end;
@@ -470,7 +474,7 @@ void Session::End(v1::EpisodeStatus status, absl::string_view why,
   watchers_.clear();
 }
 
-void Session::Close(absl::string_view why) {
+void Session::Close(absl::string_view why, bool server_stopping) {
   Completions done;
   Wakes wakes;
   {
@@ -479,7 +483,7 @@ void Session::Close(absl::string_view why) {
         status_ == v1::EPISODE_STATUS_CLOSED) {
       return;
     }
-    End(v1::EPISODE_STATUS_CLOSED, why, done, wakes);
+    End(v1::EPISODE_STATUS_CLOSED, why, done, wakes, server_stopping);
   }
   Finish(done, wakes);
 }

@@ -110,9 +110,10 @@ class Session : public std::enable_shared_from_this<Session> {
   absl::StatusOr<std::shared_ptr<Watcher>> Watch(
       std::optional<uint64_t> from_tick, std::function<void()> wake);
 
-  // Ends the session (CLOSED): pending experiments fail, watchers end.
-  // No-op once ended.
-  void Close(absl::string_view why);
+  // Ends the session (CLOSED): pending experiments fail with
+  // FAILED_PRECONDITION (UNAVAILABLE when the server is stopping), watchers
+  // get the end. No-op once ended.
+  void Close(absl::string_view why, bool server_stopping = false);
 
   v1::SessionInfo Info() const;
   bool ended() const;
@@ -164,7 +165,8 @@ class Session : public std::enable_shared_from_this<Session> {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Start(Wakes& wakes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void End(v1::EpisodeStatus status, absl::string_view why, Completions& done,
-           Wakes& wakes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+           Wakes& wakes, bool server_stopping = false)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Publish(TickEvent event, Wakes& wakes)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Sets the open tick's deadline (lockstep) or end (realtime) from now;

@@ -427,7 +427,7 @@ TEST_F(ServerTest, ShutdownEndsPendingCallsPromptly) {
   server_->Shutdown(absl::Seconds(2));
   t.join();
   EXPECT_LT(absl::Now() - start, absl::Seconds(3));
-  EXPECT_FALSE(pending.ok());
+  EXPECT_EQ(pending.error_code(), grpc::StatusCode::UNAVAILABLE);
 }
 
 TEST(ServerStart, BadListenAddressesAreRefused) {

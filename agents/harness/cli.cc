@@ -1,0 +1,293 @@
+#include "agents/harness/cli.h"
+
+#include <signal.h>
+
+#include <atomic>
+#include <iostream>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+#include "agents/harness/config_file.h"
+#include "agents/harness/console.h"
+#include "agents/harness/metrics.h"
+#include "agents/harness/run.h"
+#include "server/service/server.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
+#include "spdlog/spdlog.h"
+
+namespace umwelt::harness {
+namespace {
+
+constexpr char kExitCodes[] =
+    "Exit codes: 0 the episode finished (TRUNCATED or CLOSED); 1 a runtime "
+    "or RPC error (server unreachable or incompatible, connection lost "
+    "beyond resumption, experiment refused, or interrupted: it leaves the "
+    "session first); 2 a usage or config error (bad "
+    "flags, unreadable or invalid --config/--valences, --metrics-out not "
+    "writable, a config the server refuses, an unknown or ended --session).";
+
+// Set by SIGINT and SIGTERM: the agent leaves its session and exits.
+std::atomic<bool> interrupted{false};
+
+void OnSignal(int) { interrupted.store(true); }
+
+void CatchSignals() {
+  struct sigaction action = {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+// Passes every event on to several observers.
+class Fanout final : public PlayObserver {
+ public:
+  void Add(PlayObserver* o) { observers_.push_back(o); }
+  void OnJoined(const v1::JoinResponse& join,
+                const v1::SessionInfo& session) override {
+    for (auto* o : observers_) o->OnJoined(join, session);
+  }
+  void OnTick(const TickRecord& record) override {
+    for (auto* o : observers_) o->OnTick(record);
+  }
+  void OnWindow(const WindowReport& window) override {
+    for (auto* o : observers_) o->OnWindow(window);
+  }
+
+ private:
+  std::vector<PlayObserver*> observers_;
+};
+
+class CsvRows final : public PlayObserver {
+ public:
+  explicit CsvRows(MetricsCsv* csv) : csv_(csv) {}
+  void OnTick(const TickRecord& record) override { csv_->WriteTick(record); }
+
+ private:
+  MetricsCsv* const csv_;
+};
+
+void SetUpLogging(const std::string& level) {
+  auto logger = spdlog::stderr_color_mt("umwelt");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+}
+
+// The session config --create and --embedded ask for.
+absl::StatusOr<v1::SessionConfig> SessionConfigFor(const CommonFlags& f) {
+  v1::SessionConfig config;
+  if (!f.config.empty()) {
+    auto loaded = LoadSessionConfig(f.config);
+    if (!loaded.ok()) return loaded.status();
+    config = *std::move(loaded);
+  }
+  if (f.ticks > 0) config.set_tick_limit(f.ticks);
+  if (!f.maze.empty()) config.mutable_maze()->set_builtin(f.maze);
+  if (f.agents > 0) config.set_agents(f.agents);
+  if (f.world_seed_given) {
+    config.set_seed(f.world_seed);
+  } else if (f.embedded && !config.has_seed()) {
+    config.set_seed(f.world_seed);  // the default, 1: a reproducible demo
+  }
+  if (f.embedded && config.agents() > 1) {
+    return absl::InvalidArgumentError(
+        "--embedded plays one agent; a session for several needs a server "
+        "they can all reach (umwelt-server, then --create --agents N)");
+  }
+  return config;
+}
+
+// Checks combinations the flags alone cannot express.
+absl::Status CheckFlags(const CommonFlags& f, const CLI::App& app) {
+  const int modes =
+      (f.session.empty() ? 0 : 1) + (f.create ? 1 : 0) + (f.embedded ? 1 : 0);
+  if (modes != 1) {
+    return absl::InvalidArgumentError(
+        "give exactly one of --session ID (join a session), --create (create "
+        "one on --server) and --embedded (play on an in-process server)");
+  }
+  if (!f.session.empty()) {
+    for (const char* flag :
+         {"--config", "--ticks", "--maze", "--agents", "--world-seed"}) {
+      if (app.count(flag) > 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(flag,
+                         " describes a new session; it goes with --create or "
+                         "--embedded, not --session"));
+      }
+    }
+  }
+  if (f.embedded && app.count("--server") > 0) {
+    return absl::InvalidArgumentError(
+        "--embedded starts its own server; drop --server");
+  }
+  return absl::OkStatus();
+}
+
+int Fail(const std::string& program, const absl::Status& status, int code) {
+  std::cerr << program << ": " << status.message() << "\n";
+  return code;
+}
+
+}  // namespace
+
+int Main(int argc, char** argv, AgentCommand& agent) {
+  const std::string program = agent.program();
+  CLI::App app(agent.description(), program);
+  app.footer(kExitCodes);
+  CommonFlags f;
+  app.add_option("--server", f.server, "HOST:PORT of the umwelt server")
+      ->capture_default_str();
+  app.add_option("--session", f.session, "join the session with this id");
+  app.add_flag(
+      "--create", f.create,
+      "create a session on --server (paper defaults, changed by "
+      "--config, --ticks, --maze, --agents, --world-seed) and join it");
+  app.add_flag("--embedded", f.embedded,
+               "start an in-process server on 127.0.0.1:0, create a session "
+               "on it and play; prints every window, the totals and the final "
+               "maze");
+  app.add_option("--config", f.config,
+                 "session config file, protobuf text format or JSON "
+                 "(umwelt.v1.SessionConfig)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--ticks", f.ticks, "the session's tick limit")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--maze", f.maze, "built-in maze: paper-8x10, open-8x10");
+  app.add_option("--agents", f.agents,
+                 "how many agents must join before the session starts")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--world-seed", f.world_seed,
+                 "the session's world seed (--embedded: default 1; --create: "
+                 "the config's, else the server draws one)");
+  app.add_option("--seed", f.seed, "the agent's seed")->capture_default_str();
+  app.add_option("--alpha", f.alpha,
+                 "probability of a random primitive experiment at a decision")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--metrics-out", f.metrics_out,
+                 "write a CSV row per tick and a summary row to this file");
+  app.add_option("--log-level", f.log_level, "diagnostics on stderr")
+      ->check(CLI::IsMember(
+          {"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
+  app.add_option("--name", f.name,
+                 "the agent's label in the session (default: its settings)");
+  app.add_option("--window", f.window, "ticks per progress line")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--rpc-timeout", f.rpc_timeout_s,
+                 "deadline of each unary call, in seconds")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-retries", f.max_retries,
+                 "reconnections tried for one experiment after a broken "
+                 "connection")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--resume-deadline", f.resume_deadline_s,
+                 "give up resuming one experiment after this many seconds")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  agent.AddFlags(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitUsageError;
+  }
+  f.world_seed_given = app.count("--world-seed") > 0;
+  SetUpLogging(f.log_level);
+
+  if (absl::Status s = CheckFlags(f, app); !s.ok()) {
+    return Fail(program, s, kExitUsageError);
+  }
+  auto policy = agent.MakePolicy(f);
+  if (!policy.ok()) return Fail(program, policy.status(), kExitUsageError);
+
+  RunOptions options;
+  options.link.connect.rpc_timeout = absl::Seconds(f.rpc_timeout_s);
+  options.link.resume.max_attempts = f.max_retries;
+  options.link.resume.give_up_after = absl::Seconds(f.resume_deadline_s);
+  options.play.name = f.name;
+  options.play.window = f.window;
+  options.play.interrupted = &interrupted;
+  options.link.interrupted = &interrupted;
+  if (!f.session.empty()) {
+    options.session_id = f.session;
+  } else {
+    auto config = SessionConfigFor(f);
+    if (!config.ok()) return Fail(program, config.status(), kExitUsageError);
+    options.create = *std::move(config);
+  }
+
+  std::unique_ptr<MetricsCsv> csv;
+  if (!f.metrics_out.empty()) {
+    auto opened = MetricsCsv::Open(f.metrics_out);
+    if (!opened.ok()) return Fail(program, opened.status(), kExitUsageError);
+    csv = *std::move(opened);
+  }
+
+  std::unique_ptr<service::Server> server;
+  if (f.embedded) {
+    service::ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    auto started = service::Server::Start(config);
+    if (!started.ok()) {
+      return Fail(program, started.status(), kExitRuntimeError);
+    }
+    server = *std::move(started);
+    options.link.connect.server = server->address();
+    std::cout << program << " --embedded: an in-process umwelt-server "
+              << service::kServerVersion << " on " << server->address() << "\n";
+  } else {
+    options.link.connect.server = f.server;
+  }
+
+  Console console(std::cout, (*policy)->value_kind(), (*policy)->memory_name(),
+                  f.window);
+  CsvRows rows(csv.get());
+  Fanout observers;
+  observers.Add(&console);
+  if (csv != nullptr) observers.Add(&rows);
+
+  CatchSignals();
+  absl::StatusOr<Report> report = Run(**policy, options, &observers);
+  if (!report.ok()) {
+    return Fail(
+        program, report.status(),
+        IsUsageError(report.status()) ? kExitUsageError : kExitRuntimeError);
+  }
+  console.PrintSummary(*report);
+  int code = kExitFinished;
+  if (csv != nullptr) {
+    if (absl::Status s = csv->WriteSummary(*report); !s.ok()) {
+      code = Fail(program, s, kExitRuntimeError);
+    } else {
+      std::cout << "metrics written to " << f.metrics_out << "\n";
+    }
+  }
+  if (f.embedded) {
+    auto keyframe = FetchKeyframe(options.link.connect, report->session_id);
+    if (!keyframe.ok()) {
+      code = Fail(program, keyframe.status(), kExitRuntimeError);
+    } else {
+      std::cout << "\nthe maze after " << keyframe->tick() << " ticks:\n"
+                << DrawMaze(*keyframe);
+    }
+    server->Shutdown(absl::Seconds(1));
+  }
+  std::cout << std::flush;
+  return code;
+}
+
+}  // namespace umwelt::harness

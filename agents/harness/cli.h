@@ -1,0 +1,81 @@
+// The command line shared by the agent binaries (umwelt-el, umwelt-rl):
+// where the server is, which session to play in, the agent's seed and α,
+// metrics, logging, resumption. Each binary adds the flags of its own agent
+// through an AgentCommand and calls Main.
+//
+//   umwelt-el --create --agents 2 --ticks 1000   # prints the session id
+//   umwelt-rl --session s-1-3f9a… --scope 12
+//   umwelt-el --embedded                          # its own in-process server
+//
+// Exit codes (kExit*):
+//   0  the episode finished (TRUNCATED at its tick limit, or CLOSED);
+//   1  a runtime or RPC error: the server cannot be reached or speaks an
+//      incompatible protocol, the connection was lost beyond resumption, the
+//      server refused an experiment, a file could not be written; or the
+//      agent was interrupted (SIGINT, SIGTERM), after leaving its session;
+//   2  a usage or config error: bad or conflicting flags, an unreadable or
+//      invalid --config or --valences file, a --metrics-out path that cannot
+//      be opened, a config the server refuses, a --session that does not
+//      exist or has ended.
+#ifndef UMWELT_AGENTS_HARNESS_CLI_H_
+#define UMWELT_AGENTS_HARNESS_CLI_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
+#include "agents/harness/policy.h"
+
+namespace umwelt::harness {
+
+inline constexpr int kExitFinished = 0;
+inline constexpr int kExitRuntimeError = 1;
+inline constexpr int kExitUsageError = 2;
+
+// The flags every agent has, as parsed.
+struct CommonFlags {
+  std::string server = "127.0.0.1:50051";
+  std::string session;  // --session ID
+  bool create = false;
+  bool embedded = false;
+  std::string config;   // --config FILE
+  uint64_t ticks = 0;   // --ticks; 0: not given
+  std::string maze;     // --maze NAME; empty: not given
+  uint32_t agents = 0;  // --agents; 0: not given
+  uint64_t world_seed = 1;
+  bool world_seed_given = false;
+  uint64_t seed = 1;
+  double alpha = 0;
+  std::string metrics_out;
+  std::string log_level = "warn";
+  std::string name;
+  uint32_t window = 100;
+  double rpc_timeout_s = 10;
+  int max_retries = 8;
+  double resume_deadline_s = 60;
+};
+
+// What an agent binary adds to the shared command line.
+class AgentCommand {
+ public:
+  virtual ~AgentCommand() = default;
+  // The program's name and a one-line description for --help.
+  virtual std::string program() const = 0;
+  virtual std::string description() const = 0;
+  // Adds the agent's own flags, bound to members of the command.
+  virtual void AddFlags(CLI::App& app) = 0;
+  // The policy for the parsed flags. INVALID_ARGUMENT (exit code 2) for bad
+  // values or an unreadable or invalid file.
+  virtual absl::StatusOr<std::unique_ptr<Policy>> MakePolicy(
+      const CommonFlags& flags) = 0;
+};
+
+// Parses the command line, runs the agent and prints what happened; returns
+// the exit code.
+int Main(int argc, char** argv, AgentCommand& agent);
+
+}  // namespace umwelt::harness
+
+#endif  // UMWELT_AGENTS_HARNESS_CLI_H_
