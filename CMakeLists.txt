@@ -36,13 +36,17 @@ find_package(CLI11 CONFIG REQUIRED)
 
 set(UMWELT_VERSION "${PROJECT_VERSION}")
 
+# Before any add_subdirectory: tests are registered in agents/ as well.
+if(UMWELT_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+endif()
+
 add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(agents)
 add_subdirectory(client)
 if(UMWELT_BUILD_TESTS)
-  find_package(GTest CONFIG REQUIRED)
-  enable_testing()
-  include(GoogleTest)
   add_subdirectory(tests)
 endif()

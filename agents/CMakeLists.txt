@@ -1,3 +1,5 @@
 add_subdirectory(el)
 add_subdirectory(rl)
 add_subdirectory(harness)
+add_subdirectory(python)
+add_subdirectory(node)

@@ -60,5 +60,11 @@ if [ "$mode" = full ]; then
     echo "install-deps.sh: installing buf into $tools/node_modules"
     (cd "$tools" && npm ci --no-audit --no-fund --loglevel=error)
   fi
+  # The Node example agent's gRPC libraries, pinned by agents/node/package-lock.json.
+  node_agent=$(cd "$(dirname "${BASH_SOURCE[0]}")/../agents/node" && pwd)
+  if [ ! -d "$node_agent/node_modules/@grpc/grpc-js" ] || [ ! -d "$node_agent/node_modules/@grpc/proto-loader" ]; then
+    echo "install-deps.sh: installing the Node agent's packages into $node_agent/node_modules"
+    (cd "$node_agent" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
 fi
 echo "install-deps.sh: done"
