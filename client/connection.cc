@@ -22,6 +22,13 @@ std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
+  if (options.isolated) {
+    // gRPC would otherwise share the subchannel (and a broken connection)
+    // between channels to the same address.
+    args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+    args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+    args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  }
   return grpc::CreateCustomChannel(options.server, MakeCredentials(options),
                                    args);
 }
@@ -63,6 +70,24 @@ absl::Status CallError(const grpc::Status& status, absl::string_view server,
   }
 }
 
+absl::StatusOr<v1::GetServerInfoResponse> FetchServerInfo(
+    const std::shared_ptr<grpc::Channel>& channel,
+    const ConnectOptions& options) {
+  auto stub = v1::ServerService::NewStub(channel);
+  grpc::ClientContext ctx;
+  SetDeadline(&ctx, options.timeout);
+  v1::GetServerInfoResponse info;
+  grpc::Status status =
+      stub->GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
+  if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
+    return absl::UnimplementedError(absl::StrCat(
+        "the server at ", options.server, " does not offer ", kProtocol,
+        ".ServerService (is it an umwelt server?): ", status.error_message()));
+  }
+  if (!status.ok()) return CallError(status, options.server, options.timeout);
+  return info;
+}
+
 absl::StatusOr<std::unique_ptr<Connection>> Connection::Open(
     const ConnectOptions& options) {
   std::unique_ptr<Connection> conn(new Connection());
@@ -72,19 +97,12 @@ absl::StatusOr<std::unique_ptr<Connection>> Connection::Open(
   conn->sessions_ = v1::SessionService::NewStub(conn->channel_);
   conn->agents_ = v1::AgentService::NewStub(conn->channel_);
 
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options.timeout);
-  grpc::Status status = conn->server_->GetServerInfo(
-      &ctx, v1::GetServerInfoRequest(), &conn->info_);
-  if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
-    return absl::UnimplementedError(absl::StrCat(
-        "the server at ", options.server, " does not offer ", kProtocol,
-        ".ServerService (is it an umwelt server?): ", status.error_message()));
-  }
-  if (!status.ok()) return CallError(status, options.server, options.timeout);
-  if (absl::Status s = CheckServerInfo(conn->info_, options.server); !s.ok()) {
+  auto info = FetchServerInfo(conn->channel_, options);
+  if (!info.ok()) return info.status();
+  if (absl::Status s = CheckServerInfo(*info, options.server); !s.ok()) {
     return s;
   }
+  conn->info_ = *std::move(info);
   return conn;
 }
 

@@ -45,15 +45,21 @@ struct ConnectOptions {
   // The deadline of each unary call, including the connect-time check.
   absl::Duration timeout = absl::Seconds(10);
   Transport transport = Transport::kInsecure;
+  // For callers that handle broken connections themselves (the agent
+  // harness): the channel gets a subchannel pool of its own, so that a
+  // broken connection is not shared with other channels to the same
+  // address, and retries connecting 100 ms to 1 s apart instead of after
+  // gRPC's default backoff.
+  bool isolated = false;
 };
 
 // The channel credentials for `options.transport`.
 std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
     const ConnectOptions& options);
 
-// A channel to options.server. Connecting is lazy: nothing is sent until
-// the first call. Received messages may be as large as 256 MiB (keyframes
-// of large mazes).
+// A new channel to options.server (isolated as options.isolated says).
+// Connecting is lazy: nothing is sent until the first call. Received
+// messages may be as large as 256 MiB (keyframes of large mazes).
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options);
 
 // Sets `ctx`'s deadline to now + `timeout`.
@@ -72,6 +78,14 @@ absl::Status CheckServerInfo(const v1::GetServerInfoResponse& info,
 // server at HOST:PORT within 10s"; other codes pass through unchanged.
 absl::Status CallError(const grpc::Status& status, absl::string_view server,
                        absl::Duration timeout);
+
+// Calls GetServerInfo on `channel` with options.timeout, without checking
+// the answer (see CheckServerInfo). Errors: UNIMPLEMENTED naming
+// options.server when what answers is not an umwelt server; CallError's
+// otherwise.
+absl::StatusOr<v1::GetServerInfoResponse> FetchServerInfo(
+    const std::shared_ptr<grpc::Channel>& channel,
+    const ConnectOptions& options);
 
 class Connection {
  public:

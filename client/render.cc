@@ -1,9 +1,11 @@
 #include "client/render.h"
 
 #include <algorithm>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 
 namespace umwelt::client {
@@ -30,6 +32,21 @@ std::string ScoreText(const v1::AgentScore& s, const char* sep,
                       const char* eq) {
   return absl::StrCat("food", eq, s.food(), sep, "bumps", eq, s.bumps(), sep,
                       "steps", eq, s.steps(), sep, "idles", eq, s.idles());
+}
+
+const char* HeadingWord(v1::Heading heading) {
+  switch (heading) {
+    case v1::HEADING_NORTH:
+      return "north";
+    case v1::HEADING_EAST:
+      return "east";
+    case v1::HEADING_SOUTH:
+      return "south";
+    case v1::HEADING_WEST:
+      return "west";
+    default:
+      return "?";
+  }
 }
 
 }  // namespace
@@ -186,6 +203,46 @@ std::string RenderFrame(const WorldView& view, const RenderOptions& options) {
         " facing N E S W");
     if (bodies.size() > 1) absl::StrAppend(&out, "  2-9 a-z agents 2-35");
     out.push_back('\n');
+  }
+  return out;
+}
+
+std::string DrawMaze(const v1::Keyframe& keyframe) {
+  std::vector<std::string> rows;
+  for (absl::string_view line : absl::StrSplit(keyframe.maze_text(), '\n')) {
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.empty() || line.front() == ';') continue;
+    std::string row;
+    for (char c : line) row.push_back(c == '#' ? '#' : '.');
+    rows.push_back(std::move(row));
+  }
+  auto at = [&rows](const v1::Position& p) -> char* {
+    if (p.y() < 0 || p.y() >= static_cast<int>(rows.size())) return nullptr;
+    std::string& row = rows[static_cast<size_t>(p.y())];
+    if (p.x() < 0 || p.x() >= static_cast<int>(row.size())) return nullptr;
+    return &row[static_cast<size_t>(p.x())];
+  };
+  for (const auto& food : keyframe.food()) {
+    if (char* c = at(food)) *c = '*';
+  }
+  int active = 0;
+  for (const auto& body : keyframe.bodies()) {
+    if (!body.active()) continue;
+    ++active;
+    if (char* c = at(body.position())) *c = BodySymbol(0, body.heading());
+  }
+  std::string out;
+  for (const auto& row : rows) absl::StrAppend(&out, row, "\n");
+  absl::StrAppend(&out, "# wall  . free  * food (", keyframe.food_size(),
+                  keyframe.food_size() == 1 ? " unit" : " units", ")  ^ > v < ",
+                  active == 1 ? "the agent" : "agents", ", by heading\n");
+  if (keyframe.bodies_size() > 1) {
+    for (const auto& body : keyframe.bodies()) {
+      absl::StrAppend(&out, "  ", body.agent_id(), " at (", body.position().x(),
+                      ",", body.position().y(), ") facing ",
+                      HeadingWord(body.heading()),
+                      body.active() ? "" : " (left)", "\n");
+    }
   }
   return out;
 }

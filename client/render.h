@@ -47,6 +47,16 @@ struct RenderOptions {
 // renders as a single "waiting for the first keyframe" line.
 std::string RenderFrame(const WorldView& view, const RenderOptions& options);
 
+// The maze of `keyframe` alone, as at the end of an agent's run: one line
+// per row of maze_text (no border; lines that are empty or start with ';'
+// are left out), '#' wall, '.' free, '*' food, and every active body as
+// '^' '>' 'v' '<' by its heading; then a legend line
+//   # wall  . free  * food (1 unit)  ^ > v < the agent, by heading
+// and, when there are several bodies, a line per body:
+//     agent-2 at (3,1) facing west
+// Every line ends with '\n'. Cells outside the text's rows are not drawn.
+std::string DrawMaze(const v1::Keyframe& keyframe);
+
 // The character drawn for bodies()[index] heading `heading` (see above).
 char BodySymbol(size_t index, v1::Heading heading);
 // "N", "E", "S", "W" ("?" for UNSPECIFIED).

@@ -12,8 +12,8 @@
 #include "agents/el/agent.h"
 #include "agents/el/valences.h"
 #include "agents/harness/cli.h"
-#include "agents/harness/config_file.h"
 #include "agents/harness/policies.h"
+#include "client/config_file.h"
 
 namespace umwelt {
 namespace {
@@ -45,7 +45,7 @@ class ElCommand final : public harness::AgentCommand {
     options.alpha = flags.alpha;
     options.seed = flags.seed;
     if (!valences_.empty()) {
-      auto text = harness::ReadFile(valences_);
+      auto text = client::ReadTextFile(valences_);
       if (!text.ok()) return text.status();
       auto valences = el::ParseValences(*text, valences_);
       if (!valences.ok()) return valences.status();

@@ -1,37 +1,18 @@
 #include "agents/harness/connection.h"
 
 #include "absl/strings/str_cat.h"
-#include "grpcpp/create_channel.h"
-#include "grpcpp/support/channel_arguments.h"
-#include "server/wire/status.h"
 
 namespace umwelt::harness {
 
-std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
-    const ConnectOptions& options) {
-  switch (options.transport) {
-    case Transport::kInsecure:
-      break;
-  }
-  return grpc::InsecureChannelCredentials();
+client::ConnectOptions ClientOptions(const ConnectOptions& options) {
+  return client::ConnectOptions{.server = options.server,
+                                .timeout = options.rpc_timeout,
+                                .transport = options.transport,
+                                .isolated = true};
 }
 
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options) {
-  grpc::ChannelArguments args;
-  // Keyframes of large mazes (the final maze of --embedded) are big.
-  args.SetMaxReceiveMessageSize(256 << 20);
-  // A channel of its own: gRPC would otherwise share the subchannel (and a
-  // broken connection) between channels to the same address.
-  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  // Reconnect promptly after a break; the harness has its own backoff.
-  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
-  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
-  return grpc::CreateCustomChannel(options.server, MakeCredentials(options),
-                                   args);
-}
-
-void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout) {
-  ctx->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
+  return client::MakeChannel(ClientOptions(options));
 }
 
 absl::Status CheckCompatible(const v1::GetServerInfoResponse& info,
@@ -51,40 +32,12 @@ absl::Status CheckCompatible(const v1::GetServerInfoResponse& info,
   return absl::OkStatus();
 }
 
-absl::Status CallError(const grpc::Status& status, absl::string_view server,
-                       absl::Duration timeout) {
-  absl::Status s = wire::FromGrpc(status);
-  switch (s.code()) {
-    case absl::StatusCode::kUnavailable:
-      return absl::UnavailableError(absl::StrCat(
-          "cannot reach the umwelt server at ", server, ": ", s.message()));
-    case absl::StatusCode::kDeadlineExceeded:
-      return absl::DeadlineExceededError(absl::StrCat(
-          "no answer from the umwelt server at ", server, " within ",
-          absl::FormatDuration(timeout), " (", s.message(), ")"));
-    default:
-      return s;
-  }
-}
-
 absl::StatusOr<v1::GetServerInfoResponse> CheckServer(
     const std::shared_ptr<grpc::Channel>& channel,
     const ConnectOptions& options) {
-  auto stub = v1::ServerService::NewStub(channel);
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options.rpc_timeout);
-  v1::GetServerInfoResponse info;
-  grpc::Status status =
-      stub->GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
-  if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
-    return absl::UnimplementedError(absl::StrCat(
-        "the server at ", options.server, " does not offer ", kProtocol,
-        ".ServerService (is it an umwelt server?): ", status.error_message()));
-  }
-  if (!status.ok()) {
-    return CallError(status, options.server, options.rpc_timeout);
-  }
-  if (absl::Status s = CheckCompatible(info, options.server); !s.ok()) {
+  auto info = client::FetchServerInfo(channel, ClientOptions(options));
+  if (!info.ok()) return info.status();
+  if (absl::Status s = CheckCompatible(*info, options.server); !s.ok()) {
     return s;
   }
   return info;

@@ -1,9 +1,11 @@
-// Reaching an umwelt server from an agent: channels (plaintext today, with a
-// seam for TLS), deadlines, and the compatibility check every agent makes at
-// connect (GetServerInfo).
+// Reaching an umwelt server from an agent: the client library's channels,
+// deadlines and call errors (client/connection.h), with the options and
+// the connect-time compatibility check (GetServerInfo) worded for agents.
 //
 //   ConnectOptions options{.server = "127.0.0.1:50051"};
-//   absl::StatusOr<v1::GetServerInfoResponse> info = CheckServer(options);
+//   auto channel = MakeChannel(options);
+//   absl::StatusOr<v1::GetServerInfoResponse> info =
+//       CheckServer(channel, options);
 //   if (!info.ok()) … // names the server and what is wrong with it
 //
 // Pure functions apart from the calls they make; safe from any thread.
@@ -18,20 +20,19 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/time/time.h"
+#include "client/connection.h"
 #include "grpcpp/channel.h"
-#include "grpcpp/client_context.h"
-#include "grpcpp/security/credentials.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt::harness {
 
-// The protocol the agents speak and the oldest revision they work with.
-inline constexpr char kProtocol[] = "umwelt.v1";
-inline constexpr uint32_t kMinProtocolRevision = 1;
+// The protocol the agents speak and the oldest revision they work with
+// (the client library's).
+using client::kProtocol;
+inline constexpr uint32_t kMinProtocolRevision = client::kProtocolRevision;
 
-// How channels are secured. Only plaintext exists today; TLS will be
-// another value here and another case in MakeCredentials().
-enum class Transport { kInsecure };
+// How channels are secured (see client::Transport).
+using client::Transport;
 
 struct ConnectOptions {
   // HOST:PORT of the server.
@@ -41,30 +42,34 @@ struct ConnectOptions {
   absl::Duration rpc_timeout = absl::Seconds(10);
 };
 
-std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
-    const ConnectOptions& options);
-// A new channel (never one shared with earlier calls: after a broken
-// connection the harness starts afresh). Connecting is lazy.
+// The client library's options for `options`, isolated
+// (client::ConnectOptions::isolated): the harness reconnects on its own.
+client::ConnectOptions ClientOptions(const ConnectOptions& options);
+
+// A new channel of its own (never sharing a subchannel with earlier
+// channels: after a broken connection the harness starts afresh), which
+// retries connecting promptly. Connecting is lazy.
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options);
 
 // Sets the deadline of `ctx` to now + `timeout`.
-void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout);
-
-// FAILED_PRECONDITION naming `server` when `info` is not from a server of
-// kProtocol at revision kMinProtocolRevision or later.
-absl::Status CheckCompatible(const v1::GetServerInfoResponse& info,
-                             absl::string_view server);
+using client::SetDeadline;
 
 // A failed call's status with the server named: "cannot reach the umwelt
 // server at HOST:PORT: …" (UNAVAILABLE), "no answer from the umwelt server
 // at HOST:PORT within 10s" (DEADLINE_EXCEEDED); the code is kept, and
 // other codes keep the server's own sentence.
-absl::Status CallError(const grpc::Status& status, absl::string_view server,
-                       absl::Duration timeout);
+using client::CallError;
 
-// Calls GetServerInfo on `channel` with options.rpc_timeout and checks
-// the answer (CheckCompatible). UNIMPLEMENTED when what answers is not an
-// umwelt server.
+// FAILED_PRECONDITION naming `server` when `info` is not from a server of
+// kProtocol at revision kMinProtocolRevision or later. The same check as
+// client::CheckServerInfo, worded for an agent ("… has revision 0 of
+// umwelt.v1; this agent needs revision 1 or later: upgrade the server").
+absl::Status CheckCompatible(const v1::GetServerInfoResponse& info,
+                             absl::string_view server);
+
+// Calls GetServerInfo on `channel` with options.rpc_timeout
+// (client::FetchServerInfo) and checks the answer (CheckCompatible).
+// UNIMPLEMENTED when what answers is not an umwelt server.
 absl::StatusOr<v1::GetServerInfoResponse> CheckServer(
     const std::shared_ptr<grpc::Channel>& channel,
     const ConnectOptions& options);

@@ -1,10 +1,7 @@
 #include "agents/harness/console.h"
 
-#include <vector>
-
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 
 namespace umwelt::harness {
 namespace {
@@ -32,52 +29,7 @@ std::string BodyName(const v1::BodyDescription& body) {
   return "enactive body (perceives only its results; no reward)";
 }
 
-char HeadingGlyph(v1::Heading h) {
-  switch (h) {
-    case v1::HEADING_NORTH:
-      return '^';
-    case v1::HEADING_EAST:
-      return '>';
-    case v1::HEADING_SOUTH:
-      return 'v';
-    case v1::HEADING_WEST:
-      return '<';
-    default:
-      return '?';
-  }
-}
-
-const char* HeadingWord(v1::Heading h) {
-  switch (h) {
-    case v1::HEADING_NORTH:
-      return "north";
-    case v1::HEADING_EAST:
-      return "east";
-    case v1::HEADING_SOUTH:
-      return "south";
-    case v1::HEADING_WEST:
-      return "west";
-    default:
-      return "?";
-  }
-}
-
 }  // namespace
-
-std::string StatusName(v1::EpisodeStatus status) {
-  switch (status) {
-    case v1::EPISODE_STATUS_WAITING:
-      return "WAITING";
-    case v1::EPISODE_STATUS_RUNNING:
-      return "RUNNING";
-    case v1::EPISODE_STATUS_TRUNCATED:
-      return "TRUNCATED";
-    case v1::EPISODE_STATUS_CLOSED:
-      return "CLOSED";
-    default:
-      return "UNSPECIFIED";
-  }
-}
 
 void Console::OnJoined(const v1::JoinResponse& join,
                        const v1::SessionInfo& session) {
@@ -130,7 +82,7 @@ void Console::PrintSummary(const Report& r) {
     out_ << " (" << r.first_tick << "-" << r.last_tick << ")";
   }
   out_ << " of session " << r.session_id << "; the episode is "
-       << StatusName(r.status) << "\n";
+       << client::StatusName(r.status) << "\n";
   const uint64_t turns = t.ticks - t.bumps - t.steps;
   out_ << absl::StrFormat(
       "  %-28s %d of %d ticks\n",
@@ -159,46 +111,6 @@ void Console::PrintSummary(const Report& r) {
         "interruptions", r.reconnects, r.score.idles());
   }
   out_ << std::flush;
-}
-
-std::string DrawMaze(const v1::Keyframe& keyframe) {
-  std::vector<std::string> rows;
-  for (absl::string_view line : absl::StrSplit(keyframe.maze_text(), '\n')) {
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (line.empty() || line.front() == ';') continue;
-    std::string row;
-    for (char c : line) row.push_back(c == '#' ? '#' : '.');
-    rows.push_back(std::move(row));
-  }
-  auto at = [&rows](const v1::Position& p) -> char* {
-    if (p.y() < 0 || p.y() >= static_cast<int>(rows.size())) return nullptr;
-    std::string& row = rows[static_cast<size_t>(p.y())];
-    if (p.x() < 0 || p.x() >= static_cast<int>(row.size())) return nullptr;
-    return &row[static_cast<size_t>(p.x())];
-  };
-  for (const auto& food : keyframe.food()) {
-    if (char* c = at(food)) *c = '*';
-  }
-  int active = 0;
-  for (const auto& body : keyframe.bodies()) {
-    if (!body.active()) continue;
-    ++active;
-    if (char* c = at(body.position())) *c = HeadingGlyph(body.heading());
-  }
-  std::string out;
-  for (const auto& row : rows) absl::StrAppend(&out, row, "\n");
-  absl::StrAppend(&out, "# wall  . free  * food (", keyframe.food_size(),
-                  keyframe.food_size() == 1 ? " unit" : " units", ")  ^ > v < ",
-                  active == 1 ? "the agent" : "agents", ", by heading\n");
-  if (keyframe.bodies_size() > 1) {
-    for (const auto& body : keyframe.bodies()) {
-      absl::StrAppend(&out, "  ", body.agent_id(), " at (", body.position().x(),
-                      ",", body.position().y(), ") facing ",
-                      HeadingWord(body.heading()),
-                      body.active() ? "" : " (left)", "\n");
-    }
-  }
-  return out;
 }
 
 }  // namespace umwelt::harness

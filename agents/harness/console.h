@@ -11,6 +11,7 @@
 
 #include "agents/harness/metrics.h"
 #include "agents/harness/play.h"
+#include "client/render.h"
 #include "umwelt/v1/umwelt.pb.h"
 
 namespace umwelt::harness {
@@ -45,13 +46,11 @@ class Console final : public PlayObserver {
   bool header_printed_ = false;
 };
 
-// The maze of `keyframe` as text, one line per row: '#' wall, '.' free,
-// '*' food, and each active body as '^' '>' 'v' '<' by its heading; then a
-// legend line, and a line per body when there are several.
-std::string DrawMaze(const v1::Keyframe& keyframe);
-
-// "WAITING", "RUNNING", "TRUNCATED", "CLOSED".
-std::string StatusName(v1::EpisodeStatus status);
+// The maze of `keyframe` as text (client::DrawMaze): one line per row,
+// '#' wall, '.' free, '*' food, and each active body as '^' '>' 'v' '<' by
+// its heading; then a legend line, and a line per body when there are
+// several.
+using client::DrawMaze;
 
 }  // namespace umwelt::harness
 
