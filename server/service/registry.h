@@ -3,7 +3,6 @@
 #ifndef UMWELT_SERVER_SERVICE_REGISTRY_H_
 #define UMWELT_SERVER_SERVICE_REGISTRY_H_
 
-#include <map>
 #include <memory>
 #include <string>
 #include <vector>
