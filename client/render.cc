@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "server/wire/convert.h"
 
 namespace umwelt::client {
 namespace {
@@ -52,18 +53,8 @@ const char* HeadingWord(v1::Heading heading) {
 }  // namespace
 
 const char* HeadingLetter(v1::Heading heading) {
-  switch (heading) {
-    case v1::HEADING_NORTH:
-      return "N";
-    case v1::HEADING_EAST:
-      return "E";
-    case v1::HEADING_SOUTH:
-      return "S";
-    case v1::HEADING_WEST:
-      return "W";
-    default:
-      return "?";
-  }
+  const auto h = wire::FromProto(heading);
+  return h.ok() ? world::HeadingName(*h) : "?";
 }
 
 char BodySymbol(size_t index, v1::Heading heading) {

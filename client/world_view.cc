@@ -18,19 +18,9 @@ std::string CellText(world::Cell c) {
   return absl::StrCat("(", c.x, ",", c.y, ")");
 }
 
-const char* HeadingLetter(v1::Heading h) {
-  switch (h) {
-    case v1::HEADING_NORTH:
-      return "N";
-    case v1::HEADING_EAST:
-      return "E";
-    case v1::HEADING_SOUTH:
-      return "S";
-    case v1::HEADING_WEST:
-      return "W";
-    default:
-      return "?";
-  }
+const char* HeadingLetter(v1::Heading heading) {
+  const auto h = wire::FromProto(heading);
+  return h.ok() ? world::HeadingName(*h) : "?";
 }
 
 bool SameScore(const v1::AgentScore& a, const v1::AgentScore& b) {
