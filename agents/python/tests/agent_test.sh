@@ -66,7 +66,8 @@ start_listening() {
   pids+=($!)
   listening=""
   for _ in $(seq 200); do
-    listening=$(sed -n '1s/^listening on //p' "$work/$name.out")
+    # The background shell may not have created the file yet.
+    listening=$(sed -n '1s/^listening on //p' "$work/$name.out" 2>/dev/null || true)
     [ -n "$listening" ] && return 0
     kill -0 "${pids[-1]}" 2>/dev/null || fail "$name exited before listening"
     sleep 0.05
