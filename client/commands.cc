@@ -12,6 +12,7 @@
 #include "client/tick_display.h"
 #include "client/world_view.h"
 #include "grpcpp/client_context.h"
+#include "server/wire/convert.h"
 #include "server/world/maze.h"
 
 namespace umwelt::client {
@@ -218,7 +219,8 @@ int CloseSessionCommand(const ConnectOptions& connect, const std::string& id,
   } else {
     // Closing an ended session changes nothing.
     out << "session " << s.session_id() << " had already ended ("
-        << StatusName(s.status()) << " at tick " << s.tick() << ")\n";
+        << wire::EpisodeStatusName(s.status()) << " at tick " << s.tick()
+        << ")\n";
   }
   return kExitOk;
 }

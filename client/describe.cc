@@ -9,6 +9,7 @@
 #include "absl/time/time.h"
 #include "client/render.h"
 #include "google/protobuf/util/json_util.h"
+#include "server/wire/convert.h"
 
 namespace umwelt::client {
 namespace {
@@ -138,8 +139,8 @@ std::string DescribeSessionSummary(const v1::SessionInfo& s) {
       {"session", s.config().name().empty()
                       ? s.session_id()
                       : absl::StrCat(s.session_id(), " \"", c.name(), "\"")},
-      {"status",
-       absl::StrCat(StatusName(s.status()), " at tick ", TickText(s))},
+      {"status", absl::StrCat(wire::EpisodeStatusName(s.status()), " at tick ",
+                              TickText(s))},
       {"maze", absl::StrCat(DescribeMazeSource(c.maze(), s.width(), s.height()),
                             ", seed ", c.seed())},
       {"clock", ClockText(c.clock())},
@@ -157,8 +158,8 @@ std::string DescribeSession(const v1::SessionInfo& s) {
   std::vector<std::vector<std::string>> rows = {
       {"session", s.session_id()},
       {"name", c.name()},
-      {"status",
-       absl::StrCat(StatusName(s.status()), " at tick ", TickText(s))},
+      {"status", absl::StrCat(wire::EpisodeStatusName(s.status()), " at tick ",
+                              TickText(s))},
       {"created", absl::FormatTime("%Y-%m-%d %H:%M:%S UTC",
                                    absl::FromUnixSeconds(s.created_unix_s()),
                                    absl::UTCTimeZone())},
@@ -205,11 +206,11 @@ std::string DescribeSessionList(const v1::ListSessionsResponse& list) {
   std::vector<std::vector<std::string>> rows = {
       {"ID", "STATUS", "TICK", "AGENTS", "WATCHERS", "MAZE", "NAME"}};
   for (const v1::SessionInfo& s : list.sessions()) {
-    rows.push_back({s.session_id(), StatusName(s.status()), TickText(s),
-                    absl::StrCat(ActiveAgents(s), "/", s.config().agents()),
-                    absl::StrCat(s.watchers()),
-                    absl::StrCat(s.width(), "x", s.height()),
-                    s.config().name()});
+    rows.push_back(
+        {s.session_id(), wire::EpisodeStatusName(s.status()), TickText(s),
+         absl::StrCat(ActiveAgents(s), "/", s.config().agents()),
+         absl::StrCat(s.watchers()), absl::StrCat(s.width(), "x", s.height()),
+         s.config().name()});
   }
   return Table(rows);
 }

@@ -77,15 +77,6 @@ char BodySymbol(size_t index, v1::Heading heading) {
   return n < 36 ? kDigits[n] : '@';
 }
 
-std::string StatusName(v1::EpisodeStatus status) {
-  std::string name = v1::EpisodeStatus_Name(status);
-  absl::string_view short_name = name;
-  if (!absl::ConsumePrefix(&short_name, "EPISODE_STATUS_")) {
-    return absl::StrCat("status ", static_cast<int>(status));
-  }
-  return std::string(short_name);
-}
-
 std::string ExperimentName(v1::ExperimentType experiment) {
   switch (experiment) {
     case v1::EXPERIMENT_TYPE_STEP:
@@ -125,7 +116,7 @@ std::string RenderFrame(const WorldView& view, const RenderOptions& options) {
   std::string out =
       absl::StrCat("session ", view.session_id(), "  tick ", view.tick());
   if (options.tick_limit) absl::StrAppend(&out, "/", *options.tick_limit);
-  absl::StrAppend(&out, "  ", StatusName(view.status()), "  food ",
+  absl::StrAppend(&out, "  ", wire::EpisodeStatusName(view.status()), "  food ",
                   view.food_count());
   if (cols < width || rows < height) {
     absl::StrAppend(&out, "  (columns ", x0, "-", x0 + cols - 1, " of ", width,
@@ -265,7 +256,7 @@ std::string FormatTickLine(const v1::Tick& tick) {
     absl::StrAppend(&out, " food_added=", tick.food_added_size());
   }
   if (tick.status() != v1::EPISODE_STATUS_RUNNING) {
-    absl::StrAppend(&out, " ", StatusName(tick.status()));
+    absl::StrAppend(&out, " ", wire::EpisodeStatusName(tick.status()));
   }
   return out;
 }
@@ -274,9 +265,9 @@ std::string FormatKeyframeLine(const v1::Keyframe& keyframe) {
   int active = 0;
   for (const auto& b : keyframe.bodies()) active += b.active() ? 1 : 0;
   std::string out = absl::StrCat(
-      "keyframe ", keyframe.tick(), " ", StatusName(keyframe.status()), " ",
-      keyframe.width(), "x", keyframe.height(), " food=", keyframe.food_size(),
-      " agents=", active);
+      "keyframe ", keyframe.tick(), " ",
+      wire::EpisodeStatusName(keyframe.status()), " ", keyframe.width(), "x",
+      keyframe.height(), " food=", keyframe.food_size(), " agents=", active);
   if (active != keyframe.bodies_size()) {
     absl::StrAppend(&out, " left=", keyframe.bodies_size() - active);
   }

@@ -61,8 +61,6 @@ std::string DrawMaze(const v1::Keyframe& keyframe);
 char BodySymbol(size_t index, v1::Heading heading);
 // "N", "E", "S", "W" ("?" for UNSPECIFIED).
 const char* HeadingLetter(v1::Heading heading);
-// "RUNNING", "TRUNCATED", … ("UNSPECIFIED").
-std::string StatusName(v1::EpisodeStatus status);
 // "step", "turn_left", "turn_right" ("none" for UNSPECIFIED).
 std::string ExperimentName(v1::ExperimentType experiment);
 

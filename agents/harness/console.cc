@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "server/wire/convert.h"
 
 namespace umwelt::harness {
 namespace {
@@ -82,7 +83,7 @@ void Console::PrintSummary(const Report& r) {
     out_ << " (" << r.first_tick << "-" << r.last_tick << ")";
   }
   out_ << " of session " << r.session_id << "; the episode is "
-       << client::StatusName(r.status) << "\n";
+       << wire::EpisodeStatusName(r.status) << "\n";
   const uint64_t turns = t.ticks - t.bumps - t.steps;
   out_ << absl::StrFormat(
       "  %-28s %d of %d ticks\n",

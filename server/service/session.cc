@@ -34,21 +34,6 @@ bool SecretEquals(absl::string_view a, absl::string_view b) {
   return diff == 0;
 }
 
-const char* StatusName(v1::EpisodeStatus s) {
-  switch (s) {
-    case v1::EPISODE_STATUS_WAITING:
-      return "WAITING";
-    case v1::EPISODE_STATUS_RUNNING:
-      return "RUNNING";
-    case v1::EPISODE_STATUS_TRUNCATED:
-      return "TRUNCATED";
-    case v1::EPISODE_STATUS_CLOSED:
-      return "CLOSED";
-    default:
-      return "UNSPECIFIED";
-  }
-}
-
 }  // namespace
 
 bool Watcher::Push(TickEvent event) {
@@ -147,9 +132,9 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
     absl::MutexLock lock(&mu_);
     if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
         status_ == v1::EPISODE_STATUS_CLOSED) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("session ", id_, " has ended (", StatusName(status_),
-                       " at tick ", world_->tick(), "); create a new one"));
+      return absl::FailedPreconditionError(absl::StrCat(
+          "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
+          " at tick ", world_->tick(), "); create a new one"));
     }
     if (agents_.size() >= config_.max_agents) {
       return absl::ResourceExhaustedError(absl::StrCat(
@@ -271,8 +256,8 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
     } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
                status_ == v1::EPISODE_STATUS_CLOSED) {
       fail(absl::FailedPreconditionError(absl::StrCat(
-          "session ", id_, " has ended (", StatusName(status_), " at tick ",
-          world_->tick(), "); no more experiments are accepted")));
+          "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
+          " at tick ", world_->tick(), "); no more experiments are accepted")));
     } else if (e.tick() != world_->tick()) {
       fail(absl::FailedPreconditionError(absl::StrCat(
           "experiment for tick ", e.tick(), " but the open tick of session ",
@@ -467,8 +452,9 @@ void Session::End(v1::EpisodeStatus status, absl::string_view why,
   auto end = std::make_shared<v1::StreamEnd>();
   end->set_reason(server_stopping ? v1::StreamEnd::REASON_SERVER_STOPPING
                                   : v1::StreamEnd::REASON_SESSION_ENDED);
-  end->set_message(absl::StrCat("session ", id_, " ended (", StatusName(status),
-                                " at tick ", world_->tick(), "): ", why));
+  end->set_message(absl::StrCat("session ", id_, " ended (",
+                                wire::EpisodeStatusName(status), " at tick ",
+                                world_->tick(), "): ", why));
   end_ = end;
   Publish(end, wakes);
   watchers_.clear();

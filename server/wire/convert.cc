@@ -2,6 +2,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 
 namespace umwelt::wire {
 
@@ -134,6 +135,14 @@ void ToProto(const world::Score& s, v1::AgentScore* out) {
   out->set_steps(s.steps);
   out->set_idles(s.idles);
   out->set_reward(s.reward);
+}
+
+std::string EpisodeStatusName(v1::EpisodeStatus status) {
+  absl::string_view name = v1::EpisodeStatus_Name(status);
+  if (!absl::ConsumePrefix(&name, "EPISODE_STATUS_")) {
+    return absl::StrCat("status ", static_cast<int>(status));
+  }
+  return std::string(name);
 }
 
 }  // namespace umwelt::wire

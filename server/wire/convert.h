@@ -4,6 +4,7 @@
 #define UMWELT_SERVER_WIRE_CONVERT_H_
 
 #include <optional>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "server/world/world.h"
@@ -29,6 +30,10 @@ void ToProto(const world::Percept& p, v1::Percept* out);
 world::Percept FromProto(const v1::Percept& p);
 
 void ToProto(const world::Score& s, v1::AgentScore* out);
+
+// "WAITING", "RUNNING", "TRUNCATED", "CLOSED", "UNSPECIFIED"; "status N"
+// for a number the protocol does not define.
+std::string EpisodeStatusName(v1::EpisodeStatus status);
 
 }  // namespace umwelt::wire
 

@@ -4,6 +4,7 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "server/wire/convert.h"
 #include "tests/client/test_support.h"
 
 namespace umwelt::client {
@@ -170,8 +171,9 @@ TEST(Render, KeyframeLine) {
 }
 
 TEST(Render, Names) {
-  EXPECT_EQ(StatusName(v1::EPISODE_STATUS_TRUNCATED), "TRUNCATED");
-  EXPECT_EQ(StatusName(v1::EPISODE_STATUS_UNSPECIFIED), "UNSPECIFIED");
+  EXPECT_EQ(wire::EpisodeStatusName(v1::EPISODE_STATUS_TRUNCATED), "TRUNCATED");
+  EXPECT_EQ(wire::EpisodeStatusName(v1::EPISODE_STATUS_UNSPECIFIED),
+            "UNSPECIFIED");
   EXPECT_EQ(ExperimentName(v1::EXPERIMENT_TYPE_TURN_RIGHT), "turn_right");
   EXPECT_STREQ(HeadingLetter(v1::HEADING_SOUTH), "S");
 }

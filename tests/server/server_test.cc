@@ -14,6 +14,7 @@
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
+#include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt::service {
@@ -62,19 +63,6 @@ class ServerTest : public ::testing::Test {
     auto st = agents_->Join(Ctx().get(), req, &resp);
     EXPECT_TRUE(st.ok()) << st.error_message();
     return resp;
-  }
-
-  static v1::Experiment Exp(
-      const v1::JoinResponse& j, uint64_t tick, uint64_t seq,
-      v1::ExperimentType type = v1::EXPERIMENT_TYPE_STEP) {
-    v1::Experiment e;
-    e.set_session_id(j.session_id());
-    e.set_agent_id(j.agent_id());
-    e.set_agent_token(j.agent_token());
-    e.set_tick(tick);
-    e.set_seq(seq);
-    e.set_experiment(type);
-    return e;
   }
 
   grpc::Status Unary(const v1::Experiment& e, v1::Result* out = nullptr,

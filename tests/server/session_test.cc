@@ -6,6 +6,7 @@
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
+#include "tests/server/test_support.h"
 
 namespace umwelt::service {
 namespace {
@@ -32,19 +33,6 @@ class SessionTest : public ::testing::Test {
     auto r = s.Join(req);
     EXPECT_TRUE(r.ok()) << r.status();
     return *r;
-  }
-
-  static v1::Experiment Exp(const v1::JoinResponse& j, uint64_t tick,
-                            uint64_t seq,
-                            v1::ExperimentType type = EXPERIMENT_TYPE_STEP) {
-    v1::Experiment e;
-    e.set_session_id(j.session_id());
-    e.set_agent_id(j.agent_id());
-    e.set_agent_token(j.agent_token());
-    e.set_tick(tick);
-    e.set_seq(seq);
-    e.set_experiment(type);
-    return e;
   }
 
   // Submits and returns a future of the result.
