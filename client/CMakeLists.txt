@@ -16,7 +16,7 @@ target_include_directories(umwelt_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(umwelt_client
   PUBLIC umwelt_proto umwelt_world gRPC::grpc++ protobuf::libprotobuf
          absl::status absl::statusor absl::strings absl::str_format
-         absl::synchronization absl::time
+         absl::synchronization absl::time CLI11::CLI11
   PRIVATE umwelt_wire Threads::Threads umwelt_warnings)
 
 add_executable(umwelt main.cc commands.cc)

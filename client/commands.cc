@@ -1,6 +1,11 @@
 #include "client/commands.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <limits>
 #include <memory>
 
@@ -70,6 +75,9 @@ absl::StatusOr<v1::SessionConfig> BuildConfig(const CreateSessionFlags& f) {
   if (f.deadline_ms) config.mutable_clock()->set_deadline_ms(*f.deadline_ms);
   if (f.period_ms) config.mutable_clock()->set_period_ms(*f.period_ms);
   if (f.name) config.set_name(*f.name);
+  if (f.watch_token || !f.watch_token_out.empty()) {
+    config.set_watch_access(v1::WATCH_ACCESS_TOKEN);
+  }
   return config;
 }
 
@@ -92,6 +100,7 @@ int WatchOnce(const Connection& conn, const WatchFlags& flags,
               std::ostream& err) {
   grpc::ClientContext ctx;
   SetDeadline(&ctx, conn.options().timeout);
+  AddWatchToken(&ctx, conn.options());
   v1::StreamTicksRequest req;
   req.set_session_id(flags.session_id);
   if (flags.from_tick) req.set_from_tick(*flags.from_tick);
@@ -155,16 +164,35 @@ int CreateSessionCommand(const ConnectOptions& connect,
 
   grpc::ClientContext ctx;
   SetDeadline(&ctx, connect.timeout);
+  AddAdminToken(&ctx, connect);
   v1::CreateSessionRequest req;
   *req.mutable_config() = *std::move(config);
   v1::CreateSessionResponse resp;
   grpc::Status status = (*conn)->sessions().CreateSession(&ctx, req, &resp);
   if (!status.ok()) return Fail(err, (*conn)->Error(status));
+  if (!flags.watch_token_out.empty()) {
+    // Created 0600 before the secret is written into it.
+    const int fd = open(flags.watch_token_out.c_str(),
+                        O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    const std::string line = resp.watch_token() + "\n";
+    const bool written = fd >= 0 && write(fd, line.data(), line.size()) ==
+                                        static_cast<ssize_t>(line.size());
+    if (fd >= 0) close(fd);
+    if (!written) {
+      err << "umwelt: session " << resp.session().session_id()
+          << " was created, but its watch token could not be written to "
+          << flags.watch_token_out << ": " << std::strerror(errno) << "\n";
+      return kExitError;
+    }
+  }
   if (flags.json) {
     out << ToJson(resp.session());
   } else {
     out << resp.session().session_id() << "\n"
         << DescribeSessionSummary(resp.session());
+    if (!resp.watch_token().empty() && flags.watch_token_out.empty()) {
+      out << "watch token: " << resp.watch_token() << "\n";
+    }
   }
   return kExitOk;
 }
@@ -205,6 +233,7 @@ int CloseSessionCommand(const ConnectOptions& connect, const std::string& id,
                            before->status() == v1::EPISODE_STATUS_RUNNING;
   grpc::ClientContext ctx;
   SetDeadline(&ctx, connect.timeout);
+  AddAdminToken(&ctx, connect);
   v1::CloseSessionRequest req;
   req.set_session_id(id);
   v1::CloseSessionResponse resp;
@@ -249,6 +278,7 @@ int WatchCommand(const ConnectOptions& connect, const WatchFlags& flags,
 
   grpc::ClientContext ctx;
   SetDeadline(&ctx, flags.max_duration);
+  AddWatchToken(&ctx, connect);
   v1::StreamTicksRequest req;
   req.set_session_id(flags.session_id);
   if (flags.from_tick) req.set_from_tick(*flags.from_tick);

@@ -36,6 +36,11 @@ struct CreateSessionFlags {
   std::optional<uint32_t> period_ms;
   std::optional<std::string> name;
   bool json = false;
+  // --watch-token: watch_access WATCH_ACCESS_TOKEN.
+  bool watch_token = false;
+  // Where to write the watch token (mode 0600); empty: print it as
+  // "watch token: …" after the summary (not with --json).
+  std::string watch_token_out;
 };
 
 int CreateSessionCommand(const ConnectOptions& connect,

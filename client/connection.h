@@ -1,9 +1,14 @@
-// Connecting to an umwelt server: the channel, deadlines, and the check
+// Connecting to an umwelt server: the command-line flags every client
+// shares (--server, TLS, tokens), the channel, deadlines, and the check
 // every client makes at connect (GetServerInfo: right protocol, recent
 // enough revision).
 //
-//   ConnectOptions options{.server = "127.0.0.1:50051"};
-//   auto conn = Connection::Open(options);
+//   ConnectionOptions flags;                 // a tool's command line
+//   AddConnectionFlags(app, &flags);         // --server --tls-ca … tokens
+//   …parse…
+//   auto options = ResolveConnection(flags, absl::Seconds(10));
+//   if (!options.ok()) return options.status();  // names the bad file
+//   auto conn = Connection::Open(*options);
 //   if (!conn.ok()) return conn.status();  // names the server and the cause
 //   grpc::ClientContext ctx;
 //   SetDeadline(&ctx, options.timeout);
@@ -18,6 +23,7 @@
 #include <memory>
 #include <string>
 
+#include "CLI/CLI.hpp"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
@@ -34,10 +40,23 @@ namespace umwelt::client {
 inline constexpr char kProtocol[] = "umwelt.v1";
 inline constexpr uint32_t kProtocolRevision = 1;
 
-// How the channel is secured. Only plaintext exists today; TLS (a CA
-// bundle, optionally a client certificate) will be another value here and
-// another case in MakeCredentials.
-enum class Transport { kInsecure };
+// How the channel is secured: plaintext, or TLS (the server checked
+// against a CA bundle, optionally a client certificate for mutual TLS).
+enum class Transport { kInsecure, kTls };
+
+// TLS material, PEM text (not file names: ResolveConnection reads and
+// checks the files once, so that making a channel cannot fail).
+struct TlsCredentials {
+  // CA bundle the server's certificate must chain to; empty: the system's
+  // roots.
+  std::string ca;
+  // A client certificate chain and its key, for mutual TLS; both or none.
+  std::string cert_chain;
+  std::string private_key;
+  // The name checked against the server's certificate instead of the host
+  // of `server` (e.g. when connecting by IP address); empty: the host.
+  std::string server_name;
+};
 
 struct ConnectOptions {
   // HOST:PORT of the server.
@@ -45,6 +64,14 @@ struct ConnectOptions {
   // The deadline of each unary call, including the connect-time check.
   absl::Duration timeout = absl::Seconds(10);
   Transport transport = Transport::kInsecure;
+  // Used when transport is kTls.
+  TlsCredentials tls;
+  // Sent as "authorization: Bearer …" with CreateSession and CloseSession
+  // (AddAdminToken); empty: none.
+  std::string admin_token;
+  // Sent with StreamTicks (AddWatchToken) for sessions that need it;
+  // empty: the admin token, if any.
+  std::string watch_token;
   // For callers that handle broken connections themselves (the agent
   // harness): the channel gets a subchannel pool of its own, so that a
   // broken connection is not shared with other channels to the same
@@ -52,6 +79,42 @@ struct ConnectOptions {
   // gRPC's default backoff.
   bool isolated = false;
 };
+
+// The connection flags of a command line, as given: file names, not yet
+// read. AddConnectionFlags binds them; ResolveConnection reads the files.
+struct ConnectionOptions {
+  std::string address = "127.0.0.1:50051";  // --server HOST:PORT
+  std::string tls_ca;                       // --tls-ca FILE
+  bool tls = false;              // --tls: TLS with the system's roots
+  std::string tls_cert;          // --tls-cert FILE (mutual TLS)
+  std::string tls_key;           // --tls-key FILE
+  std::string tls_server_name;   // --tls-server-name NAME
+  std::string admin_token_file;  // --admin-token-file FILE
+  std::string watch_token_file;  // --watch-token-file FILE
+};
+
+// Adds --server, --tls, --tls-ca, --tls-cert, --tls-key, --tls-server-name,
+// --admin-token-file and --watch-token-file to `app`, bound to `*options`
+// (which must outlive the parse). --tls-cert and --tls-key need each other.
+void AddConnectionFlags(CLI::App& app, ConnectionOptions* options);
+
+// The ConnectOptions of parsed flags, with each file read and checked:
+// INVALID_ARGUMENT naming the flag and the file when one cannot be read,
+// holds no PEM certificate or key, the key is not the certificate's, or a
+// token file is empty. TLS is on when --tls, --tls-ca or --tls-cert is
+// given.
+absl::StatusOr<ConnectOptions> ResolveConnection(
+    const ConnectionOptions& options, absl::Duration timeout);
+
+// A channel for parsed flags: ResolveConnection, then MakeChannel.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(
+    const ConnectionOptions& options, absl::Duration timeout);
+
+// Adds the admin token (if any) to a call's metadata; for CreateSession
+// and CloseSession.
+void AddAdminToken(grpc::ClientContext* ctx, const ConnectOptions& options);
+// Adds the watch token, else the admin token (if any); for StreamTicks.
+void AddWatchToken(grpc::ClientContext* ctx, const ConnectOptions& options);
 
 // The channel credentials for `options.transport`.
 std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(

@@ -1,6 +1,8 @@
 // umwelt: the command-line tool of the Umwelt maze service.
 //
-//   umwelt [--server HOST:PORT] [--timeout SECONDS] COMMAND …
+//   umwelt [--server HOST:PORT] [--timeout SECONDS] [--tls-ca FILE]
+//          [--tls-cert FILE --tls-key FILE] [--admin-token-file FILE]
+//          [--watch-token-file FILE] COMMAND …
 //     server-info [--json]
 //     session create [--config FILE] [--maze NAME | --maze-file FILE]
 //                    [--seed N] [--ticks N] [--agents N]
@@ -60,7 +62,7 @@ CLI::Validator WholeNumber() {
 }
 
 int Run(int argc, char** argv) {
-  umwelt::client::ConnectOptions connect;
+  umwelt::client::ConnectionOptions connection;
   double timeout_s = 10;
 
   CLI::App app{
@@ -71,8 +73,7 @@ int Run(int argc, char** argv) {
                        std::to_string(umwelt::client::kProtocolRevision) + ")");
   app.fallthrough();
   app.require_subcommand(1);
-  app.add_option("--server", connect.server, "the server's HOST:PORT")
-      ->capture_default_str();
+  umwelt::client::AddConnectionFlags(app, &connection);
   app.add_option("--timeout", timeout_s,
                  "seconds to wait for the answer to each call")
       ->capture_default_str()
@@ -140,6 +141,13 @@ int Run(int argc, char** argv) {
   auto* name_opt = create_cmd->add_option("--name", name, "a label for people");
   create_cmd->add_flag("--json", create.json,
                        "print the new session's SessionInfo as JSON instead");
+  create_cmd->add_flag("--watch-token", create.watch_token,
+                       "only callers with the session's watch token may "
+                       "watch it (watch_access WATCH_ACCESS_TOKEN); the token "
+                       "is printed, or written to --watch-token-out");
+  create_cmd->add_option("--watch-token-out", create.watch_token_out,
+                         "write the session's watch token to this file "
+                         "(mode 0600) instead of printing it");
 
   auto* list_cmd = session->add_subcommand("list", "the server's sessions");
   list_cmd->add_flag("--json", json, "print the response as JSON");
@@ -194,7 +202,13 @@ int Run(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? kExitOk : kExitUsage;
   }
-  connect.timeout = absl::Seconds(timeout_s);
+  auto resolved =
+      umwelt::client::ResolveConnection(connection, absl::Seconds(timeout_s));
+  if (!resolved.ok()) {
+    std::cerr << "umwelt: " << resolved.status().message() << "\n";
+    return kExitUsage;
+  }
+  const umwelt::client::ConnectOptions& connect = *resolved;
 
   auto& out = std::cout;
   auto& err = std::cerr;

@@ -1,9 +1,14 @@
 // umwelt-server: the authoritative maze server.
 //
 //   umwelt-server [--listen 127.0.0.1:50051] [--log-level info] [limits…]
+//                 [--tls-cert FILE --tls-key FILE [--tls-client-ca FILE]]
+//                 [--insecure-listen] [--admin-token-file FILE]
 //
 // The first line on stdout is "listening on HOST:PORT". SIGINT and SIGTERM
-// stop it cleanly: health goes NOT_SERVING, sessions end, calls drain, exit 0.
+// stop it cleanly: health goes NOT_SERVING and new sessions are refused at
+// once, running sessions may finish for up to --drain-timeout seconds (a
+// second signal cuts that short), then the rest end, calls drain, exit 0.
+#include <poll.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -32,6 +37,11 @@ int Run(int argc, char** argv) {
   auto& limits = config.registry.limits;
   std::string log_level = "info";
   double ttl_s = 600;
+  umwelt::service::TlsConfig tls;
+  std::string admin_token_file;
+  double keepalive_s = 60, keepalive_timeout_s = 20;
+  double max_age_s = 0, max_age_grace_s = 30;
+  double drain_s = 0;
 
   CLI::App app{"umwelt-server: the authoritative Umwelt maze server"};
   app.set_version_flag("--version", umwelt::service::kServerVersion);
@@ -85,8 +95,72 @@ int Run(int argc, char** argv) {
                  "messages a watcher may fall behind before it is dropped")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 24));
+  app.add_option("--max-experiments-per-second",
+                 limits.max_experiments_per_second,
+                 "experiments one connection may send per second (bursts "
+                 "of one second's worth); 0: no limit")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, 100'000'000u));
+
+  auto* cert = app.add_option("--tls-cert", tls.cert_file,
+                              "PEM certificate chain: serve TLS")
+                   ->check(CLI::ExistingFile);
+  auto* key =
+      app.add_option("--tls-key", tls.key_file, "PEM private key of --tls-cert")
+          ->check(CLI::ExistingFile);
+  auto* client_ca =
+      app.add_option("--tls-client-ca", tls.client_ca_file,
+                     "PEM CA bundle: mutual TLS, clients must present a "
+                     "certificate signed by one of these")
+          ->check(CLI::ExistingFile);
+  cert->needs(key);
+  key->needs(cert);
+  client_ca->needs(cert);
+  app.add_flag("--insecure-listen", config.insecure_listen,
+               "allow plaintext on an address other than loopback (a "
+               "private network only)");
+  app.add_option("--admin-token-file", admin_token_file,
+                 "file holding the admin token that CreateSession and "
+                 "CloseSession need (at least 16 characters); unset: open")
+      ->check(CLI::ExistingFile);
+  app.add_option("--keepalive-time", keepalive_s,
+                 "seconds between keepalive pings to an idle connection")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 86400.0));
+  app.add_option("--keepalive-timeout", keepalive_timeout_s,
+                 "seconds to wait for a ping's answer before dropping the "
+                 "connection")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 3600.0));
+  app.add_option("--max-connection-age", max_age_s,
+                 "seconds after which a connection is asked to reconnect "
+                 "(clients resume); 0: never")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--max-connection-age-grace", max_age_grace_s,
+                 "seconds calls on an aged connection may still take")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--drain-timeout", drain_s,
+                 "on SIGTERM, seconds running sessions may go on (health "
+                 "NOT_SERVING, no new sessions) before they are closed")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
   CLI11_PARSE(app, argc, argv);
   config.registry.session_ttl = absl::Seconds(ttl_s);
+  if (cert->count() > 0) config.tls = tls;
+  if (!admin_token_file.empty()) {
+    auto token = umwelt::service::ReadAdminToken(admin_token_file);
+    if (!token.ok()) {
+      std::cerr << "umwelt-server: " << token.status().message() << "\n";
+      return 2;
+    }
+    config.admin_token = *std::move(token);
+  }
+  config.keepalive_time = absl::Seconds(keepalive_s);
+  config.keepalive_timeout = absl::Seconds(keepalive_timeout_s);
+  if (max_age_s > 0) config.max_connection_age = absl::Seconds(max_age_s);
+  config.max_connection_age_grace = absl::Seconds(max_age_grace_s);
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt-server"));
   spdlog::set_level(spdlog::level::from_str(log_level));
@@ -110,14 +184,28 @@ int Run(int argc, char** argv) {
     return 1;
   }
   std::cout << "listening on " << (*server)->address() << std::endl;
-  spdlog::info("umwelt-server {} listening on {}",
-               umwelt::service::kServerVersion, (*server)->address());
+  spdlog::info("umwelt-server {} listening on {} ({}{})",
+               umwelt::service::kServerVersion, (*server)->address(),
+               (*server)->tls() ? "TLS" : "plaintext",
+               tls.client_ca_file.empty() ? "" : ", client certificates");
 
   unsigned char sig = 0;
   while (read(signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
   }
-  spdlog::info("received {}, shutting down",
-               sig == SIGINT ? "SIGINT" : "SIGTERM");
+  const char* name = sig == SIGINT ? "SIGINT" : "SIGTERM";
+  (*server)->StartDrain();
+  if (drain_s > 0 && (*server)->RunningSessions() > 0) {
+    spdlog::info(
+        "received {}: health NOT_SERVING; {} running session(s) may go on "
+        "for up to {} s (signal again to stop now)",
+        name, (*server)->RunningSessions(), drain_s);
+    const absl::Time until = absl::Now() + absl::Seconds(drain_s);
+    struct pollfd fd = {.fd = signal_pipe[0], .events = POLLIN, .revents = 0};
+    while ((*server)->RunningSessions() > 0 && absl::Now() < until) {
+      if (poll(&fd, 1, 100) > 0) break;  // a second signal
+    }
+  }
+  spdlog::info("received {}, shutting down", name);
   (*server)->Shutdown(absl::Seconds(2));
   spdlog::info("stopped");
   return 0;

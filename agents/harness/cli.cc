@@ -121,9 +121,13 @@ absl::Status CheckFlags(const CommonFlags& f, const CLI::App& app) {
       }
     }
   }
-  if (f.embedded && app.count("--server") > 0) {
-    return absl::InvalidArgumentError(
-        "--embedded starts its own server; drop --server");
+  for (const char* flag :
+       {"--server", "--tls", "--tls-ca", "--tls-cert", "--tls-key",
+        "--tls-server-name", "--admin-token-file", "--watch-token-file"}) {
+    if (f.embedded && app.count(flag) > 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--embedded starts its own server on 127.0.0.1; drop ", flag));
+    }
   }
   return absl::OkStatus();
 }
@@ -140,8 +144,7 @@ int Main(int argc, char** argv, AgentCommand& agent) {
   CLI::App app(agent.description(), program);
   app.footer(kExitCodes);
   CommonFlags f;
-  app.add_option("--server", f.server, "HOST:PORT of the umwelt server")
-      ->capture_default_str();
+  client::AddConnectionFlags(app, &f.connection);
   app.add_option("--session", f.session, "join the session with this id");
   app.add_flag(
       "--create", f.create,
@@ -250,7 +253,12 @@ int Main(int argc, char** argv, AgentCommand& agent) {
     std::cout << program << " --embedded: an in-process umwelt-server "
               << service::kServerVersion << " on " << server->address() << "\n";
   } else {
-    options.link.connect.server = f.server;
+    auto resolved =
+        client::ResolveConnection(f.connection, absl::Seconds(f.rpc_timeout_s));
+    if (!resolved.ok()) {
+      return Fail(program, resolved.status(), kExitUsageError);
+    }
+    options.link.connect = FromClientOptions(*resolved);
   }
 
   Console console(std::cout, (*policy)->value_kind(), (*policy)->memory_name(),

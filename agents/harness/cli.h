@@ -6,6 +6,7 @@
 //   umwelt-el --create --agents 2 --ticks 1000   # prints the session id
 //   umwelt-rl --session s-1-3f9a… --scope 12
 //   umwelt-el --embedded                          # its own in-process server
+//   umwelt-rl --server umwelt.example:50051 --tls-ca ca.pem --session …
 //
 // Exit codes (kExit*):
 //   0  the episode finished (TRUNCATED at its tick limit, or CLOSED);
@@ -27,6 +28,7 @@
 #include "CLI/CLI.hpp"
 #include "absl/status/statusor.h"
 #include "agents/harness/policy.h"
+#include "client/connection.h"
 
 namespace umwelt::harness {
 
@@ -36,7 +38,8 @@ inline constexpr int kExitUsageError = 2;
 
 // The flags every agent has, as parsed.
 struct CommonFlags {
-  std::string server = "127.0.0.1:50051";
+  // --server, TLS and tokens (client::AddConnectionFlags).
+  client::ConnectionOptions connection;
   std::string session;  // --session ID
   bool create = false;
   bool embedded = false;

@@ -4,10 +4,22 @@
 
 namespace umwelt::harness {
 
+ConnectOptions FromClientOptions(const client::ConnectOptions& options) {
+  return ConnectOptions{.server = options.server,
+                        .transport = options.transport,
+                        .tls = options.tls,
+                        .admin_token = options.admin_token,
+                        .watch_token = options.watch_token,
+                        .rpc_timeout = options.timeout};
+}
+
 client::ConnectOptions ClientOptions(const ConnectOptions& options) {
   return client::ConnectOptions{.server = options.server,
                                 .timeout = options.rpc_timeout,
                                 .transport = options.transport,
+                                .tls = options.tls,
+                                .admin_token = options.admin_token,
+                                .watch_token = options.watch_token,
                                 .isolated = true};
 }
 

@@ -38,9 +38,17 @@ struct ConnectOptions {
   // HOST:PORT of the server.
   std::string server = "127.0.0.1:50051";
   Transport transport = Transport::kInsecure;
+  // TLS material (transport kTls) and tokens, as client::ConnectOptions.
+  client::TlsCredentials tls;
+  std::string admin_token;  // sent with CreateSession
+  std::string watch_token;  // sent with StreamTicks
   // The deadline of every unary call.
   absl::Duration rpc_timeout = absl::Seconds(10);
 };
+
+// The agent's options for the client library's (client::ResolveConnection
+// of the command line), with `rpc_timeout` as the deadline.
+ConnectOptions FromClientOptions(const client::ConnectOptions& options);
 
 // The client library's options for `options`, isolated
 // (client::ConnectOptions::isolated): the harness reconnects on its own.

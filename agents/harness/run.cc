@@ -68,6 +68,7 @@ absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
     auto stub = v1::SessionService::NewStub(channel);
     grpc::ClientContext ctx;
     SetDeadline(&ctx, connect.rpc_timeout);
+    client::AddAdminToken(&ctx, ClientOptions(connect));
     v1::CreateSessionRequest request;
     *request.mutable_config() = *options.create;
     v1::CreateSessionResponse response;
@@ -104,6 +105,7 @@ absl::StatusOr<v1::Keyframe> FetchKeyframe(const ConnectOptions& options,
   auto stub = v1::SessionService::NewStub(MakeChannel(options));
   grpc::ClientContext ctx;
   SetDeadline(&ctx, options.rpc_timeout);
+  client::AddWatchToken(&ctx, ClientOptions(options));
   v1::StreamTicksRequest request;
   request.set_session_id(session_id);
   auto reader = stub->StreamTicks(&ctx, request);

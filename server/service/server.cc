@@ -1,5 +1,8 @@
 #include "server/service/server.h"
 
+#include <algorithm>
+#include <cstdio>
+#include <limits>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -11,8 +14,50 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
+#include "server/wire/tls.h"
 
 namespace umwelt::service {
+namespace {
+
+// Whether `host` (of HOST:PORT, brackets removed) names only this machine.
+bool IsLoopback(absl::string_view host) {
+  if (host == "localhost" || host == "::1") return true;
+  // 127.0.0.0/8, written as a dotted quad.
+  int a, b, c, d;
+  char tail;
+  const std::string h(host);
+  return std::sscanf(h.c_str(), "%d.%d.%d.%d%c", &a, &b, &c, &d, &tail) == 4 &&
+         a == 127 && b >= 0 && b < 256 && c >= 0 && c < 256 && d >= 0 &&
+         d < 256;
+}
+
+int Milliseconds(absl::Duration d) {
+  if (d == absl::InfiniteDuration()) return std::numeric_limits<int>::max();
+  return static_cast<int>(std::clamp<int64_t>(absl::ToInt64Milliseconds(d), 1,
+                                              std::numeric_limits<int>::max()));
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
+    const ServerConfig& config) {
+  if (!config.tls.has_value()) return grpc::InsecureServerCredentials();
+  const TlsConfig& tls = *config.tls;
+  auto pair =
+      wire::LoadKeyPair("--tls-cert", tls.cert_file, "--tls-key", tls.key_file);
+  if (!pair.ok()) return pair.status();
+  grpc::SslServerCredentialsOptions options(
+      GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+  options.pem_key_cert_pairs.push_back({pair->private_key, pair->cert_chain});
+  if (!tls.client_ca_file.empty()) {
+    auto ca = wire::ReadCertificates("--tls-client-ca", tls.client_ca_file);
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *std::move(ca);
+    options.client_certificate_request =
+        GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(options);
+}
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   const std::string& listen = config.listen;
@@ -25,6 +70,20 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
         absl::StrCat("listen address '", listen,
                      "' is not HOST:PORT (e.g. 127.0.0.1:50051, [::1]:0)"));
   }
+  std::string host = listen.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  if (!config.tls.has_value() && !config.insecure_listen && !IsLoopback(host)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "refusing to listen on ", listen,
+        " without TLS: other machines could reach the server in plaintext. "
+        "Give --tls-cert and --tls-key, or --insecure-listen if the network "
+        "is private"));
+  }
+  auto credentials = Credentials(config);
+  if (!credentials.ok()) return credentials.status();
+
   // Linking the health proto's descriptor into this binary lets reflection
   // describe the health service.
   (void)grpc::health::v1::HealthCheckRequest::descriptor();
@@ -37,14 +96,34 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   std::unique_ptr<Server> s(new Server());
   const uint32_t max_message = config.registry.limits.max_message_bytes;
   s->registry_ = std::make_unique<Registry>(std::move(config.registry));
+  s->gate_ = std::make_unique<Gate>(GateOptions{
+      .admin_token = std::move(config.admin_token),
+      .max_experiments_per_second =
+          s->registry_->options().limits.max_experiments_per_second});
+  s->tls_ = config.tls.has_value();
   s->server_service_ = std::make_unique<ServerServiceImpl>(s->registry_.get());
   s->session_service_ =
-      std::make_unique<SessionServiceImpl>(s->registry_.get());
-  s->agent_service_ = std::make_unique<AgentServiceImpl>(s->registry_.get());
+      std::make_unique<SessionServiceImpl>(s->registry_.get(), s->gate_.get());
+  s->agent_service_ =
+      std::make_unique<AgentServiceImpl>(s->registry_.get(), s->gate_.get());
 
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(),
-                           &s->port_);
+  builder.AddListeningPort(listen, *credentials, &s->port_);
+  // Keepalive: ping idle connections, drop those that do not answer; let
+  // clients ping as often as every 10 s (the agents' channels do not).
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                             Milliseconds(config.keepalive_time));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                             Milliseconds(config.keepalive_timeout));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(
+      GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  if (config.max_connection_age != absl::InfiniteDuration()) {
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS,
+                               Milliseconds(config.max_connection_age));
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                               Milliseconds(config.max_connection_age_grace));
+  }
   builder.SetMaxReceiveMessageSize(static_cast<int>(max_message));
   // Without this a second server could bind the same port and share it.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
@@ -67,15 +146,27 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
 
 Server::~Server() { Shutdown(absl::ZeroDuration()); }
 
+void Server::StartDrain() {
+  if (server_ == nullptr) return;
+  gate_->StartDrain();
+  if (auto* health = server_->GetHealthCheckService()) {
+    health->Shutdown();  // NOT_SERVING from now on
+  }
+}
+
+size_t Server::RunningSessions() const {
+  size_t running = 0;
+  for (const auto& s : registry_->List()) running += s->ended() ? 0 : 1;
+  return running;
+}
+
 void Server::Shutdown(absl::Duration grace) {
   {
     absl::MutexLock lock(&shutdown_mu_);
     if (shut_down_ || server_ == nullptr) return;
     shut_down_ = true;
   }
-  if (auto* health = server_->GetHealthCheckService()) {
-    health->Shutdown();  // NOT_SERVING from now on
-  }
+  StartDrain();
   registry_->CloseAll("the server is shutting down");
   server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
   server_->Wait();

@@ -6,26 +6,53 @@
 #define UMWELT_SERVER_SERVICE_SERVER_H_
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "grpcpp/server.h"
+#include "server/service/gate.h"
 #include "server/service/registry.h"
 #include "server/service/service.h"
 
 namespace umwelt::service {
 
+// TLS of the listening port: PEM files, checked at Start.
+struct TlsConfig {
+  std::string cert_file;  // the server's certificate chain
+  std::string key_file;   // its private key
+  // Set: mutual TLS; clients must present a certificate signed by one of
+  // these CAs, or the handshake fails.
+  std::string client_ca_file;
+};
+
 struct ServerConfig {
   // HOST:PORT; port 0 picks a free port (see Server::address()).
   std::string listen = "127.0.0.1:50051";
   RegistryOptions registry;
+  // Unset: plaintext, which Start allows only on a loopback address
+  // (127.0.0.0/8, [::1], localhost) unless insecure_listen is set.
+  std::optional<TlsConfig> tls;
+  bool insecure_listen = false;
+  // Set: CreateSession and CloseSession need it (see Gate). Never logged.
+  std::string admin_token;
+  // HTTP/2 keepalive pings to idle clients, and how long to wait for the
+  // answer before dropping the connection.
+  absl::Duration keepalive_time = absl::Seconds(60);
+  absl::Duration keepalive_timeout = absl::Seconds(20);
+  // Connections older than this are asked to reconnect (GOAWAY), and
+  // closed `max_connection_age_grace` later; InfiniteDuration: never.
+  absl::Duration max_connection_age = absl::InfiniteDuration();
+  absl::Duration max_connection_age_grace = absl::Seconds(30);
 };
 
 class Server {
  public:
   // Starts listening. UNAVAILABLE naming the address when it cannot bind;
-  // INVALID_ARGUMENT for an address without a port.
+  // INVALID_ARGUMENT for an address without a port, for TLS files that
+  // cannot be read or do not fit (naming the file), and for plaintext on
+  // an address other than loopback without insecure_listen.
   static absl::StatusOr<std::unique_ptr<Server>> Start(ServerConfig config);
   // Shuts down if still running.
   ~Server();
@@ -34,8 +61,17 @@ class Server {
   const std::string& address() const { return address_; }
   int port() const { return port_; }
   Registry& registry() { return *registry_; }
+  // Whether the port speaks TLS.
+  bool tls() const { return tls_; }
 
-  // Marks health NOT_SERVING, ends every session (watchers are told the
+  // The first step of a graceful stop: health goes NOT_SERVING (load
+  // balancers and probes stop sending new work) and CreateSession is
+  // refused with UNAVAILABLE, while running sessions go on. Idempotent.
+  void StartDrain();
+  // Sessions not yet ended.
+  size_t RunningSessions() const;
+
+  // Drains (StartDrain), ends every session (watchers are told the
   // server is stopping), stops accepting, and cancels what is still running
   // after `grace`. Idempotent.
   void Shutdown(absl::Duration grace = absl::Seconds(2));
@@ -45,12 +81,14 @@ class Server {
  private:
   Server() = default;
   std::unique_ptr<Registry> registry_;
+  std::unique_ptr<Gate> gate_;
   std::unique_ptr<ServerServiceImpl> server_service_;
   std::unique_ptr<SessionServiceImpl> session_service_;
   std::unique_ptr<AgentServiceImpl> agent_service_;
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
   int port_ = 0;
+  bool tls_ = false;
   absl::Mutex shutdown_mu_;
   bool shut_down_ ABSL_GUARDED_BY(shutdown_mu_) = false;
 };

@@ -40,8 +40,8 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
   resp->set_server_version(kServerVersion);
   resp->set_protocol("umwelt.v1");
   resp->set_protocol_revision(kProtocolRevision);
-  for (const char* c :
-       {"lockstep", "realtime", "batching", "watch", "health", "reflection"}) {
+  for (const char* c : {"lockstep", "realtime", "batching", "watch", "health",
+                        "reflection", "watch-tokens"}) {
     resp->add_capabilities(c);
   }
   for (const auto& name : world::Maze::BuiltinNames()) {
@@ -54,12 +54,23 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
 grpc::ServerUnaryReactor* SessionServiceImpl::CreateSession(
     grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
     v1::CreateSessionResponse* resp) {
+  if (auto s = gate_->CheckAdmin(*ctx, "CreateSession"); !s.ok()) {
+    spdlog::info("CreateSession from {} refused: {}", ctx->peer(),
+                 std::string(s.message()));
+    return FinishNow(ctx, s);
+  }
+  if (gate_->draining()) {
+    return FinishNow(
+        ctx, absl::UnavailableError("the server is draining before it stops; "
+                                    "create the session on another server"));
+  }
   auto session = registry_->Create(req->config());
   if (!session.ok()) {
     spdlog::info("CreateSession refused: {}", session.status().ToString());
     return FinishNow(ctx, session.status());
   }
   *resp->mutable_session() = (*session)->Info();
+  resp->set_watch_token((*session)->watch_token());
   spdlog::info("session {} created: maze {}x{}, seed {}, {} ticks, {} agent(s)",
                (*session)->id(), resp->session().width(),
                resp->session().height(), resp->session().config().seed(),
@@ -90,6 +101,11 @@ grpc::ServerUnaryReactor* SessionServiceImpl::ListSessions(
 grpc::ServerUnaryReactor* SessionServiceImpl::CloseSession(
     grpc::CallbackServerContext* ctx, const v1::CloseSessionRequest* req,
     v1::CloseSessionResponse* resp) {
+  if (auto s = gate_->CheckAdmin(*ctx, "CloseSession"); !s.ok()) {
+    spdlog::info("CloseSession from {} refused: {}", ctx->peer(),
+                 std::string(s.message()));
+    return FinishNow(ctx, s);
+  }
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
     return FinishNow(ctx, s);
   }
@@ -233,16 +249,24 @@ class TickStreamReactor final
 }  // namespace
 
 grpc::ServerWriteReactor<v1::StreamTicksResponse>*
-SessionServiceImpl::StreamTicks(grpc::CallbackServerContext*,
+SessionServiceImpl::StreamTicks(grpc::CallbackServerContext* ctx,
                                 const v1::StreamTicksRequest* req) {
   auto* reactor = new TickStreamReactor();
   std::optional<uint64_t> from;
   if (req->has_from_tick()) from = req->from_tick();
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
     reactor->Begin(s, from);
-  } else {
-    reactor->Begin(registry_->Get(req->session_id()), from);
+    return reactor;
   }
+  auto session = registry_->Get(req->session_id());
+  if (session.ok()) {
+    if (auto s = gate_->CheckWatch(*ctx, req->session_id(),
+                                   (*session)->watch_token());
+        !s.ok()) {
+      session = s;
+    }
+  }
+  reactor->Begin(std::move(session), from);
   return reactor;
 }
 
@@ -287,6 +311,9 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Experiment(
   if (auto s = RequireSessionId(e.session_id()); !s.ok()) {
     return FinishNow(ctx, s);
   }
+  if (auto s = gate_->AdmitExperiments(ctx->peer(), 1); !s.ok()) {
+    return FinishNow(ctx, s);
+  }
   auto session = registry_->Get(e.session_id());
   if (!session.ok()) return FinishNow(ctx, session.status());
   auto* reactor = ctx->DefaultReactor();
@@ -311,8 +338,12 @@ class ExperimentStreamReactor final
     : public grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
                                      v1::ExperimentStreamResponse> {
  public:
-  ExperimentStreamReactor(Registry* registry, uint32_t max_batch)
-      : registry_(registry), max_batch_(max_batch) {
+  ExperimentStreamReactor(Registry* registry, Gate* gate,
+                          std::string connection, uint32_t max_batch)
+      : registry_(registry),
+        gate_(gate),
+        connection_(std::move(connection)),
+        max_batch_(max_batch) {
     next_ = std::make_shared<Batch>(this);
     StartRead(next_->request);
   }
@@ -439,11 +470,15 @@ class ExperimentStreamReactor final
   // after every callback of it has run.
   void Submit(Batch* batch, int i) {
     const v1::Experiment& e = batch->request->experiments(i);
-    auto session = Lookup(e.session_id());
     // Small enough to be stored inside the std::function.
     auto done = [batch, i](absl::StatusOr<v1::Result> r) {
       batch->reactor->Complete(batch, i, std::move(r));
     };
+    if (auto s = gate_->AdmitExperiments(connection_, 1); !s.ok()) {
+      done(s);
+      return;
+    }
+    auto session = Lookup(e.session_id());
     if (!session.ok()) {
       done(session.status());
       return;
@@ -510,6 +545,8 @@ class ExperimentStreamReactor final
   }
 
   Registry* const registry_;
+  Gate* const gate_;
+  const std::string connection_;  // the peer, for the rate limit
   const uint32_t max_batch_;
   absl::flat_hash_map<std::string, std::weak_ptr<Session>> sessions_;
   absl::Mutex mu_;
@@ -528,8 +565,8 @@ class ExperimentStreamReactor final
 
 grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
                         v1::ExperimentStreamResponse>*
-AgentServiceImpl::ExperimentStream(grpc::CallbackServerContext*) {
-  return new ExperimentStreamReactor(registry_,
+AgentServiceImpl::ExperimentStream(grpc::CallbackServerContext* ctx) {
+  return new ExperimentStreamReactor(registry_, gate_, ctx->peer(),
                                      registry_->options().limits.max_batch);
 }
 

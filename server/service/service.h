@@ -1,11 +1,14 @@
 // The gRPC services of umwelt.v1 (callback API) over a Registry. Reactions
 // never block: an experiment's RPC finishes when its tick resolves, from
-// whichever thread resolves it.
+// whichever thread resolves it. Every call passes the server's Gate
+// (tokens, rates, drain) first; the registry and the gate must outlive the
+// services.
 #ifndef UMWELT_SERVER_SERVICE_SERVICE_H_
 #define UMWELT_SERVER_SERVICE_SERVICE_H_
 
 #include <string>
 
+#include "server/service/gate.h"
 #include "server/service/registry.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
@@ -27,7 +30,8 @@ class ServerServiceImpl final : public v1::ServerService::CallbackService {
 
 class SessionServiceImpl final : public v1::SessionService::CallbackService {
  public:
-  explicit SessionServiceImpl(Registry* registry) : registry_(registry) {}
+  SessionServiceImpl(Registry* registry, Gate* gate)
+      : registry_(registry), gate_(gate) {}
   grpc::ServerUnaryReactor* CreateSession(
       grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
       v1::CreateSessionResponse* resp) override;
@@ -46,11 +50,13 @@ class SessionServiceImpl final : public v1::SessionService::CallbackService {
 
  private:
   Registry* registry_;
+  Gate* gate_;
 };
 
 class AgentServiceImpl final : public v1::AgentService::CallbackService {
  public:
-  explicit AgentServiceImpl(Registry* registry) : registry_(registry) {}
+  AgentServiceImpl(Registry* registry, Gate* gate)
+      : registry_(registry), gate_(gate) {}
   grpc::ServerUnaryReactor* Join(grpc::CallbackServerContext* ctx,
                                  const v1::JoinRequest* req,
                                  v1::JoinResponse* resp) override;
@@ -66,6 +72,7 @@ class AgentServiceImpl final : public v1::AgentService::CallbackService {
 
  private:
   Registry* registry_;
+  Gate* gate_;
 };
 
 }  // namespace umwelt::service

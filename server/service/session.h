@@ -88,6 +88,9 @@ class Session : public std::enable_shared_from_this<Session> {
   ~Session();
 
   const std::string& id() const { return id_; }
+  // The token StreamTicks needs when the config's watch_access is
+  // WATCH_ACCESS_TOKEN (128 random bits); empty for a public session.
+  const std::string& watch_token() const { return watch_token_; }
 
   // Places a body. Errors: FAILED_PRECONDITION after the end,
   // RESOURCE_EXHAUSTED at max_agents or with no free cell left,
@@ -195,6 +198,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Timers* const timers_;
   const absl::Time created_ = absl::Now();
   const std::string maze_text_;
+  const std::string watch_token_;
 
   mutable absl::Mutex mu_;
   std::unique_ptr<world::World> world_ ABSL_GUARDED_BY(mu_);

@@ -79,6 +79,7 @@ void ToProto(const Limits& limits, v1::ServerLimits* out) {
   out->set_max_tick_limit(limits.max_tick_limit);
   out->set_max_message_bytes(limits.max_message_bytes);
   out->set_max_batch(limits.max_batch);
+  out->set_max_experiments_per_second(limits.max_experiments_per_second);
 }
 
 absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,
@@ -196,6 +197,14 @@ absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,
         "config.keyframe_interval must be at least 1");
   }
   r.keyframe_interval = c.keyframe_interval();
+  if (c.watch_access() == v1::WATCH_ACCESS_UNSPECIFIED) {
+    c.set_watch_access(v1::WATCH_ACCESS_PUBLIC);
+  }
+  if (!v1::WatchAccess_IsValid(c.watch_access())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config.watch_access ", c.watch_access(),
+                     " is not a WatchAccess (PUBLIC or TOKEN)"));
+  }
   return r;
 }
 

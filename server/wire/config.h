@@ -31,6 +31,8 @@ struct Limits {
   uint64_t max_tick_limit = 10'000'000;
   uint32_t max_message_bytes = 4 << 20;
   uint32_t max_batch = 1024;
+  // Per connection, unary and streamed together; 0: no limit.
+  uint32_t max_experiments_per_second = 50'000;
 };
 
 void ToProto(const Limits& limits, v1::ServerLimits* out);
