@@ -16,6 +16,7 @@
 #include "client/render.h"
 #include "client/tick_display.h"
 #include "client/world_view.h"
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/client_context.h"
 #include "server/wire/convert.h"
 #include "server/world/maze.h"
@@ -144,6 +145,25 @@ int WatchOnce(const Connection& conn, const WatchFlags& flags,
 }
 
 }  // namespace
+
+int HealthCommand(const ConnectOptions& connect, std::ostream& out,
+                  std::ostream& err) {
+  auto stub = grpc::health::v1::Health::NewStub(MakeChannel(connect));
+  grpc::ClientContext ctx;
+  SetDeadline(&ctx, connect.timeout);
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  grpc::Status status = stub->Check(&ctx, req, &resp);
+  if (!status.ok()) {
+    return Fail(err, CallError(status, connect.server, connect.timeout));
+  }
+  out << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(
+             resp.status())
+      << "\n";
+  return resp.status() == grpc::health::v1::HealthCheckResponse::SERVING
+             ? kExitOk
+             : kExitError;
+}
 
 int ServerInfoCommand(const ConnectOptions& connect, bool json,
                       std::ostream& out, std::ostream& err) {

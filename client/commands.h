@@ -19,6 +19,12 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitError = 1;
 inline constexpr int kExitUsage = 2;
 
+// Asks the server's health service (grpc.health.v1, the whole server):
+// prints SERVING or NOT_SERVING (while it drains before stopping); kExitOk
+// only for SERVING. For container health checks and probes.
+int HealthCommand(const ConnectOptions& connect, std::ostream& out,
+                  std::ostream& err);
+
 int ServerInfoCommand(const ConnectOptions& connect, bool json,
                       std::ostream& out, std::ostream& err);
 

@@ -224,16 +224,27 @@ absl::StatusOr<v1::GetServerInfoResponse> FetchServerInfo(
     const bool handshake = absl::StrContains(detail, "handshake") ||
                            absl::StrContains(detail, "ssl") ||
                            absl::StrContains(detail, "certificate");
+    const bool closed = absl::StrContains(detail, "socket closed") ||
+                        absl::StrContains(detail, "reset");
     if (options.transport == Transport::kTls && handshake) {
       return absl::UnavailableError(absl::StrCat(
           s.message(),
           " — the TLS handshake failed: the server's certificate is not "
-          "signed by a CA of --tls-ca or does not name the host (see "
-          "--tls-server-name), or the server wants a client certificate "
-          "(--tls-cert, --tls-key) it does not accept"));
+          "signed by a CA in --tls-ca, or does not name the host of --server "
+          "(see --tls-server-name)"));
     }
-    const bool closed = absl::StrContains(detail, "socket closed") ||
-                        absl::StrContains(detail, "reset");
+    if (options.transport == Transport::kTls && closed) {
+      return absl::UnavailableError(absl::StrCat(
+          s.message(),
+          options.tls.cert_chain.empty()
+              ? " — the server closed the connection during the TLS "
+                "handshake: it may require a client certificate (--tls-cert, "
+                "--tls-key), or not speak TLS at all"
+              : " — the server closed the connection during the TLS "
+                "handshake: it may not accept the client certificate of "
+                "--tls-cert (signed by a CA it does not trust), or not speak "
+                "TLS at all"));
+    }
     if (options.transport == Transport::kInsecure && closed) {
       return absl::UnavailableError(absl::StrCat(
           s.message(),

@@ -4,6 +4,7 @@
 //          [--tls-cert FILE --tls-key FILE] [--admin-token-file FILE]
 //          [--watch-token-file FILE] COMMAND …
 //     server-info [--json]
+//     health
 //     session create [--config FILE] [--maze NAME | --maze-file FILE]
 //                    [--seed N] [--ticks N] [--agents N]
 //                    [--clock lockstep|realtime] [--deadline-ms N]
@@ -84,6 +85,11 @@ int Run(int argc, char** argv) {
   auto* info = app.add_subcommand(
       "server-info", "the server's versions, capabilities, mazes and limits");
   info->add_flag("--json", json, "print the response as JSON");
+
+  auto* health = app.add_subcommand(
+      "health",
+      "the server's health (grpc.health.v1): prints SERVING and exits 0, or "
+      "NOT_SERVING (draining) and exits 1");
 
   auto* session = app.add_subcommand("session", "create and manage sessions");
   session->require_subcommand(1);
@@ -212,6 +218,9 @@ int Run(int argc, char** argv) {
 
   auto& out = std::cout;
   auto& err = std::cerr;
+  if (health->parsed()) {
+    return umwelt::client::HealthCommand(connect, out, err);
+  }
   if (info->parsed()) {
     return umwelt::client::ServerInfoCommand(connect, json, out, err);
   }

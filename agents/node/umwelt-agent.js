@@ -334,6 +334,8 @@ class ExperimentStream {
 const USAGE = `usage: ${PROG} [--server HOST:PORT] (--session ID | --create [--ticks N])
                        [--seed N] [--alpha A] [--name TEXT] [--metrics-out FILE]
                        [--proto DIR] [--timeout S] [--wait S] [--reconnects N]
+                       [--tls-ca FILE [--tls-cert FILE --tls-key FILE]
+                        [--tls-server-name NAME]] [--admin-token-file FILE]
 
 An enactive agent that plays an Umwelt session over gRPC (ExperimentStream)
 using only the results of its experiments.
@@ -353,6 +355,13 @@ using only the results of its experiments.
   --wait S             longest wait for one result, seconds, including the wait
                        for other agents to join (default 120)
   --reconnects N       times in a row a broken stream is re-opened (default 5)
+  --tls-ca FILE        connect with TLS; the server's certificate must be signed
+                       by a CA in this PEM file
+  --tls-cert FILE      PEM client certificate, for servers that require one
+  --tls-key FILE       PEM private key of --tls-cert
+  --tls-server-name NAME  the name to check in the server's certificate instead
+                       of the host of --server
+  --admin-token-file FILE  the server's admin token (for --create)
 
 Exit status: 0 the episode ended (TRUNCATED or CLOSED); 1 an RPC failed or the
 server cannot be used; 2 usage error.
@@ -382,6 +391,11 @@ function parseCommandLine(argv) {
         timeout: { type: 'string', default: '10' },
         wait: { type: 'string', default: '120' },
         reconnects: { type: 'string', default: '5' },
+        'tls-ca': { type: 'string' },
+        'tls-cert': { type: 'string' },
+        'tls-key': { type: 'string' },
+        'tls-server-name': { type: 'string' },
+        'admin-token-file': { type: 'string' },
         help: { type: 'boolean', short: 'h', default: false },
       },
     }).values;
@@ -409,6 +423,13 @@ function parseCommandLine(argv) {
   if (!/^\d+$/.test(parsed.seed) || BigInt(parsed.seed) > M64) {
     throw usageError(`--seed must be in 0 ... 2^64-1, not '${parsed.seed}'`);
   }
+  if ((parsed['tls-cert'] === undefined) !== (parsed['tls-key'] === undefined)) {
+    throw usageError('--tls-cert and --tls-key go together');
+  }
+  if ((parsed['tls-cert'] !== undefined || parsed['tls-server-name'] !== undefined) &&
+      parsed['tls-ca'] === undefined) {
+    throw usageError('--tls-cert, --tls-key and --tls-server-name need --tls-ca');
+  }
   const alpha = Number(parsed.alpha);
   if (parsed.alpha.trim() === '' || !(alpha >= 0 && alpha <= 1)) {
     throw usageError(`--alpha must be in 0 ... 1, not '${parsed.alpha}'`);
@@ -426,7 +447,60 @@ function parseCommandLine(argv) {
     timeout: positive('timeout', parsed.timeout),
     wait: positive('wait', parsed.wait),
     reconnects: integer('reconnects', parsed.reconnects, 0),
+    tlsCa: parsed['tls-ca'],
+    tlsCert: parsed['tls-cert'],
+    tlsKey: parsed['tls-key'],
+    tlsServerName: parsed['tls-server-name'],
+    adminTokenFile: parsed['admin-token-file'],
   };
+}
+
+// The bytes of a file a flag names; a usage error naming both otherwise.
+function readFlagFile(flag, file, mustContain) {
+  let data;
+  try {
+    data = fs.readFileSync(file);
+  } catch (error) {
+    throw new AgentError(`${flag} ${file}: ${error.code === 'ENOENT' ? 'no such file' : error.message}`,
+      EXIT_USAGE);
+  }
+  if (mustContain && !data.includes(mustContain)) {
+    throw new AgentError(`${flag} ${file}: holds no PEM ${mustContain.replace(/-/g, '').trim()}`,
+      EXIT_USAGE);
+  }
+  return data;
+}
+
+// Plaintext, or TLS when --tls-ca is given; and the channel options.
+function channelCredentials(options) {
+  if (options.tlsCa === undefined) return { credentials: grpc.credentials.createInsecure(), channel: {} };
+  const ca = readFlagFile('--tls-ca', options.tlsCa, '-----BEGIN CERTIFICATE-----');
+  let key = null;
+  let cert = null;
+  if (options.tlsCert !== undefined) {
+    cert = readFlagFile('--tls-cert', options.tlsCert, '-----BEGIN CERTIFICATE-----');
+    key = readFlagFile('--tls-key', options.tlsKey, 'PRIVATE KEY-----');
+  }
+  const channel = {};
+  if (options.tlsServerName !== undefined) {
+    channel['grpc.ssl_target_name_override'] = options.tlsServerName;
+    channel['grpc.default_authority'] = options.tlsServerName;
+  }
+  return { credentials: grpc.credentials.createSsl(ca, key, cert), channel };
+}
+
+// The call metadata of CreateSession: the admin token, if one is given.
+function adminMetadata(options) {
+  const metadata = new grpc.Metadata();
+  if (options.adminTokenFile !== undefined) {
+    const token = readFlagFile('--admin-token-file', options.adminTokenFile, null).toString().trim();
+    if (token === '') {
+      throw new AgentError(`--admin-token-file ${options.adminTokenFile}: the file holds no token`,
+        EXIT_USAGE);
+    }
+    metadata.set('authorization', `Bearer ${token}`);
+  }
+  return metadata;
 }
 
 function loadProtocol(protoDir) {
@@ -457,10 +531,10 @@ function loadProtocol(protoDir) {
 class Agent {
   constructor(options, v1) {
     this.options = options;
-    const credentials = grpc.credentials.createInsecure();
-    this.servers = new v1.ServerService(options.server, credentials);
-    this.sessions = new v1.SessionService(options.server, credentials);
-    this.agents = new v1.AgentService(options.server, credentials);
+    const { credentials, channel } = channelCredentials(options);
+    this.servers = new v1.ServerService(options.server, credentials, channel);
+    this.sessions = new v1.SessionService(options.server, credentials, channel);
+    this.agents = new v1.AgentService(options.server, credentials, channel);
     this.join = null;
   }
 
@@ -468,9 +542,9 @@ class Agent {
     process.stderr.write(`${PROG}: ${text}\n`);
   }
 
-  unary(client, method, request, timeoutS = this.options.timeout) {
+  unary(client, method, request, timeoutS = this.options.timeout, metadata = new grpc.Metadata()) {
     return new Promise((resolve, reject) => {
-      client[method](request, { deadline: Date.now() + timeoutS * 1000 }, (error, response) => {
+      client[method](request, metadata, { deadline: Date.now() + timeoutS * 1000 }, (error, response) => {
         if (error) reject(rpcError(method, error));
         else resolve(response);
       });
@@ -504,7 +578,8 @@ class Agent {
     if (o.create) {
       const config = { name: `${o.name} (created by ${PROG})` };
       if (o.ticks !== undefined) config.tick_limit = String(o.ticks);
-      const created = await this.unary(this.sessions, 'CreateSession', { config });
+      const created = await this.unary(this.sessions, 'CreateSession', { config },
+        this.options.timeout, adminMetadata(this.options));
       sessionId = created.session.session_id;
       process.stdout.write(`session ${sessionId}\n`);
     }

@@ -378,7 +378,22 @@ def parse_args(argv):
                              "other agents to join (default %(default)s)")
     parser.add_argument("--reconnects", type=int, default=5, metavar="N",
                         help="times in a row a broken stream is re-opened (default %(default)s)")
+    parser.add_argument("--tls-ca", metavar="FILE",
+                        help="connect with TLS; the server's certificate must be signed by a "
+                             "CA in this PEM file")
+    parser.add_argument("--tls-cert", metavar="FILE",
+                        help="PEM client certificate, for servers that require one (mutual TLS)")
+    parser.add_argument("--tls-key", metavar="FILE", help="PEM private key of --tls-cert")
+    parser.add_argument("--tls-server-name", metavar="NAME",
+                        help="the name to check in the server's certificate instead of the "
+                             "host of --server")
+    parser.add_argument("--admin-token-file", metavar="FILE",
+                        help="file holding the server's admin token (for --create)")
     args = parser.parse_args(argv)
+    if (args.tls_cert is None) != (args.tls_key is None):
+        parser.error("--tls-cert and --tls-key go together")
+    if (args.tls_cert or args.tls_server_name) and not args.tls_ca:
+        parser.error("--tls-cert, --tls-key and --tls-server-name need --tls-ca")
     if args.ticks is not None and not args.create:
         parser.error("--ticks needs --create")
     if args.ticks is not None and args.ticks < 1:
@@ -394,11 +409,51 @@ def parse_args(argv):
     return args
 
 
+def read_file(flag, path, what):
+    """The bytes of a file a flag names; a usage error naming both otherwise."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as error:
+        raise AgentError(f"{flag} {path}: {error.strerror}", EXIT_USAGE) from None
+    if what and what not in data:
+        raise AgentError(f"{flag} {path}: holds no PEM {what.decode()}", EXIT_USAGE)
+    return data
+
+
+def make_channel(grpc, args):
+    """A plaintext channel, or a TLS one when --tls-ca is given."""
+    if not args.tls_ca:
+        return grpc.insecure_channel(args.server)
+    ca = read_file("--tls-ca", args.tls_ca, b"-----BEGIN CERTIFICATE-----")
+    key = cert = None
+    if args.tls_cert:
+        cert = read_file("--tls-cert", args.tls_cert, b"-----BEGIN CERTIFICATE-----")
+        key = read_file("--tls-key", args.tls_key, b"PRIVATE KEY-----")
+    credentials = grpc.ssl_channel_credentials(
+        root_certificates=ca, private_key=key, certificate_chain=cert)
+    options = []
+    if args.tls_server_name:
+        options.append(("grpc.ssl_target_name_override", args.tls_server_name))
+    return grpc.secure_channel(args.server, credentials, options=options)
+
+
+def admin_metadata(args):
+    """The call metadata of CreateSession: the admin token, if one is given."""
+    if not args.admin_token_file:
+        return ()
+    token = read_file("--admin-token-file", args.admin_token_file, None).decode().strip()
+    if not token:
+        raise AgentError(f"--admin-token-file {args.admin_token_file}: the file holds no token",
+                         EXIT_USAGE)
+    return (("authorization", f"Bearer {token}"),)
+
+
 class Agent:
     def __init__(self, args, modules):
         self.args = args
         self.grpc, self.pb, self.rpc, self.spb, self.wpb = modules
-        self.channel = self.grpc.insecure_channel(args.server)
+        self.channel = make_channel(self.grpc, args)
         self.servers = self.rpc.ServerServiceStub(self.channel)
         self.sessions = self.rpc.SessionServiceStub(self.channel)
         self.agents = self.rpc.AgentServiceStub(self.channel)
@@ -407,9 +462,9 @@ class Agent:
     def log(self, text):
         print(f"{PROG}: {text}", file=sys.stderr, flush=True)
 
-    def unary(self, name, method, request):
+    def unary(self, name, method, request, metadata=()):
         try:
-            return method(request, timeout=self.args.timeout)
+            return method(request, timeout=self.args.timeout, metadata=metadata)
         except self.grpc.RpcError as error:
             raise rpc_error(name, error) from None
 
@@ -438,7 +493,8 @@ class Agent:
             if args.ticks is not None:
                 config.tick_limit = args.ticks
             created = self.unary("CreateSession", self.sessions.CreateSession,
-                                 self.pb.CreateSessionRequest(config=config))
+                                 self.pb.CreateSessionRequest(config=config),
+                                 metadata=admin_metadata(args))
             session_id = created.session.session_id
             print(f"session {session_id}", flush=True)
         else:

@@ -1,0 +1,416 @@
+// Every server limit, hit once over gRPC: RESOURCE_EXHAUSTED naming the
+// limit, while a bystander session on its own connection keeps playing.
+// Then keepalive and the maximum connection age (agents resume on a new
+// connection), and the graceful drain of umwelt-server on SIGTERM.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <future>
+#include <string>
+
+#include "agents/harness/run.h"
+#include "client/connection.h"
+#include "gmock/gmock.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/create_channel.h"
+#include "gtest/gtest.h"
+#include "tests/agents/test_support.h"
+#include "tests/remote/support.h"
+#include "umwelt/v1/umwelt.grpc.pb.h"
+
+extern char** environ;
+
+namespace umwelt::remote_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+// A channel on a TCP connection of its own.
+std::shared_ptr<grpc::Channel> OwnChannel(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(),
+                                   args);
+}
+
+std::unique_ptr<grpc::ClientContext> Ctx() {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  client::SetDeadline(ctx.get(), absl::Seconds(10));
+  return ctx;
+}
+
+v1::Experiment Step(const v1::JoinResponse& j, uint64_t tick) {
+  v1::Experiment e;
+  e.set_session_id(j.session_id());
+  e.set_agent_id(j.agent_id());
+  e.set_agent_token(j.agent_token());
+  e.set_tick(tick);
+  e.set_seq(tick + 1);
+  e.set_experiment(v1::EXPERIMENT_TYPE_TURN_LEFT);
+  return e;
+}
+
+class LimitsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    service::ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    auto& l = config.registry.limits;
+    l.max_sessions = 4;
+    l.max_agents_per_session = 2;
+    l.max_watchers_per_session = 1;
+    l.maze.max_side = 16;
+    l.maze.max_cells = 200;
+    l.max_tick_limit = 1000;
+    l.max_message_bytes = 4096;
+    l.max_batch = 4;
+    l.max_experiments_per_second = 20;
+    server_ = Start(config);
+    ASSERT_NE(server_, nullptr);
+    channel_ = OwnChannel(server_->address());
+    sessions_ = v1::SessionService::NewStub(channel_);
+    agents_ = v1::AgentService::NewStub(channel_);
+
+    // The bystander: a one-agent session played on a connection of its
+    // own, one tick after each limit.
+    auto own = OwnChannel(server_->address());
+    bystander_sessions_ = v1::SessionService::NewStub(own);
+    bystander_agents_ = v1::AgentService::NewStub(own);
+    v1::CreateSessionRequest req;
+    req.mutable_config()->set_tick_limit(1000);
+    v1::CreateSessionResponse created;
+    ASSERT_TRUE(
+        bystander_sessions_->CreateSession(Ctx().get(), req, &created).ok());
+    v1::JoinRequest join;
+    join.set_session_id(created.session().session_id());
+    ASSERT_TRUE(bystander_agents_->Join(Ctx().get(), join, &bystander_).ok());
+  }
+
+  // The bystander plays its next tick.
+  void BystanderPlays() {
+    v1::ExperimentRequest req;
+    *req.mutable_experiment() = Step(bystander_, bystander_tick_);
+    v1::ExperimentResponse resp;
+    grpc::Status s = bystander_agents_->Experiment(Ctx().get(), req, &resp);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(resp.result().tick(), bystander_tick_);
+    ++bystander_tick_;
+  }
+
+  grpc::Status Create(const std::string& config_text,
+                      v1::CreateSessionResponse* out = nullptr) {
+    v1::CreateSessionRequest req;
+    *req.mutable_config() = harness::testing::Config(config_text);
+    v1::CreateSessionResponse resp;
+    return sessions_->CreateSession(Ctx().get(), req, out ? out : &resp);
+  }
+
+  static void ExpectExhausted(const grpc::Status& s, const std::string& names) {
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
+        << s.error_message();
+    EXPECT_THAT(s.error_message(), HasSubstr(names));
+  }
+
+  std::unique_ptr<service::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::SessionService::Stub> sessions_;
+  std::unique_ptr<v1::AgentService::Stub> agents_;
+  std::unique_ptr<v1::SessionService::Stub> bystander_sessions_;
+  std::unique_ptr<v1::AgentService::Stub> bystander_agents_;
+  v1::JoinResponse bystander_;
+  uint64_t bystander_tick_ = 0;
+};
+
+TEST_F(LimitsTest, EveryLimitIsAnsweredWithResourceExhausted) {
+  // Maze size, tick limit, message size: refused at CreateSession.
+  ExpectExhausted(Create("maze { generated { width: 17 height: 4 seed: 1 } }"),
+                  "max_maze_side=16");
+  ExpectExhausted(Create("maze { generated { width: 15 height: 15 seed: 1 } }"),
+                  "more than the limit of 200");
+  BystanderPlays();
+  ExpectExhausted(Create("tick_limit: 1001"), "max_tick_limit=1000");
+  BystanderPlays();
+  ExpectExhausted(Create("name: '" + std::string(150, 'n') +
+                         "' maze { text: '" + std::string(5000, '.') + "' }"),
+                  "larger than max");
+  BystanderPlays();
+
+  // Agents per session.
+  v1::CreateSessionResponse two;
+  ASSERT_TRUE(Create("agents: 2 tick_limit: 100", &two).ok());
+  v1::JoinRequest join;
+  join.set_session_id(two.session().session_id());
+  v1::JoinResponse a, b, c;
+  ASSERT_TRUE(agents_->Join(Ctx().get(), join, &a).ok());
+  ASSERT_TRUE(agents_->Join(Ctx().get(), join, &b).ok());
+  ExpectExhausted(agents_->Join(Ctx().get(), join, &c), "max_agents=2");
+  BystanderPlays();
+
+  // Watchers per session.
+  {
+    grpc::ClientContext first_ctx;
+    v1::StreamTicksRequest watch;
+    watch.set_session_id(two.session().session_id());
+    auto first = sessions_->StreamTicks(&first_ctx, watch);
+    v1::StreamTicksResponse msg;
+    ASSERT_TRUE(first->Read(&msg));
+    auto ctx = Ctx();
+    auto second = sessions_->StreamTicks(ctx.get(), watch);
+    EXPECT_FALSE(second->Read(&msg));
+    ExpectExhausted(second->Finish(), "max_watchers=1");
+    first_ctx.TryCancel();
+    while (first->Read(&msg)) {
+    }
+    static_cast<void>(first->Finish());
+  }
+  BystanderPlays();
+
+  // Batch size.
+  {
+    auto ctx = Ctx();
+    auto stream = agents_->ExperimentStream(ctx.get());
+    v1::ExperimentStreamRequest req;
+    for (int i = 0; i < 5; ++i) *req.add_experiments() = Step(a, 0);
+    ASSERT_TRUE(stream->Write(req));
+    v1::ExperimentStreamResponse resp;
+    ASSERT_TRUE(stream->Read(&resp));
+    ASSERT_EQ(resp.outcomes_size(), 5);
+    EXPECT_EQ(resp.outcomes(0).error().code(),
+              static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
+    EXPECT_THAT(resp.outcomes(0).error().message(), HasSubstr("max_batch=4"));
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
+  }
+  BystanderPlays();
+
+  // Sessions.
+  grpc::Status s;
+  int created = 0;
+  while ((s = Create("tick_limit: 10")).ok() && created < 10) ++created;
+  ExpectExhausted(s, "max_sessions=4");
+  BystanderPlays();
+}
+
+TEST_F(LimitsTest, ExperimentsPerSecondPerConnection) {
+  // Unary: the bucket holds 20; experiments for an unknown session still
+  // count, so the 21st within the second is refused before any lookup.
+  v1::ExperimentRequest req;
+  req.mutable_experiment()->set_session_id("s-none");
+  int not_found = 0;
+  grpc::Status s;
+  for (int i = 0; i < 40; ++i) {
+    v1::ExperimentResponse resp;
+    s = agents_->Experiment(Ctx().get(), req, &resp);
+    if (s.error_code() != grpc::StatusCode::NOT_FOUND) break;
+    ++not_found;
+  }
+  EXPECT_GE(not_found, 20);
+  EXPECT_LT(not_found, 40);
+  ExpectExhausted(s, "max_experiments_per_second=20");
+  // Another connection has a bucket of its own.
+  BystanderPlays();
+
+  // Streamed experiments count against the same connection.
+  auto ctx = Ctx();
+  auto stream = agents_->ExperimentStream(ctx.get());
+  v1::ExperimentStreamRequest batch;
+  *batch.add_experiments() = req.experiment();
+  ASSERT_TRUE(stream->Write(batch));
+  v1::ExperimentStreamResponse resp;
+  ASSERT_TRUE(stream->Read(&resp));
+  EXPECT_EQ(resp.outcomes(0).error().code(),
+            static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
+  EXPECT_THAT(resp.outcomes(0).error().message(),
+              HasSubstr("max_experiments_per_second=20"));
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+
+  // The bucket refills: a second later the connection may send again.
+  absl::SleepFor(absl::Milliseconds(1100));
+  v1::ExperimentResponse later;
+  EXPECT_EQ(agents_->Experiment(Ctx().get(), req, &later).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  BystanderPlays();
+  EXPECT_EQ(server_->registry().options().limits.max_experiments_per_second,
+            20u);
+}
+
+TEST(ConnectionRates, TokenBucket) {
+  service::ConnectionRates rates(10);
+  const absl::Time t0 = absl::FromUnixSeconds(1000);
+  for (int i = 0; i < 10; ++i) EXPECT_TRUE(rates.Take("a", 1, t0)) << i;
+  EXPECT_FALSE(rates.Take("a", 1, t0));
+  EXPECT_TRUE(rates.Take("b", 10, t0));  // another connection
+  EXPECT_TRUE(rates.Take("a", 1, t0 + absl::Milliseconds(100)));
+  EXPECT_FALSE(rates.Take("a", 1, t0 + absl::Milliseconds(100)));
+  // Never more than one second's worth, however long the pause.
+  EXPECT_TRUE(rates.Take("a", 10, t0 + absl::Hours(1)));
+  EXPECT_FALSE(rates.Take("a", 1, t0 + absl::Hours(1)));
+  service::ConnectionRates unlimited(0);
+  EXPECT_TRUE(unlimited.Take("a", 1 << 30, t0));
+}
+
+// With a short maximum connection age the server closes every connection
+// after a while; the agent resumes on a new one and plays to the end.
+TEST(ConnectionAge, AgentsResumeOnANewConnection) {
+  service::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.max_connection_age = absl::Milliseconds(300);
+  config.max_connection_age_grace = absl::Milliseconds(100);
+  config.keepalive_time = absl::Seconds(1);
+  config.keepalive_timeout = absl::Seconds(1);
+  auto server = Start(config);
+  ASSERT_NE(server, nullptr);
+  const std::string id = harness::testing::CreateSession(
+      server->address(),
+      harness::testing::Config(
+          "tick_limit: 400 clock { mode: CLOCK_MODE_REALTIME "
+          "period_ms: 5 }"));
+  ASSERT_FALSE(id.empty());
+  auto el = harness::testing::MakeEl(1);
+  auto report =
+      harness::Run(*el, harness::testing::JoinOptions(server->address(), id));
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->status, v1::EPISODE_STATUS_TRUNCATED);
+  EXPECT_GE(report->reconnects, 1u);
+}
+
+// umwelt-server as a process, its first stdout line read back.
+class ServerProcess {
+ public:
+  explicit ServerProcess(std::vector<std::string> args) {
+    int out[2];
+    if (pipe(out) != 0) return;
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, out[0]);
+    std::vector<char*> argv;
+    args.insert(args.begin(), UMWELT_SERVER_PATH);
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, UMWELT_SERVER_PATH, &actions, nullptr, argv.data(),
+                    environ) != 0) {
+      pid_ = -1;
+    }
+    posix_spawn_file_actions_destroy(&actions);
+    close(out[1]);
+    stdout_ = fdopen(out[0], "r");
+    char line[256] = {};
+    if (stdout_ != nullptr && fgets(line, sizeof line, stdout_) != nullptr) {
+      std::string l(line);
+      const std::string prefix = "listening on ";
+      if (l.rfind(prefix, 0) == 0) {
+        address_ = l.substr(prefix.size(), l.find('\n') - prefix.size());
+      }
+    }
+  }
+  ~ServerProcess() {
+    if (pid_ > 0 && !waited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (stdout_ != nullptr) fclose(stdout_);
+  }
+  const std::string& address() const { return address_; }
+  void Signal(int sig) { kill(pid_, sig); }
+  // The exit status, or -1 when it has not exited within `timeout`.
+  int WaitExit(absl::Duration timeout) {
+    const absl::Time until = absl::Now() + timeout;
+    while (absl::Now() < until) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        waited_ = true;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+      }
+      absl::SleepFor(absl::Milliseconds(20));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool waited_ = false;
+  FILE* stdout_ = nullptr;
+  std::string address_;
+};
+
+TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
+  ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "20",
+                        "--log-level", "warn"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = OwnChannel(server.address());
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  auto sessions = v1::SessionService::NewStub(channel);
+  auto agents = v1::AgentService::NewStub(channel);
+  auto serving = [&] {
+    grpc::health::v1::HealthCheckResponse resp;
+    grpc::Status s = health->Check(Ctx().get(), {}, &resp);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return resp.status();
+  };
+  EXPECT_EQ(serving(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+  v1::CreateSessionRequest create;
+  create.mutable_config()->set_tick_limit(1000);
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(sessions->CreateSession(Ctx().get(), create, &created).ok());
+  v1::JoinRequest join;
+  join.set_session_id(created.session().session_id());
+  v1::JoinResponse j;
+  ASSERT_TRUE(agents->Join(Ctx().get(), join, &j).ok());
+
+  server.Signal(SIGTERM);
+  // NOT_SERVING first, and it holds while the session runs on.
+  const absl::Time until = absl::Now() + absl::Seconds(5);
+  while (serving() != grpc::health::v1::HealthCheckResponse::NOT_SERVING &&
+         absl::Now() < until) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  for (uint64_t tick = 0; tick < 20; ++tick) {
+    EXPECT_EQ(serving(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+    v1::ExperimentRequest req;
+    *req.mutable_experiment() = Step(j, tick);
+    v1::ExperimentResponse resp;
+    grpc::Status s = agents->Experiment(Ctx().get(), req, &resp);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  grpc::Status refused = sessions->CreateSession(Ctx().get(), create, &created);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_THAT(refused.error_message(), HasSubstr("draining"));
+  EXPECT_EQ(server.WaitExit(absl::Milliseconds(100)), -1);  // still running
+
+  // Once its last session ends the server stops at once.
+  v1::CloseSessionRequest close;
+  close.set_session_id(j.session_id());
+  v1::CloseSessionResponse closed;
+  ASSERT_TRUE(sessions->CloseSession(Ctx().get(), close, &closed).ok());
+  EXPECT_EQ(server.WaitExit(absl::Seconds(5)), 0);
+}
+
+TEST(Drain, ServerFlagsAreChecked) {
+  std::string out;
+  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
+                      " --listen 0.0.0.0:0 --log-level off",
+                  &out),
+            1);
+  EXPECT_THAT(out, HasSubstr("--insecure-listen"));
+  TempDir dir;
+  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) + " --admin-token-file " +
+                      dir.Write("short", "abc"),
+                  &out),
+            2);
+  EXPECT_THAT(out, HasSubstr("at least 16"));
+  EXPECT_NE(Shell(std::string(UMWELT_SERVER_PATH) + " --tls-cert " +
+                      dir.Write("c.pem", "x"),
+                  &out),
+            0);
+  EXPECT_THAT(out, HasSubstr("--tls-key"));
+}
+
+}  // namespace
+}  // namespace umwelt::remote_test
