@@ -246,7 +246,8 @@ const google::protobuf::Descriptor* MessageAt(
 //  - a value: "(path.to.field): invalid value … for type …";
 //  - an unknown field: "(path.to.message) name: Cannot find field." or,
 //    at the top, "name: Cannot find field.".
-std::string DescribeJsonError(absl::string_view text, absl::string_view source,
+std::string DescribeJsonError(const google::protobuf::Descriptor* root,
+                              absl::string_view text, absl::string_view source,
                               absl::string_view message) {
   const std::string where_unknown = absl::StrCat(source, ": ", message);
 
@@ -287,8 +288,7 @@ std::string DescribeJsonError(absl::string_view text, absl::string_view source,
   // "(clock) foo: Cannot find field." / "foo: Cannot find field."
   if (absl::EndsWith(rest, ": Cannot find field.")) {
     const std::string name(rest.substr(0, rest.size() - 20));
-    const google::protobuf::Descriptor* type =
-        MessageAt(v1::SessionConfig::descriptor(), path);
+    const google::protobuf::Descriptor* type = MessageAt(root, path);
     const std::string type_name =
         type != nullptr ? type->full_name() : absl::StrJoin(path, ".");
     const std::string what = absl::StrCat(
@@ -357,38 +357,47 @@ ConfigFormat FormatForPath(absl::string_view path) {
   return ConfigFormat::kAuto;
 }
 
-absl::StatusOr<v1::SessionConfig> ParseSessionConfig(absl::string_view text,
-                                                     absl::string_view source,
-                                                     ConfigFormat format) {
+absl::Status ParseConfigMessage(absl::string_view text,
+                                absl::string_view source, ConfigFormat format,
+                                google::protobuf::Message* message) {
+  message->Clear();
   if (format == ConfigFormat::kAuto) {
     absl::string_view stripped = absl::StripLeadingAsciiWhitespace(text);
     format = !stripped.empty() && stripped.front() == '{' ? ConfigFormat::kJson
                                                           : ConfigFormat::kText;
   }
-  v1::SessionConfig config;
   if (format == ConfigFormat::kJson) {
     google::protobuf::util::JsonParseOptions options;
     options.ignore_unknown_fields = false;
     const auto status = google::protobuf::util::JsonStringToMessage(
-        google::protobuf::StringPiece(text.data(), text.size()), &config,
+        google::protobuf::StringPiece(text.data(), text.size()), message,
         options);
     if (!status.ok()) {
       return absl::InvalidArgumentError(DescribeJsonError(
-          text, source,
+          message->GetDescriptor(), text, source,
           absl::string_view(status.message().data(), status.message().size())));
     }
-    return config;
+    return absl::OkStatus();
   }
   FirstError errors;
   google::protobuf::TextFormat::Parser parser;
   parser.RecordErrorsTo(&errors);
   parser.AllowUnknownField(false);
-  if (!parser.ParseFromString(std::string(text), &config)) {
+  if (!parser.ParseFromString(std::string(text), message)) {
     return absl::InvalidArgumentError(
-        errors.has_error()
-            ? absl::StrCat(source, ":", errors.Describe(text))
-            : absl::StrCat(source, ": not a valid SessionConfig"));
+        errors.has_error() ? absl::StrCat(source, ":", errors.Describe(text))
+                           : absl::StrCat(source, ": not a valid ",
+                                          message->GetDescriptor()->name()));
   }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::SessionConfig> ParseSessionConfig(absl::string_view text,
+                                                     absl::string_view source,
+                                                     ConfigFormat format) {
+  v1::SessionConfig config;
+  absl::Status status = ParseConfigMessage(text, source, format, &config);
+  if (!status.ok()) return status;
   return config;
 }
 

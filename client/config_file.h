@@ -21,8 +21,10 @@
 
 #include <string>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "google/protobuf/message.h"
 #include "umwelt/v1/session.pb.h"
 
 namespace umwelt::client {
@@ -47,6 +49,12 @@ ConfigFormat FormatForPath(absl::string_view path);
 absl::StatusOr<v1::SessionConfig> ParseSessionConfig(absl::string_view text,
                                                      absl::string_view source,
                                                      ConfigFormat format);
+
+// The same for any message type (sweep specs, say): parses `text` into
+// `message`, which is cleared first. Errors as for ParseSessionConfig.
+absl::Status ParseConfigMessage(absl::string_view text,
+                                absl::string_view source, ConfigFormat format,
+                                google::protobuf::Message* message);
 
 // Reads and parses the file at `path`, in the format its name implies (or
 // by content). NOT_FOUND / PERMISSION_DENIED / INVALID_ARGUMENT naming the

@@ -10,6 +10,10 @@
 //     session show ID [--json]
 //     session close ID [--json]
 //     watch SESSION [--from-tick N] [--once] [--lines] [--max-seconds S]
+//     sweep SPEC [--out DIR] [--resume] [--shard I/N] [--agent-cmd CMD]
+//     merge --out DIR SHARD_DIR…
+//     reproduce [--out DIR] [--reps N] [--concurrency N] [--resume]
+//     (client/sweep/commands.h)
 //
 // Exit codes: 0 success, 1 a call failed (the message names the status
 // code and the server's sentence), 2 a usage error (the command line, or
@@ -24,6 +28,7 @@
 #include "CLI/CLI.hpp"
 #include "client/commands.h"
 #include "client/connection.h"
+#include "client/sweep/commands.h"
 
 namespace {
 
@@ -71,8 +76,11 @@ int Run(int argc, char** argv) {
                        std::to_string(umwelt::client::kProtocolRevision) + ")");
   app.fallthrough();
   app.require_subcommand(1);
-  app.add_option("--server", connect.server, "the server's HOST:PORT")
-      ->capture_default_str();
+  auto* server_opt =
+      app.add_option("--server", connect.server,
+                     "the server's HOST:PORT (sweep, reproduce: run the "
+                     "trials there instead of on an embedded server)")
+          ->capture_default_str();
   app.add_option("--timeout", timeout_s,
                  "seconds to wait for the answer to each call")
       ->capture_default_str()
@@ -187,6 +195,8 @@ int Run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.001, 1e9));
 
+  umwelt::sweep::ExperimentCommands experiments(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -196,6 +206,9 @@ int Run(int argc, char** argv) {
   }
   connect.timeout = absl::Seconds(timeout_s);
 
+  if (auto code = experiments.Run(connect, server_opt->count() > 0)) {
+    return *code;
+  }
   auto& out = std::cout;
   auto& err = std::cerr;
   if (info->parsed()) {

@@ -3,6 +3,7 @@ set(UMWELT_PROTOS
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/world.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/session.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/umwelt.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/sweep.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
