@@ -362,7 +362,10 @@ absl::StatusOr<Sweep> ResolveSweep(v1::SweepSpec spec,
                    absl::StrCat(spec.ticks(), " is not in 1 … 10000000"));
   }
   if (!spec.has_maze()) spec.mutable_maze()->set_builtin("paper-8x10");
-  if (!spec.has_window()) spec.set_window(100);
+  if (!spec.has_window()) {
+    spec.set_window(
+        static_cast<uint32_t>(std::min<uint64_t>(100, spec.ticks())));
+  }
   if (spec.window() < 1 || spec.window() > spec.ticks()) {
     return Invalid("window", absl::StrCat(spec.window(), " is not in 1 … ",
                                           spec.ticks(), " (ticks)"));
