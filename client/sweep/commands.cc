@@ -11,6 +11,7 @@
 #include "absl/strings/str_join.h"
 #include "client/sweep/report.h"
 #include "client/sweep/runner.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 
 namespace umwelt::sweep {
@@ -36,7 +37,9 @@ void CatchSignals() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
+// The embedded server logs to stderr, away from the results on stdout.
 void SetLogLevel(const std::string& level) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt"));
   spdlog::set_level(spdlog::level::from_str(level));
 }
 

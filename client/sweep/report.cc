@@ -446,14 +446,16 @@ absl::StatusOr<ReportOutcome> WriteReport(const Sweep& sweep,
   const uint32_t reps = sweep.spec.repetitions();
   const std::string script = absl::StrCat(
       "set terminal pngcairo size 800,500 font ',11'\n"
-      "set grid\nset key top right\n"
+      "set grid\nset key below\n"
       "set output 'fig1-negative-valence.png'\n"
       "set title 'EL agent, α = 0, d = 10: negative-valence enactions per "
       "window (mean ± sd of ",
       reps,
       " runs)'\n"
       "set xlabel 'window of 100 ticks'\nset ylabel 'negative-valence "
-      "count'\nset xrange [0.5:*]\nset yrange [0:*]\n"
+      "count'\nset xrange [0.5:",
+      data->negative_valence.size() + 0.5,
+      "]\nset yrange [0:*]\n"
       "plot 'negative-valence.dat' using 1:3:4 with yerrorlines lw 2 pt 7 "
       "title 'EL, d = 10'\n"
       "set output 'fig2-rl-foraging.png'\n"
@@ -462,7 +464,8 @@ absl::StatusOr<ReportOutcome> WriteReport(const Sweep& sweep,
       reps,
       " runs)'\n"
       "set xlabel 'scope δ (cells)'\nset ylabel 'food'\nset logscale x 2\n"
-      "set xrange [1.6:2600]\nset key bottom right\n"
+      "set yrange [0:100]\n"
+      "set xrange [1.6:2600]\nset key below\n"
       "plot 'rl-foraging.dat' index 0 using 1:2:3 with yerrorlines lw 2 pt 7 "
       "title 'α = 0', '' index 1 using 1:2:3 with yerrorlines lw 2 pt 5 "
       "title 'α = 0.5'\n"
@@ -472,7 +475,7 @@ absl::StatusOr<ReportOutcome> WriteReport(const Sweep& sweep,
       "(mean ± sd of ",
       reps,
       " runs)'\n"
-      "set xlabel 'depth d'\nset key top right\nset xrange [1.5:20.5]\n"
+      "set xlabel 'depth d'\nset key below\nset xrange [1.5:20.5]\n"
       "plot 'el-foraging.dat' index 0 using 1:2:3 with yerrorlines lw 2 pt 7 "
       "title 'α = 0', '' index 1 using 1:2:3 with yerrorlines lw 2 pt 5 "
       "title 'α = 0.5'\n");
