@@ -13,6 +13,10 @@
 //     session show ID [--json]
 //     session close ID [--json]
 //     watch SESSION [--from-tick N] [--once] [--lines] [--max-seconds S]
+//     sweep SPEC [--out DIR] [--resume] [--shard I/N] [--agent-cmd CMD]
+//     merge --out DIR SHARD_DIR…
+//     reproduce [--out DIR] [--reps N] [--concurrency N] [--resume]
+//     (client/sweep/commands.h)
 //
 // Exit codes: 0 success, 1 a call failed (the message names the status
 // code and the server's sentence), 2 a usage error (the command line, or
@@ -27,6 +31,7 @@
 #include "CLI/CLI.hpp"
 #include "client/commands.h"
 #include "client/connection.h"
+#include "client/sweep/commands.h"
 
 namespace {
 
@@ -74,6 +79,8 @@ int Run(int argc, char** argv) {
                        std::to_string(umwelt::client::kProtocolRevision) + ")");
   app.fallthrough();
   app.require_subcommand(1);
+  // --server: for sweep and reproduce, run the trials there instead of on
+  // an embedded server.
   umwelt::client::AddConnectionFlags(app, &connection);
   app.add_option("--timeout", timeout_s,
                  "seconds to wait for the answer to each call")
@@ -201,6 +208,8 @@ int Run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.001, 1e9));
 
+  umwelt::sweep::ExperimentCommands experiments(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -216,6 +225,9 @@ int Run(int argc, char** argv) {
   }
   const umwelt::client::ConnectOptions& connect = *resolved;
 
+  if (auto code = experiments.Run(connect, app.count("--server") > 0)) {
+    return *code;
+  }
   auto& out = std::cout;
   auto& err = std::cerr;
   if (health->parsed()) {
