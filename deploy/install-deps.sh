@@ -31,6 +31,7 @@ build_pkgs=(
   clang-14 clang-format-14 libclang-rt-14-dev
   python3 python3-grpcio python3-protobuf
   gnuplot-nox openssl
+  shellcheck yamllint python3-yaml iproute2
 )
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.
 if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi

@@ -2,8 +2,13 @@
 # Runs every check and test of Umwelt, as CI does:
 #   1. formatting (clang-format, Google style) of all C++ sources;
 #   2. buf lint (STANDARD rules) of the protos;
-#   3. the release build (warnings as errors) and every test under CTest;
-#   4. the unit and integration tests again in an ASan/UBSan build.
+#   3. shellcheck of every shell script, yamllint of the compose file and
+#      the Kubernetes manifests;
+#   4. the release build (warnings as errors) and every test under CTest;
+#   5. deploy/check-deploy.sh: the Dockerfile and the README use the same
+#      installer, and the container, compose, Kubernetes and Slurm files fit
+#      the binaries just built (no Docker daemon needed);
+#   6. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh first on a new machine.
 #   deploy/run-tests.sh [--no-asan]
 set -euo pipefail
@@ -31,12 +36,30 @@ step "buf lint"
 (cd proto && ../deploy/tools/node_modules/.bin/buf lint)
 echo "protos lint clean"
 
+step "shellcheck"
+# Every script in the repository: *.sh, *.sbatch, and files with a shell #!.
+mapfile -t scripts < <({
+  git ls-files -- '*.sh' '*.sbatch'
+  git ls-files -z | while IFS= read -r -d '' f; do
+    [ -f "$f" ] && head -n 1 "$f" | grep -qE '^#!.*/(env )?(ba|da)?sh' && echo "$f"
+  done
+} | sort -u)
+shellcheck "${scripts[@]}"
+echo "${#scripts[@]} scripts clean"
+
+step "yamllint"
+yamllint -s deploy/compose.yaml deploy/k8s/
+echo "compose file and Kubernetes manifests clean"
+
 step "release build"
 cmake --preset release -DCMAKE_COMPILE_WARNING_AS_ERROR=ON >/dev/null
 cmake --build --preset release
 
 step "tests (release)"
 ctest --preset release
+
+step "deploy files"
+deploy/check-deploy.sh build
 
 if [ "$asan" = 1 ]; then
   step "ASan/UBSan build"

@@ -1,0 +1,52 @@
+# syntax=docker/dockerfile:1
+# The Umwelt image: umwelt-server, umwelt (sessions, watch, sweep, merge,
+# reproduce), umwelt-el and umwelt-rl, on Debian 12.
+#
+#   docker build -f deploy/Dockerfile -t umwelt .
+#   docker run --rm -p 50051:50051 umwelt          # plaintext, see below
+#
+# Both stages install their Debian packages with deploy/install-deps.sh,
+# the installer the README and CI use: everything to build in the first,
+# only the shared libraries (--runtime) in the second.
+
+FROM debian:bookworm AS build
+WORKDIR /src
+# The installer and the lock files it installs from, first, so that the
+# dependency layer is rebuilt only when they change.
+COPY deploy/install-deps.sh deploy/install-deps.sh
+COPY deploy/tools/package.json deploy/tools/package-lock.json deploy/tools/
+COPY agents/node/package.json agents/node/package-lock.json agents/node/
+RUN deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN rm -rf build \
+ && cmake --preset release \
+ && cmake --build --preset release --target umwelt-server umwelt umwelt-el umwelt-rl \
+ && install -d /out/bin \
+ && install -m 0755 build/server/umwelt-server build/client/umwelt \
+      build/agents/el/umwelt-el build/agents/rl/umwelt-rl /out/bin/ \
+ && strip /out/bin/*
+
+FROM debian:bookworm-slim AS runtime
+COPY deploy/install-deps.sh /tmp/install-deps.sh
+RUN /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh
+# A user of its own; recordings and sweep results go under /var/lib/umwelt.
+RUN groupadd --system --gid 10001 umwelt \
+ && useradd --system --uid 10001 --gid umwelt --home-dir /var/lib/umwelt --shell /usr/sbin/nologin umwelt \
+ && install -d -o umwelt -g umwelt /var/lib/umwelt /var/lib/umwelt/recordings /var/lib/umwelt/sweeps \
+      /run/umwelt
+COPY --from=build /out/bin/ /usr/local/bin/
+# The example sweep specs (umwelt sweep /usr/local/share/umwelt/sweeps/…).
+COPY deploy/sweeps/ /usr/local/share/umwelt/sweeps/
+USER 10001:10001
+WORKDIR /var/lib/umwelt
+EXPOSE 50051
+# Healthy while the server's health service says SERVING (NOT_SERVING
+# from the first moment of a drain). A server started with TLS needs the
+# same --tls-* flags here; see docs/operations.md.
+HEALTHCHECK --interval=10s --timeout=5s --start-period=5s --retries=3 \
+  CMD ["umwelt", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
+# Plaintext on every address is refused without --insecure-listen: the
+# default command is for a private container network. For anything else
+# give --tls-cert/--tls-key (mounted files) and an --admin-token-file.
+ENTRYPOINT ["umwelt-server"]
+CMD ["--listen", "0.0.0.0:50051", "--insecure-listen", "--record-dir", "/var/lib/umwelt/recordings", "--drain-timeout", "20"]

@@ -1,0 +1,154 @@
+#!/usr/bin/env bash
+# Checks of deploy/ that need no Docker daemon or cluster (CI runs them;
+# the image itself cannot be built there):
+#   - the Dockerfile and the README install with the same installer,
+#     deploy/install-deps.sh (full in the build stage, --runtime in the
+#     runtime stage, the README's commands verbatim);
+#   - the Dockerfile's stages are Debian 12 (bookworm) images, every COPY
+#     source exists, the runtime stage runs as a non-root user and has a
+#     HEALTHCHECK;
+#   - every flag the compose file, the Kubernetes manifests and the Slurm
+#     scripts pass to a binary is one the binary accepts (its --help), and
+#     the sweep spec they use by default exists;
+#   - the shared libraries of the built binaries all come from the Debian
+#     packages that `install-deps.sh --runtime` installs (or their
+#     dependencies), so the slim image can run them.
+#
+#   deploy/check-deploy.sh [BUILD_DIR]    (default: build)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+build=${1:-build}
+failures=0
+fail() { echo "check-deploy: $*" >&2; failures=$((failures + 1)); }
+
+dockerfile=deploy/Dockerfile
+installer=deploy/install-deps.sh
+
+# --- one installer ----------------------------------------------------------
+grep -qE '^RUN deploy/install-deps\.sh( |$)' "$dockerfile" ||
+  fail "$dockerfile: the build stage does not RUN $installer"
+grep -qE '^RUN /tmp/install-deps\.sh --runtime' "$dockerfile" ||
+  fail "$dockerfile: the runtime stage does not RUN install-deps.sh --runtime"
+grep -qE '^COPY deploy/install-deps\.sh ' "$dockerfile" ||
+  fail "$dockerfile: does not COPY $installer into the image"
+if grep -nE 'apt-get (install|update)|apt install' "$dockerfile"; then
+  fail "$dockerfile: installs packages itself instead of through $installer"
+fi
+grep -q "deploy/install-deps.sh && cmake --preset release" README.md ||
+  fail "README.md: the main-job command does not start with deploy/install-deps.sh"
+grep -q "deploy/install-deps.sh && deploy/run-tests.sh" README.md ||
+  fail "README.md: the test command does not start with deploy/install-deps.sh"
+grep -q "deploy/install-deps.sh && deploy/run-tests.sh" .ci/run ||
+  fail ".ci/run: does not run deploy/install-deps.sh && deploy/run-tests.sh"
+
+# --- the Dockerfile ---------------------------------------------------------
+while read -r image; do
+  case "$image" in
+    debian:bookworm | debian:bookworm-slim | debian:bookworm-*) ;;
+    *) fail "$dockerfile: stage image '$image' is not Debian 12 (debian:bookworm…)" ;;
+  esac
+done < <(sed -nE 's/^FROM ([^ ]+).*/\1/p' "$dockerfile")
+while read -r sources; do
+  for src in $sources; do
+    [ -e "$src" ] || fail "$dockerfile: COPY source '$src' does not exist"
+  done
+done < <(grep -E '^COPY ' "$dockerfile" | grep -v -- '--from=' |
+  sed -E 's/^COPY //; s/ [^ ]+$//')
+runtime=$(awk '/^FROM /{stage=$0} {if (stage ~ /AS runtime/) print}' "$dockerfile")
+user=$(sed -nE 's/^USER ([^ ]+).*/\1/p' <<<"$runtime" | tail -1)
+case "$user" in
+  "" | root | 0 | 0:*) fail "$dockerfile: the runtime stage runs as '${user:-root}', not a user of its own" ;;
+esac
+grep -q '^HEALTHCHECK ' <<<"$runtime" || fail "$dockerfile: the runtime stage has no HEALTHCHECK"
+
+# --- flags in the manifests -------------------------------------------------
+# The flags used after a binary's name (or in an args list of a container
+# whose entrypoint is it), checked against its --help.
+check_flags() {  # BINARY_PATH NAME FILE FLAG...
+  local bin=$1 name=$2 file=$3
+  shift 3
+  [ -x "$bin" ] || return 0
+  local help
+  help=$(
+    "$bin" --help 2>&1
+    if [ "$name" = umwelt ]; then
+      for sub in sweep merge watch health session; do "$bin" "$sub" --help 2>/dev/null || true; done
+      "$bin" session create --help 2>/dev/null || true
+    fi
+  )
+  for flag in "$@"; do
+    grep -qE -- "(^|[ ,])${flag}([ =,]|$)" <<<"$help" || fail "$file: $name has no flag $flag"
+  done
+}
+flags_after() {  # WORD FILE: the --flags on lines that mention WORD
+  grep -E -- "$1" "$2" | grep -oE -- '--[a-z][a-z0-9-]+' | sort -u || true
+}
+server_flags() {  # FILE: the args of umwelt-server (compose command, k8s args)
+  /usr/bin/python3 - "$1" <<'PY'
+import sys, yaml
+flags = set()
+for doc in yaml.safe_load_all(open(sys.argv[1])):
+    if not isinstance(doc, dict):
+        continue
+    for svc in (doc.get("services") or {}).values():
+        if "entrypoint" not in svc and isinstance(svc.get("command"), list):
+            flags.update(a.split("=")[0] for a in svc["command"] if a.startswith("--"))
+    spec = (doc.get("spec") or {}).get("template", {}).get("spec", {})
+    for c in spec.get("containers", []):
+        if "command" not in c:
+            flags.update(a.split("=")[0] for a in c.get("args", []) if a.startswith("--"))
+print("\n".join(sorted(flags)))
+PY
+}
+server_bin=$build/server/umwelt-server
+cli_bin=$build/client/umwelt
+for file in deploy/compose.yaml deploy/k8s/*.yaml; do
+  mapfile -t sflags < <(server_flags "$file")
+  [ ${#sflags[@]} -eq 0 ] || check_flags "$server_bin" umwelt-server "$file" "${sflags[@]}"
+  mapfile -t cflags < <(flags_after 'umwelt (--server|sweep|merge|watch|session)' "$file")
+  [ ${#cflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$file" "${cflags[@]}"
+  for agent in el rl; do
+    mapfile -t aflags < <(flags_after "umwelt-$agent " "$file")
+    [ ${#aflags[@]} -eq 0 ] || check_flags "$build/agents/$agent/umwelt-$agent" "umwelt-$agent" "$file" "${aflags[@]}"
+  done
+done
+mapfile -t dflags < <(sed -nE 's/^CMD \[(.*)\]$/\1/p' "$dockerfile" | tr ',' '\n' |
+  sed -E 's/^ *"//; s/"$//' | grep -E '^--' | sed 's/=.*//' | sort -u)
+[ ${#dflags[@]} -eq 0 ] || check_flags "$server_bin" umwelt-server "$dockerfile CMD" "${dflags[@]}"
+mapfile -t hflags < <(grep -E '^ *CMD \["umwelt"' "$dockerfile" | grep -oE -- '--[a-z][a-z0-9-]+' | sort -u)
+[ ${#hflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$dockerfile HEALTHCHECK" "${hflags[@]}"
+for file in deploy/slurm/*.sbatch; do
+  # shellcheck disable=SC2016 # the literal text $umwelt of the scripts
+  mapfile -t cflags < <(flags_after '"\$umwelt" (sweep|merge)' "$file")
+  [ ${#cflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$file" "${cflags[@]}"
+done
+while read -r spec; do
+  local_spec=deploy/sweeps/${spec#/usr/local/share/umwelt/sweeps/}
+  [ -f "$local_spec" ] || fail "a manifest uses $spec, but $local_spec does not exist"
+done < <(grep -rhoE '/usr/local/share/umwelt/sweeps/[A-Za-z0-9._-]+' deploy/k8s deploy/slurm deploy/compose.yaml | sort -u)
+
+# --- runtime libraries --------------------------------------------------------
+if [ -x "$server_bin" ] && command -v apt-cache >/dev/null && command -v dpkg >/dev/null; then
+  mapfile -t runtime_pkgs < <(sed -nE 's/^runtime_pkgs=\((.*)\)$/\1/p' "$installer" | tr ' ' '\n')
+  closure=$(apt-cache depends --recurse --no-recommends --no-suggests --no-conflicts \
+    --no-breaks --no-replaces --no-enhances "${runtime_pkgs[@]}" 2>/dev/null |
+    grep -vE '^ ' | sed 's/:.*//' | sort -u)
+  for bin in "$server_bin" "$cli_bin" "$build/agents/el/umwelt-el" "$build/agents/rl/umwelt-rl"; do
+    [ -x "$bin" ] || continue
+    while read -r lib; do
+      pkg=$(dpkg -S "$(readlink -f "$lib")" 2>/dev/null || dpkg -S "$lib" 2>/dev/null || true)
+      pkg=${pkg%%:*}
+      if [ -z "$pkg" ]; then
+        fail "$bin needs $lib, which no Debian package provides"
+      elif ! grep -qx "$pkg" <<<"$closure"; then
+        fail "$bin needs $lib from $pkg, which install-deps.sh --runtime does not install"
+      fi
+    done < <(ldd "$bin" | awk '/=> \//{print $3}')
+  done
+fi
+
+if [ "$failures" -gt 0 ]; then
+  echo "check-deploy: $failures problem(s)" >&2
+  exit 1
+fi
+echo "check-deploy: Dockerfile, compose, Kubernetes and Slurm files are consistent"
