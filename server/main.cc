@@ -95,6 +95,10 @@ int Run(int argc, char** argv) {
                  "messages a watcher may fall behind before it is dropped")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 24));
+  // A standalone server limits each connection: generous for one agent
+  // (a lockstep agent on loopback makes about 50 000 ticks/s), to be
+  // raised for clients that batch many agents on one connection.
+  limits.max_experiments_per_second = 100'000;
   app.add_option("--max-experiments-per-second",
                  limits.max_experiments_per_second,
                  "experiments one connection may send per second (bursts "

@@ -22,7 +22,7 @@ data:
   max-agents-per-session: "16"
   max-watchers-per-session: "32"
   max-tick-limit: "10000000"
-  max-experiments-per-second: "50000"
+  max-experiments-per-second: "100000"
   session-ttl: "600"
   keepalive-time: "60"
   max-connection-age: "0"

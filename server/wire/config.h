@@ -31,8 +31,11 @@ struct Limits {
   uint64_t max_tick_limit = 10'000'000;
   uint32_t max_message_bytes = 4 << 20;
   uint32_t max_batch = 1024;
-  // Per connection, unary and streamed together; 0: no limit.
-  uint32_t max_experiments_per_second = 50'000;
+  // Per connection, unary and streamed together; 0: no limit. None for
+  // servers embedded in a process (tests, benchmarks, --embedded runs,
+  // sweeps); umwelt-server sets its own default (--max-experiments-per-
+  // second).
+  uint32_t max_experiments_per_second = 0;
 };
 
 void ToProto(const Limits& limits, v1::ServerLimits* out);
