@@ -127,6 +127,84 @@ while read -r spec; do
   [ -f "$local_spec" ] || fail "a manifest uses $spec, but $local_spec does not exist"
 done < <(grep -rhoE '/usr/local/share/umwelt/sweeps/[A-Za-z0-9._-]+' deploy/k8s deploy/slurm deploy/compose.yaml | sort -u)
 
+# --- the Kubernetes manifests, as a cluster would read them ------------------
+# (no API server here): every object named; ConfigMap keys, claims and
+# volumes that are referred to exist; the server has gRPC probes on its
+# port; the sweep Job is Indexed and its SHARDS agree with completions.
+if ! /usr/bin/python3 - deploy/k8s/*.yaml <<'PY'
+import sys, yaml
+docs, problems = [], []
+for path in sys.argv[1:]:
+    for d in yaml.safe_load_all(open(path)):
+        if d:
+            docs.append((path, d))
+def by_kind(kind):
+    return {d["metadata"]["name"]: d for _, d in docs if d.get("kind") == kind}
+for path, d in docs:
+    for key in ("apiVersion", "kind"):
+        if key not in d:
+            problems.append(f"{path}: an object without {key}")
+    if not d.get("metadata", {}).get("name"):
+        problems.append(f"{path}: a {d.get('kind')} without metadata.name")
+configmaps, claims = by_kind("ConfigMap"), by_kind("PersistentVolumeClaim")
+for path, d in docs:
+    if d.get("kind") not in ("Deployment", "Job"):
+        continue
+    name = f"{path}: {d['kind']} {d['metadata']['name']}"
+    pod = d["spec"]["template"]["spec"]
+    volumes = {v["name"]: v for v in pod.get("volumes", [])}
+    for v in volumes.values():
+        claim = v.get("persistentVolumeClaim", {}).get("claimName")
+        if claim and claim not in claims:
+            problems.append(f"{name}: volume {v['name']} uses claim {claim}, defined nowhere")
+    sel = d["spec"].get("selector", {}).get("matchLabels", {})
+    labels = d["spec"]["template"].get("metadata", {}).get("labels", {})
+    if any(labels.get(k) != v for k, v in sel.items()):
+        problems.append(f"{name}: the selector does not match the pod's labels")
+    if pod.get("securityContext", {}).get("runAsNonRoot") is not True:
+        problems.append(f"{name}: pods do not run as non-root")
+    for c in pod["containers"]:
+        for m in c.get("volumeMounts", []):
+            if m["name"] not in volumes:
+                problems.append(f"{name}: mount {m['name']} has no volume")
+        for e in c.get("env", []):
+            ref = e.get("valueFrom", {}).get("configMapKeyRef")
+            if ref:
+                cm = configmaps.get(ref["name"])
+                if cm is None or ref["key"] not in cm.get("data", {}):
+                    problems.append(f"{name}: env {e['name']} reads {ref['name']}/{ref['key']}, which is not there")
+        declared = {e["name"] for e in c.get("env", [])}
+        for a in c.get("args", []):
+            for var in __import__("re").findall(r"\$\(([A-Z_]+)\)", a):
+                if var not in declared:
+                    problems.append(f"{name}: args use $({var}), which the container does not declare")
+        if d["kind"] == "Deployment":
+            ports = {p["containerPort"] for p in c.get("ports", [])}
+            for probe in ("readinessProbe", "livenessProbe"):
+                grpc = c.get(probe, {}).get("grpc")
+                if not grpc or grpc.get("port") not in ports:
+                    problems.append(f"{name}: no gRPC {probe} on a container port")
+    if d["kind"] == "Job" and "umwelt sweep" in str(pod):
+        spec = d["spec"]
+        if spec.get("completionMode") != "Indexed":
+            problems.append(f"{name}: a sharded sweep must be an Indexed Job")
+        shards = {e["name"]: e.get("value") for c in pod["containers"] for e in c.get("env", [])}.get("SHARDS")
+        if str(spec.get("completions")) != str(shards):
+            problems.append(f"{name}: SHARDS={shards} but completions={spec.get('completions')}")
+        if "JOB_COMPLETION_INDEX" not in str(pod):
+            problems.append(f"{name}: the shard does not come from JOB_COMPLETION_INDEX")
+for p in problems:
+    print("check-deploy:", p, file=sys.stderr)
+sys.exit(1 if problems else 0)
+PY
+then
+  fail "the Kubernetes manifests are inconsistent (see above)"
+fi
+merge_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-merge.yaml | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
+job_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-job.yaml | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
+[ "$merge_shards" = "$job_shards" ] ||
+  fail "deploy/k8s: the sweep has SHARDS=$job_shards but the merge step SHARDS=$merge_shards"
+
 # --- runtime libraries --------------------------------------------------------
 if [ -x "$server_bin" ] && command -v apt-cache >/dev/null && command -v dpkg >/dev/null; then
   mapfile -t runtime_pkgs < <(sed -nE 's/^runtime_pkgs=\((.*)\)$/\1/p' "$installer" | tr ' ' '\n')
