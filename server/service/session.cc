@@ -1,15 +1,40 @@
 #include "server/service/session.h"
 
+#include <sys/random.h>
+
 #include <algorithm>
 #include <utility>
 
 #include "absl/status/status.h"
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
-#include "server/service/gate.h"
 #include "server/wire/convert.h"
 
 namespace umwelt::service {
+namespace {
+
+std::string RandomHex(size_t bytes) {
+  std::string raw(bytes, '\0');
+  size_t got = 0;
+  while (got < bytes) {
+    ssize_t n = getrandom(raw.data() + got, bytes - got, 0);
+    if (n > 0) got += static_cast<size_t>(n);
+  }
+  return absl::BytesToHexString(raw);
+}
+
+// Compares secrets in time that depends only on their lengths.
+bool SecretEquals(absl::string_view a, absl::string_view b) {
+  if (a.size() != b.size()) return false;
+  unsigned char diff = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  }
+  return diff == 0;
+}
+
+}  // namespace
 
 bool Watcher::Push(TickEvent event) {
   absl::MutexLock lock(&mu_);
@@ -72,8 +97,9 @@ Session::Session(std::string id, wire::ResolvedConfig config,
       options_(options),
       timers_(timers),
       maze_text_(world->maze().ToText()),
+      // 128 random bits, as agent tokens.
       watch_token_(config_.config.watch_access() == v1::WATCH_ACCESS_TOKEN
-                       ? RandomToken()
+                       ? RandomHex(16)
                        : std::string()),
       world_(std::move(world)) {}
 
@@ -124,7 +150,7 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
     Agent& a = agents_.emplace_back();
     a.index = *index;
     a.id = absl::StrCat("agent-", *index + 1);
-    a.token = RandomToken();
+    a.token = RandomHex(16);
     a.name = req.name();
     a.body = body;
     agent_index_[a.id] = a.index;
