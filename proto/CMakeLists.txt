@@ -3,6 +3,7 @@ set(UMWELT_PROTOS
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/world.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/session.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/umwelt.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/recording.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
@@ -36,7 +37,7 @@ add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/umwelt.desc
   COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
     --include_imports --descriptor_set_out=${CMAKE_CURRENT_BINARY_DIR}/umwelt.desc
-    umwelt/v1/umwelt.proto
+    umwelt/v1/umwelt.proto umwelt/v1/recording.proto
   DEPENDS ${UMWELT_PROTOS}
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 add_custom_target(umwelt_proto_descriptor ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/umwelt.desc)

@@ -1,5 +1,6 @@
 add_subdirectory(world)
 add_subdirectory(wire)
+add_subdirectory(record)
 add_subdirectory(service)
 
 add_executable(umwelt-server main.cc)

@@ -1,6 +1,6 @@
 # Sessions, their clock, the gRPC services and the embeddable server.
 add_library(umwelt_service STATIC timers.cc session.cc registry.cc service.cc server.cc)
 target_link_libraries(umwelt_service
-  PUBLIC umwelt_wire umwelt_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC umwelt_wire umwelt_record umwelt_proto gRPC::grpc++ gRPC::grpc++_reflection
          absl::synchronization absl::time absl::flat_hash_map spdlog::spdlog
   PRIVATE umwelt_warnings)

@@ -1,0 +1,215 @@
+#include "server/record/resimulator.h"
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "server/wire/config.h"
+#include "server/wire/convert.h"
+
+namespace umwelt::record {
+namespace {
+
+// The recording server's limits may exceed the defaults; re-simulation
+// accepts whatever a server can be configured to allow.
+wire::Limits WideLimits() {
+  wire::Limits l;
+  l.max_agents_per_session = 1 << 20;
+  l.max_watchers_per_session = 1 << 20;
+  l.maze.max_side = 1 << 16;
+  l.maze.max_cells = int64_t{1} << 28;
+  l.max_tick_limit = uint64_t{1} << 40;
+  return l;
+}
+
+std::string Hex(uint64_t v) { return absl::StrFormat("%016x", v); }
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Resimulator>> Resimulator::Create(
+    const v1::RecordingHeader& header) {
+  if (!header.config().has_seed()) {
+    return absl::InvalidArgumentError(
+        "the recording's config has no seed; it cannot be re-simulated");
+  }
+  auto resolved = wire::Resolve(header.config(), WideLimits(), 0);
+  if (!resolved.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the recording's config does not resolve: ",
+        resolved.status().message()));
+  }
+  std::unique_ptr<Resimulator> r(new Resimulator());
+  if (!header.has_initial_state()) {
+    auto world = world::World::Create(resolved->world);
+    if (!world.ok()) return world.status();
+    r->world_ = *std::move(world);
+    return r;
+  }
+  const v1::Keyframe& state = header.initial_state();
+  world::Snapshot snap;
+  snap.tick = state.tick();
+  for (int i = 0; i < state.bodies_size(); ++i) {
+    const v1::BodyState& b = state.bodies(i);
+    world::Body body;
+    body.cell = wire::FromProto(b.position());
+    auto heading = wire::FromProto(b.heading());
+    if (!heading.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "initial_state.bodies[", i, "]: ", heading.status().message()));
+    }
+    body.heading = *heading;
+    body.active = b.active();
+    body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
+                  b.score().idles(), b.score().reward()};
+    snap.bodies.push_back(body);
+    r->agents_.push_back({b.agent_id(), b.spec()});
+  }
+  for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
+  if (state.rng_state_size() != 4) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "initial_state.rng_state has ", state.rng_state_size(),
+        " words; the RNG state is 4"));
+  }
+  for (int i = 0; i < 4; ++i) snap.rng[i] = state.rng_state(i);
+  auto world = world::World::Restore(resolved->world, snap);
+  if (!world.ok()) return world.status();
+  r->world_ = *std::move(world);
+  return r;
+}
+
+absl::StatusOr<int> Resimulator::Find(const std::string& agent_id) const {
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    if (agents_[i].id == agent_id) return static_cast<int>(i);
+  }
+  return absl::DataLossError(
+      absl::StrCat("the recording names agent '", agent_id,
+                   "', which has not joined at tick ", world_->tick()));
+}
+
+absl::Status Resimulator::Apply(const v1::RecordingEntry& entry) {
+  const uint64_t t = world_->tick();
+  switch (entry.entry_case()) {
+    case v1::RecordingEntry::kJoined: {
+      const auto& a = entry.joined().agent();
+      const std::string expected = absl::StrCat("agent-", agents_.size() + 1);
+      if (a.agent_id() != expected) {
+        return absl::DataLossError(absl::StrCat(
+            "tick ", t, ": agent '", a.agent_id(), "' joined where ",
+            expected, " was next"));
+      }
+      auto index = world_->AddAgent();
+      if (!index.ok()) {
+        return absl::DataLossError(absl::StrCat(
+            "tick ", t, ": ", a.agent_id(),
+            " cannot join the re-simulated world: ",
+            index.status().message()));
+      }
+      agents_.push_back({a.agent_id(), a.body()});
+      intents_.resize(agents_.size());
+      return absl::OkStatus();
+    }
+    case v1::RecordingEntry::kLeft: {
+      auto i = Find(entry.left().agent_id());
+      if (!i.ok()) return i.status();
+      if (auto s = world_->RemoveAgent(*i); !s.ok()) {
+        return absl::DataLossError(absl::StrCat(
+            "tick ", t, ": ", entry.left().agent_id(),
+            " cannot leave: ", s.message()));
+      }
+      return absl::OkStatus();
+    }
+    case v1::RecordingEntry::kInputs: {
+      const auto& in = entry.inputs();
+      if (in.tick() != t || inputs_tick_) {
+        return absl::DataLossError(absl::StrCat(
+            "input log for tick ", in.tick(),
+            " where the re-simulated world is at tick ", t,
+            inputs_tick_ ? " and already holds its inputs" : ""));
+      }
+      intents_.assign(agents_.size(), std::nullopt);
+      for (const auto& input : in.inputs()) {
+        auto i = Find(input.agent_id());
+        if (!i.ok()) return i.status();
+        if (input.experiment() == v1::EXPERIMENT_TYPE_UNSPECIFIED) continue;
+        auto e = wire::FromProto(input.experiment());
+        if (!e.ok()) {
+          return absl::DataLossError(absl::StrCat(
+              "tick ", t, ", ", input.agent_id(), ": ", e.status().message()));
+        }
+        intents_[*i] = *e;
+      }
+      inputs_tick_ = t;
+      return absl::OkStatus();
+    }
+    case v1::RecordingEntry::kTick: {
+      const auto& tick = entry.tick();
+      if (tick.tick() != t || !inputs_tick_) {
+        return absl::DataLossError(absl::StrCat(
+            "tick ", tick.tick(), " where the re-simulated world is at tick ",
+            t, inputs_tick_ ? "" : " without its input log"));
+      }
+      intents_.resize(agents_.size());
+      auto report = world_->Step(intents_);
+      if (!report.ok()) {
+        return absl::DataLossError(absl::StrCat(
+            "tick ", t, " cannot be re-simulated: ",
+            report.status().message()));
+      }
+      inputs_tick_.reset();
+      ++ticks_checked_;
+      if (!divergence_ && report->state_hash != tick.state_hash()) {
+        divergence_ = Divergence{
+            t, absl::StrCat("tick ", t, ": recorded state hash ",
+                            Hex(tick.state_hash()), ", re-simulated ",
+                            Hex(report->state_hash))};
+      }
+      return absl::OkStatus();
+    }
+    case v1::RecordingEntry::kKeyframe: {
+      const auto& kf = entry.keyframe();
+      if (kf.tick() != t) {
+        return absl::DataLossError(
+            absl::StrCat("a keyframe of tick ", kf.tick(),
+                         " where the re-simulated world is at tick ", t));
+      }
+      const uint64_t hash = world_->StateHash();
+      if (!divergence_ && hash != kf.state_hash()) {
+        divergence_ = Divergence{
+            t == 0 ? 0 : t - 1,
+            absl::StrCat("the keyframe of tick ", t, ": recorded state hash ",
+                         Hex(kf.state_hash()), ", re-simulated ", Hex(hash))};
+      }
+      return absl::OkStatus();
+    }
+    case v1::RecordingEntry::kEnd:
+      return absl::OkStatus();
+    case v1::RecordingEntry::ENTRY_NOT_SET:
+      break;
+  }
+  return absl::DataLossError("an empty recording entry");
+}
+
+v1::Keyframe Resimulator::State() const {
+  v1::Keyframe kf;
+  kf.set_tick(world_->tick());
+  kf.set_maze_text(world_->maze().ToText());
+  kf.set_width(static_cast<uint32_t>(world_->maze().width()));
+  kf.set_height(static_cast<uint32_t>(world_->maze().height()));
+  for (const auto& c : world_->Food()) *kf.add_food() = wire::ToProto(c);
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    const world::Body& b = world_->bodies()[i];
+    auto* bs = kf.add_bodies();
+    bs->set_agent_id(agents_[i].id);
+    *bs->mutable_position() = wire::ToProto(b.cell);
+    bs->set_heading(wire::ToProto(b.heading));
+    bs->mutable_score()->set_agent_id(agents_[i].id);
+    wire::ToProto(b.score, bs->mutable_score());
+    bs->set_active(b.active);
+    *bs->mutable_spec() = agents_[i].body;
+  }
+  for (uint64_t w : world_->rng().state()) kf.add_rng_state(w);
+  kf.set_state_hash(world_->StateHash());
+  kf.set_status(v1::EPISODE_STATUS_RUNNING);
+  return kf;
+}
+
+}  // namespace umwelt::record
