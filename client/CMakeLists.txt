@@ -19,6 +19,6 @@ target_link_libraries(umwelt_client
          absl::synchronization absl::time
   PRIVATE umwelt_wire Threads::Threads umwelt_warnings)
 
-add_executable(umwelt main.cc commands.cc)
+add_executable(umwelt main.cc commands.cc recording_commands.cc)
 target_compile_definitions(umwelt PRIVATE UMWELT_VERSION="${PROJECT_VERSION}")
-target_link_libraries(umwelt PRIVATE umwelt_client CLI11::CLI11 umwelt_warnings)
+target_link_libraries(umwelt PRIVATE umwelt_client umwelt_record umwelt_wire CLI11::CLI11 umwelt_warnings)

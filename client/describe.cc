@@ -151,6 +151,31 @@ std::string DescribeSessionSummary(const v1::SessionInfo& s) {
   return Table(rows);
 }
 
+namespace {
+
+// "recording s-0001-….umwrec (12 ticks, 3456 bytes)", "off", …
+std::string DescribeRecording(const v1::RecordingStatus& r) {
+  const std::string sizes = absl::StrCat(r.name(), " (", r.ticks_written(),
+                                         " ticks, ", r.bytes_written(),
+                                         " bytes)");
+  switch (r.state()) {
+    case v1::RecordingStatus::STATE_RECORDING:
+      return absl::StrCat("recording ", sizes);
+    case v1::RecordingStatus::STATE_COMPLETE:
+      return absl::StrCat("complete ", sizes);
+    case v1::RecordingStatus::STATE_FELL_BEHIND:
+      return absl::StrCat("fell behind ", sizes, ": ", r.message());
+    case v1::RecordingStatus::STATE_FAILED:
+      return absl::StrCat("failed ", sizes, ": ", r.message());
+    case v1::RecordingStatus::STATE_OFF:
+      return "off";
+    default:
+      return "unknown";
+  }
+}
+
+}  // namespace
+
 std::string DescribeSession(const v1::SessionInfo& s) {
   const v1::SessionConfig& c = s.config();
   const v1::FoodSchedule& f = c.food();
@@ -174,6 +199,7 @@ std::string DescribeSession(const v1::SessionInfo& s) {
       {"keyframes", absl::StrCat("every ", c.keyframe_interval(), " ticks")},
       {"watchers", absl::StrCat(s.watchers(), " (at most ",
                                 c.limits().max_watchers(), ")")},
+      {"recording", DescribeRecording(s.recording())},
       {"agents",
        absl::StrCat(ActiveAgents(s), " active, ", s.agents_size(), " joined, ",
                     c.agents(), " needed to start, at most ",

@@ -10,6 +10,11 @@
 //     session show ID [--json]
 //     session close ID [--json]
 //     watch SESSION [--from-tick N] [--once] [--lines] [--max-seconds S]
+//     replay FILE [--speed N] [--from-tick N] [--to-tick N] [--summary]
+//                 [--export jsonl] [--salvage] [--lines]
+//     verify FILE
+//     fork FILE --at-tick T [--name TEXT] [--json]
+//     recordings [--json]
 //
 // Exit codes: 0 success, 1 a call failed (the message names the status
 // code and the server's sentence), 2 a usage error (the command line, or
@@ -24,6 +29,7 @@
 #include "CLI/CLI.hpp"
 #include "client/commands.h"
 #include "client/connection.h"
+#include "client/recording_commands.h"
 
 namespace {
 
@@ -187,6 +193,74 @@ int Run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.001, 1e9));
 
+  umwelt::client::ReplayFlags replay;
+  double speed = 0;
+  uint64_t replay_from = 0, replay_to = 0;
+  auto* replay_cmd = app.add_subcommand(
+      "replay",
+      "show a recording as watch shows a live session (frames on a "
+      "terminal, lines otherwise), or summarise or export it");
+  replay_cmd->add_option("file", replay.file, "a recording (.umwrec)")
+      ->required();
+  auto* speed_opt =
+      replay_cmd
+          ->add_option("--speed", speed,
+                       "ticks per second; 0 as fast as possible (default: "
+                       "10 in frames, 0 in lines)")
+          ->check(CLI::Range(0.0, 1e6));
+  auto* replay_from_opt =
+      replay_cmd
+          ->add_option("--from-tick", replay_from,
+                       "start at the newest keyframe at or before this tick, "
+                       "paced from this tick on")
+          ->check(WholeNumber());
+  auto* replay_to_opt =
+      replay_cmd->add_option("--to-tick", replay_to, "stop after this tick")
+          ->check(WholeNumber());
+  replay_cmd->add_flag("--summary", replay.summary,
+                       "print config, agents, ticks, scores and whether the "
+                       "file is complete");
+  replay_cmd
+      ->add_option("--export", replay.export_format,
+                   "jsonl: one JSON object (a Tick) per line on stdout")
+      ->check(CLI::IsMember({"jsonl"}));
+  replay_cmd->add_flag("--salvage", replay.salvage,
+                       "skip damaged ranges of the file instead of stopping");
+  replay_cmd->add_flag("--lines", replay.lines,
+                       "one plain line per tick even on a terminal");
+  replay_cmd->footer(
+      "Exit status: 0; 1 when the file is damaged mid-file (what comes "
+      "before is shown; the error names the byte offset); 2 when it cannot "
+      "be read at all. A file cut short (a server killed) is a warning.");
+
+  std::string verify_file;
+  auto* verify_cmd = app.add_subcommand(
+      "verify",
+      "re-simulate a recording from its header and input log and check "
+      "every tick's state hash");
+  verify_cmd->add_option("file", verify_file, "a recording (.umwrec)")
+      ->required();
+  verify_cmd->footer(
+      "Exit status: 0 when every hash is identical, 1 naming the first "
+      "divergent tick, 2 for an unreadable or damaged file.");
+
+  umwelt::client::ForkFlags fork;
+  auto* fork_cmd = app.add_subcommand(
+      "fork",
+      "open a live session on the server in a recording's state at a tick; "
+      "agents then join it as usual and take over the recorded bodies");
+  fork_cmd->add_option("file", fork.file, "a recording (.umwrec)")->required();
+  fork_cmd->add_option("--at-tick", fork.at_tick, "the tick to start at")
+      ->required()
+      ->check(WholeNumber());
+  fork_cmd->add_option("--name", fork.name, "a label for the new session");
+  fork_cmd->add_flag("--json", fork.json,
+                     "print the new session's SessionInfo as JSON");
+
+  auto* recordings_cmd = app.add_subcommand(
+      "recordings", "the recordings the server keeps (its --record-dir)");
+  recordings_cmd->add_flag("--json", json, "print the response as JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -232,6 +306,27 @@ int Run(int argc, char** argv) {
       watch.terminal_rows = ws.ws_row;
     }
     return umwelt::client::WatchCommand(connect, watch, out, err);
+  }
+  if (replay_cmd->parsed()) {
+    if (speed_opt->count() > 0) replay.speed = speed;
+    if (replay_from_opt->count() > 0) replay.from_tick = replay_from;
+    if (replay_to_opt->count() > 0) replay.to_tick = replay_to;
+    replay.terminal = isatty(STDOUT_FILENO) == 1;
+    struct winsize ws {};
+    if (replay.terminal && ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0) {
+      replay.terminal_columns = ws.ws_col;
+      replay.terminal_rows = ws.ws_row;
+    }
+    return umwelt::client::ReplayCommand(replay, out, err);
+  }
+  if (verify_cmd->parsed()) {
+    return umwelt::client::VerifyCommand(verify_file, out, err);
+  }
+  if (fork_cmd->parsed()) {
+    return umwelt::client::ForkCommand(connect, fork, out, err);
+  }
+  if (recordings_cmd->parsed()) {
+    return umwelt::client::ListRecordingsCommand(connect, json, out, err);
   }
   std::cerr << app.help();
   return kExitUsage;

@@ -1,6 +1,7 @@
 // umwelt-server: the authoritative maze server.
 //
-//   umwelt-server [--listen 127.0.0.1:50051] [--log-level info] [limits…]
+//   umwelt-server [--listen 127.0.0.1:50051] [--log-level info]
+//                 [--record-dir umwelt-recordings | --no-record] [limits…]
 //
 // The first line on stdout is "listening on HOST:PORT". SIGINT and SIGTERM
 // stop it cleanly: health goes NOT_SERVING, sessions end, calls drain, exit 0.
@@ -85,7 +86,23 @@ int Run(int argc, char** argv) {
                  "messages a watcher may fall behind before it is dropped")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 24));
+  config.record.dir = "umwelt-recordings";
+  bool no_record = false;
+  auto* record_dir_opt =
+      app.add_option("--record-dir", config.record.dir,
+                     "records every session into this directory, one file "
+                     "per session named SESSION_ID.umwrec (created if "
+                     "missing; relative to the working directory)")
+          ->capture_default_str();
+  app.add_flag("--no-record", no_record, "record nothing")
+      ->excludes(record_dir_opt);
+  app.add_option("--record-queue", config.record.queue_entries,
+                 "entries a session's recording may fall behind the disk "
+                 "before it stops (the file keeps what came before)")
+      ->capture_default_str()
+      ->check(CLI::Range(16u, 1u << 24));
   CLI11_PARSE(app, argc, argv);
+  if (no_record) config.record.dir.clear();
   config.registry.session_ttl = absl::Seconds(ttl_s);
 
   spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt-server"));
@@ -112,6 +129,11 @@ int Run(int argc, char** argv) {
   std::cout << "listening on " << (*server)->address() << std::endl;
   spdlog::info("umwelt-server {} listening on {}",
                umwelt::service::kServerVersion, (*server)->address());
+  if (config.record.dir.empty()) {
+    spdlog::info("recording nothing (--no-record)");
+  } else {
+    spdlog::info("recording every session into {}", config.record.dir);
+  }
 
   unsigned char sig = 0;
   while (read(signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {

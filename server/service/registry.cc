@@ -35,33 +35,71 @@ void Registry::ScheduleReap() {
   });
 }
 
+absl::StatusOr<std::string> Registry::NewId() {
+  absl::MutexLock lock(&mu_);
+  if (closed_) {
+    return absl::UnavailableError("the server is shutting down");
+  }
+  size_t running = 0;
+  for (const auto& [_, s] : sessions_) running += s->ended() ? 0 : 1;
+  if (running >= options_.limits.max_sessions) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("the server already runs its max_sessions=",
+                     options_.limits.max_sessions,
+                     " sessions; close one or wait for one to end"));
+  }
+  return absl::StrFormat("s-%04d-%06x", ++created_, RandomU64() & 0xffffff);
+}
+
+void Registry::Add(const std::shared_ptr<Session>& session) {
+  absl::MutexLock lock(&mu_);
+  sessions_[session->id()] = session;
+  order_.push_back(session->id());
+}
+
 absl::StatusOr<std::shared_ptr<Session>> Registry::Create(
     const v1::SessionConfig& config) {
   auto resolved = wire::Resolve(config, options_.limits, RandomU64());
   if (!resolved.ok()) return resolved.status();
   Reap();
-  std::string id;
-  {
-    absl::MutexLock lock(&mu_);
-    if (closed_) {
-      return absl::UnavailableError("the server is shutting down");
-    }
-    size_t running = 0;
-    for (const auto& [_, s] : sessions_) running += s->ended() ? 0 : 1;
-    if (running >= options_.limits.max_sessions) {
-      return absl::ResourceExhaustedError(
-          absl::StrCat("the server already runs its max_sessions=",
-                       options_.limits.max_sessions,
-                       " sessions; close one or wait for one to end"));
-    }
-    id = absl::StrFormat("s-%04d-%06x", ++created_, RandomU64() & 0xffffff);
-  }
-  auto session =
-      Session::Create(id, *std::move(resolved), options_.session, &timers_);
+  auto id = NewId();
+  if (!id.ok()) return id.status();
+  auto session = Session::Create(
+      *id, *std::move(resolved), options_.session, &timers_,
+      options_.recorder ? options_.recorder->ForSession(*id) : nullptr);
   if (!session.ok()) return session.status();
-  absl::MutexLock lock(&mu_);
-  sessions_[id] = *session;
-  order_.push_back(id);
+  Add(*session);
+  return *session;
+}
+
+absl::StatusOr<std::shared_ptr<Session>> Registry::Fork(
+    const v1::ForkSessionRequest& request) {
+  v1::SessionConfig config = request.config();
+  if (!config.has_seed()) {
+    return absl::InvalidArgumentError(
+        "config.seed is unset; a forked session continues the recorded "
+        "session's seed");
+  }
+  if (!request.name().empty()) config.set_name(request.name());
+  uint32_t active = 0;
+  for (const auto& b : request.state().bodies()) active += b.active() ? 1 : 0;
+  config.set_agents(std::max<uint32_t>(active, 1));
+  if (config.limits().has_max_agents() &&
+      config.limits().max_agents() <
+          static_cast<uint32_t>(request.state().bodies_size())) {
+    config.mutable_limits()->set_max_agents(
+        static_cast<uint32_t>(request.state().bodies_size()));
+  }
+  auto resolved = wire::Resolve(config, options_.limits, RandomU64());
+  if (!resolved.ok()) return resolved.status();
+  Reap();
+  auto id = NewId();
+  if (!id.ok()) return id.status();
+  auto session = Session::CreateFromState(
+      *id, *std::move(resolved), request.state(), options_.session, &timers_,
+      options_.recorder ? options_.recorder->ForSession(*id) : nullptr);
+  if (!session.ok()) return session.status();
+  Add(*session);
   return *session;
 }
 

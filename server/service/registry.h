@@ -13,6 +13,7 @@
 #include "absl/strings/string_view.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "server/service/recorder.h"
 #include "server/service/session.h"
 #include "server/service/timers.h"
 #include "server/wire/config.h"
@@ -24,6 +25,8 @@ struct RegistryOptions {
   SessionOptions session;
   // How long an ended session stays readable (GetSession, late watchers).
   absl::Duration session_ttl = absl::Minutes(10);
+  // Records every session when set (umwelt-server --record-dir).
+  std::shared_ptr<Recorder> recorder;
 };
 
 class Registry {
@@ -36,6 +39,11 @@ class Registry {
   // max_sessions sessions are running.
   absl::StatusOr<std::shared_ptr<Session>> Create(
       const v1::SessionConfig& config);
+  // A session in a recorded state (RecordingService.ForkSession; see
+  // Session::CreateFromState). INVALID_ARGUMENT for a config or state that
+  // does not fit; RESOURCE_EXHAUSTED at max_sessions.
+  absl::StatusOr<std::shared_ptr<Session>> Fork(
+      const v1::ForkSessionRequest& request);
   // NOT_FOUND for an unknown or reaped id.
   absl::StatusOr<std::shared_ptr<Session>> Get(const std::string& id) const;
   // Oldest first.
@@ -51,6 +59,9 @@ class Registry {
 
  private:
   void ScheduleReap();
+  // Checks max_sessions and makes a new id.
+  absl::StatusOr<std::string> NewId();
+  void Add(const std::shared_ptr<Session>& session);
 
   const RegistryOptions options_;
   mutable absl::Mutex mu_;

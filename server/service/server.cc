@@ -34,6 +34,18 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
+  if (!config.record.dir.empty() && !config.registry.recorder) {
+    auto recorder = Recorder::Open(config.record);
+    if (!recorder.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(recorder.status().message(),
+                       " (choose another with --record-dir, or --no-record)"));
+    }
+    config.registry.recorder = *std::move(recorder);
+  }
+  const std::string record_dir =
+      config.registry.recorder ? config.registry.recorder->dir() : "";
+
   std::unique_ptr<Server> s(new Server());
   const uint32_t max_message = config.registry.limits.max_message_bytes;
   s->registry_ = std::make_unique<Registry>(std::move(config.registry));
@@ -41,6 +53,8 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   s->session_service_ =
       std::make_unique<SessionServiceImpl>(s->registry_.get());
   s->agent_service_ = std::make_unique<AgentServiceImpl>(s->registry_.get());
+  s->recording_service_ =
+      std::make_unique<RecordingServiceImpl>(s->registry_.get(), record_dir);
 
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(),
@@ -55,6 +69,7 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   builder.RegisterService(s->server_service_.get());
   builder.RegisterService(s->session_service_.get());
   builder.RegisterService(s->agent_service_.get());
+  builder.RegisterService(s->recording_service_.get());
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
     return absl::UnavailableError(

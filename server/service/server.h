@@ -11,6 +11,8 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "grpcpp/server.h"
+#include "server/service/recorder.h"
+#include "server/service/recording_service.h"
 #include "server/service/registry.h"
 #include "server/service/service.h"
 
@@ -20,6 +22,10 @@ struct ServerConfig {
   // HOST:PORT; port 0 picks a free port (see Server::address()).
   std::string listen = "127.0.0.1:50051";
   RegistryOptions registry;
+  // Records every session into record.dir when it is set (and
+  // registry.recorder is not); INVALID_ARGUMENT from Start when the
+  // directory cannot be made.
+  RecorderOptions record;
 };
 
 class Server {
@@ -48,6 +54,7 @@ class Server {
   std::unique_ptr<ServerServiceImpl> server_service_;
   std::unique_ptr<SessionServiceImpl> session_service_;
   std::unique_ptr<AgentServiceImpl> agent_service_;
+  std::unique_ptr<RecordingServiceImpl> recording_service_;
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
   int port_ = 0;

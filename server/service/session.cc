@@ -9,6 +9,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
+#include "server/service/service.h"
 #include "server/wire/convert.h"
 
 namespace umwelt::service {
@@ -79,25 +80,134 @@ void Watcher::Cancel() {
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(
     std::string id, wire::ResolvedConfig config, SessionOptions options,
-    Timers* timers) {
+    Timers* timers, std::unique_ptr<SessionRecorder> recorder) {
   auto world = world::World::Create(config.world);
   if (!world.ok()) return world.status();
   std::shared_ptr<Session> s(new Session(std::move(id), std::move(config),
-                                         options, timers, *std::move(world)));
+                                         options, timers, *std::move(world),
+                                         std::move(recorder), std::nullopt));
   absl::MutexLock lock(&s->mu_);
   s->keyframes_[0] = s->MakeKeyframe();
   return s;
 }
 
+absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
+    std::string id, wire::ResolvedConfig config, const v1::Keyframe& state,
+    SessionOptions options, Timers* timers,
+    std::unique_ptr<SessionRecorder> recorder) {
+  world::Snapshot snap;
+  snap.tick = state.tick();
+  size_t active = 0;
+  for (int i = 0; i < state.bodies_size(); ++i) {
+    const v1::BodyState& b = state.bodies(i);
+    const std::string where = absl::StrCat("state.bodies[", i, "]");
+    if (b.agent_id() != absl::StrCat("agent-", i + 1)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, ".agent_id is '", b.agent_id(), "'; body ", i,
+                       " must be agent-", i + 1));
+    }
+    if (b.spec().kind_case() == v1::BodySpec::KIND_NOT_SET) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, ".spec is empty; give the recorded body spec"));
+    }
+    if (auto st = wire::ValidateBody(b.spec()); !st.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, ".spec: ", st.message()));
+    }
+    auto heading = wire::FromProto(b.heading());
+    if (!heading.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, ".heading: ", heading.status().message()));
+    }
+    world::Body body;
+    body.cell = wire::FromProto(b.position());
+    body.heading = *heading;
+    body.active = b.active();
+    body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
+                  b.score().idles(), b.score().reward()};
+    snap.bodies.push_back(body);
+    active += b.active() ? 1 : 0;
+  }
+  if (active == 0) {
+    return absl::InvalidArgumentError(
+        "state has no active body; a forked session needs at least one");
+  }
+  if (state.bodies_size() > static_cast<int>(config.max_agents)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "state has ", state.bodies_size(),
+        " bodies, more than the session's max_agents=", config.max_agents));
+  }
+  for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
+  if (state.rng_state_size() != 4) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("state.rng_state has ", state.rng_state_size(),
+                     " words; the world's RNG state is 4"));
+  }
+  for (int i = 0; i < 4; ++i) snap.rng[i] = state.rng_state(i);
+  auto world = world::World::Restore(config.world, snap);
+  if (!world.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("state: ", world.status().message()));
+  }
+  std::shared_ptr<Session> s(new Session(std::move(id), std::move(config),
+                                         options, timers, *std::move(world),
+                                         std::move(recorder), state));
+  absl::MutexLock lock(&s->mu_);
+  for (int i = 0; i < state.bodies_size(); ++i) {
+    const v1::BodyState& b = state.bodies(i);
+    Agent& a = s->agents_.emplace_back();
+    a.index = i;
+    a.id = b.agent_id();
+    a.body = b.spec();
+    a.active = b.active();
+    a.claimed = !b.active();
+    s->agent_index_[a.id] = i;
+    s->joined_tick_.push_back(state.tick());
+  }
+  s->keyframes_[state.tick()] = s->MakeKeyframe();
+  return s;
+}
+
 Session::Session(std::string id, wire::ResolvedConfig config,
                  SessionOptions options, Timers* timers,
-                 std::unique_ptr<world::World> world)
+                 std::unique_ptr<world::World> world,
+                 std::unique_ptr<SessionRecorder> recorder,
+                 std::optional<v1::Keyframe> initial_state)
     : id_(std::move(id)),
       config_(std::move(config)),
       options_(options),
       timers_(timers),
       maze_text_(world->maze().ToText()),
+      recorder_(std::move(recorder)),
+      initial_state_(std::move(initial_state)),
       world_(std::move(world)) {}
+
+v1::RecordedAgent Session::RecordedAgentOf(const Agent& a, uint64_t tick) {
+  v1::RecordedAgent r;
+  r.set_agent_id(a.id);
+  r.set_name(a.name);
+  *r.mutable_body() = a.body;
+  r.set_joined_tick(tick);
+  return r;
+}
+
+void Session::BeginRecording() {
+  if (!recorder_ || recording_begun_) return;
+  recording_begun_ = true;
+  v1::RecordingHeader h;
+  h.set_server_version(kServerVersion);
+  h.set_protocol("umwelt.v1");
+  h.set_protocol_revision(kProtocolRevision);
+  h.set_session_id(id_);
+  *h.mutable_config() = config_.config;
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    *h.add_agents() = RecordedAgentOf(agents_[i], joined_tick_[i]);
+  }
+  h.set_created_unix_s(absl::ToUnixSeconds(created_));
+  if (initial_state_) *h.mutable_initial_state() = *initial_state_;
+  h.set_start_tick(initial_state_ ? initial_state_->tick() : 0);
+  recorder_->Begin(std::move(h));
+}
 
 Session::~Session() = default;
 
@@ -111,7 +221,7 @@ void Session::ScoreToProto(const Agent& agent, const world::Score& score,
 
 size_t Session::ActiveAgents() const {
   size_t n = 0;
-  for (const auto& a : agents_) n += a.active ? 1 : 0;
+  for (const auto& a : agents_) n += a.active && a.claimed ? 1 : 0;
   return n;
 }
 
@@ -136,20 +246,53 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
           "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
           " at tick ", world_->tick(), "); create a new one"));
     }
-    if (agents_.size() >= config_.max_agents) {
+    // A forked session's bodies are taken over first, by spec.
+    Agent* claim = nullptr;
+    std::string waiting;
+    for (auto& other : agents_) {
+      if (other.claimed) continue;
+      if (other.body.SerializeAsString() == body.SerializeAsString()) {
+        claim = &other;
+        break;
+      }
+      absl::StrAppend(&waiting, waiting.empty() ? "" : ", ", other.id, " (",
+                      other.body.has_scoped()
+                          ? absl::StrCat("scoped body, scope ",
+                                         other.body.scoped().scope())
+                          : std::string("enactive body"),
+                      ")");
+    }
+    if (claim == nullptr && !waiting.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "forked session ", id_, " waits for agents to take over ", waiting,
+          "; join with one of those bodies"));
+    }
+    if (claim == nullptr && agents_.size() >= config_.max_agents) {
       return absl::ResourceExhaustedError(absl::StrCat(
           "session ", id_, " already had its max_agents=", config_.max_agents,
           " agents join"));
     }
-    auto index = world_->AddAgent();
-    if (!index.ok()) return index.status();
-    Agent& a = agents_.emplace_back();
-    a.index = *index;
-    a.id = absl::StrCat("agent-", *index + 1);
+    Agent* joined = claim;
+    if (claim == nullptr) {
+      auto index = world_->AddAgent();
+      if (!index.ok()) return index.status();
+      joined = &agents_.emplace_back();
+      joined->index = *index;
+      joined->id = absl::StrCat("agent-", *index + 1);
+      joined->body = body;
+      agent_index_[joined->id] = joined->index;
+      joined_tick_.push_back(world_->tick());
+    }
+    Agent& a = *joined;
     a.token = RandomHex(16);
     a.name = req.name();
-    a.body = body;
-    agent_index_[a.id] = a.index;
+    a.claimed = true;
+    if (claim == nullptr) {
+      auto entry = std::make_shared<v1::RecordingEntry>();
+      *entry->mutable_joined()->mutable_agent() =
+          RecordedAgentOf(a, world_->tick());
+      Record(std::move(entry));
+    }
 
     resp.set_session_id(id_);
     resp.set_agent_id(a.id);
@@ -227,6 +370,10 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
     }
     a.active = false;
     if (auto s = world_->RemoveAgent(a.index); !s.ok()) return s;
+    auto entry = std::make_shared<v1::RecordingEntry>();
+    entry->mutable_left()->set_agent_id(a.id);
+    entry->mutable_left()->set_tick(world_->tick());
+    Record(std::move(entry));
     ScoreToProto(a, world_->bodies()[a.index].score, &score);
     // The others may have been waiting only for this agent.
     MaybeResolve(done, wakes);
@@ -299,8 +446,11 @@ void Session::MaybeResolve(Completions& done, Wakes& wakes) {
 
 void Session::Start(Wakes& wakes) {
   status_ = v1::EPISODE_STATUS_RUNNING;
+  start_tick_ = world_->tick();
   auto kf = MakeKeyframe();
   keyframes_[world_->tick()] = kf;
+  BeginRecording();
+  Record(kf);
   Publish(kf, wakes);
   ArmTimer();
 }
@@ -352,6 +502,22 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     }
   }
   const uint64_t t = world_->tick();
+  if (recorder_) {
+    auto entry = std::make_shared<v1::RecordingEntry>();
+    auto* inputs = entry->mutable_inputs();
+    inputs->set_tick(t);
+    for (size_t i = 0; i < agents_.size(); ++i) {
+      const Agent& a = agents_[i];
+      if (!a.active) continue;
+      auto* in = inputs->add_inputs();
+      in->set_agent_id(a.id);
+      if (a.pending) {
+        in->set_experiment(wire::ToProto(a.pending->experiment));
+        in->set_seq(a.pending->seq);
+      }
+    }
+    Record(std::move(entry));
+  }
   auto report = world_->Step(intents);
   if (!report.ok()) {
     End(v1::EPISODE_STATUS_CLOSED,
@@ -411,11 +577,16 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   }
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
-  if (!watchers_.empty()) Publish(TickProto(history_.back()), wakes);
+  if (!watchers_.empty() || recorder_) {
+    auto tick = TickProto(history_.back());
+    Record(tick);
+    Publish(std::move(tick), wakes);
+  }
   if (ended) {
     status_ = after;
     auto kf = MakeKeyframe(hash);
     keyframes_[world_->tick()] = kf;
+    Record(kf);
     Publish(kf, wakes);
     End(after,
         absl::StrCat("tick limit ", world_->config().tick_limit, " reached"),
@@ -425,6 +596,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   if (world_->tick() % config_.keyframe_interval == 0) {
     auto kf = MakeKeyframe(hash);
     keyframes_[world_->tick()] = kf;
+    Record(kf);
     Publish(kf, wakes);
   }
   ArmTimer();
@@ -456,6 +628,12 @@ void Session::End(v1::EpisodeStatus status, absl::string_view why,
                                 wire::EpisodeStatusName(status), " at tick ",
                                 world_->tick(), "): ", why));
   end_ = end;
+  BeginRecording();
+  auto entry = std::make_shared<v1::RecordingEntry>();
+  entry->mutable_end()->set_status(status);
+  entry->mutable_end()->set_tick(world_->tick());
+  entry->mutable_end()->set_message(std::string(why));
+  Record(std::move(entry));
   Publish(end, wakes);
   watchers_.clear();
 }
@@ -628,6 +806,11 @@ v1::SessionInfo Session::Info() const {
   info.set_width(static_cast<uint32_t>(world_->maze().width()));
   info.set_height(static_cast<uint32_t>(world_->maze().height()));
   info.set_created_unix_s(absl::ToUnixSeconds(created_));
+  if (recorder_) {
+    *info.mutable_recording() = recorder_->Status();
+  } else {
+    info.mutable_recording()->set_state(v1::RecordingStatus::STATE_OFF);
+  }
   return info;
 }
 

@@ -29,6 +29,7 @@
 #include "server/service/timers.h"
 #include "server/wire/config.h"
 #include "server/world/world.h"
+#include "umwelt/v1/recording.pb.h"
 #include "umwelt/v1/umwelt.pb.h"
 
 namespace umwelt::service {
@@ -78,13 +79,43 @@ class Watcher {
   const std::function<void()> wake_;
 };
 
+// What a session hands its recorder: tick stream messages (shared with
+// watchers) and the other recording entries.
+using RecordedEvent = std::variant<std::shared_ptr<const v1::Tick>,
+                                   std::shared_ptr<const v1::Keyframe>,
+                                   std::shared_ptr<const v1::RecordingEntry>>;
+
+// Receives a session's history, in order, for its recording (see
+// server/service/recorder.h). Called with the session's lock held:
+// implementations only queue what they get, never block, and never call
+// back into the session. Status() may be called from any thread.
+class SessionRecorder {
+ public:
+  virtual ~SessionRecorder() = default;
+  // Once: when the first tick opens, or when a session that never started
+  // ends. Events recorded before it belong after it in the file.
+  virtual void Begin(v1::RecordingHeader header) = 0;
+  virtual void Record(RecordedEvent event) = 0;
+  virtual v1::RecordingStatus Status() const = 0;
+};
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
   using ResultCallback = std::function<void(absl::StatusOr<v1::Result>)>;
 
   static absl::StatusOr<std::shared_ptr<Session>> Create(
       std::string id, wire::ResolvedConfig config, SessionOptions options,
-      Timers* timers);
+      Timers* timers, std::unique_ptr<SessionRecorder> recorder = nullptr);
+  // A session in a recorded state (ForkSession): the world restored from
+  // `state`, whose bodies agent-1, agent-2, … wait to be taken over by
+  // joining agents with the same body spec; the first tick opens when
+  // every active one is. INVALID_ARGUMENT when the state does not fit the
+  // config (World::Restore), the bodies are not named agent-1, agent-2, …,
+  // a body spec is bad, or no body is active.
+  static absl::StatusOr<std::shared_ptr<Session>> CreateFromState(
+      std::string id, wire::ResolvedConfig config, const v1::Keyframe& state,
+      SessionOptions options, Timers* timers,
+      std::unique_ptr<SessionRecorder> recorder = nullptr);
   ~Session();
 
   const std::string& id() const { return id_; }
@@ -129,6 +160,8 @@ class Session : public std::enable_shared_from_this<Session> {
     int index = 0;  // the world's body index
     bool active = true;
     bool lagging = false;
+    // False for a forked session's body no agent has taken over yet.
+    bool claimed = true;
     // The experiment waiting for the open tick, if any.
     struct Pending {
       uint64_t seq = 0;
@@ -155,7 +188,16 @@ class Session : public std::enable_shared_from_this<Session> {
   using Wakes = absl::InlinedVector<Wake, 2>;
 
   Session(std::string id, wire::ResolvedConfig config, SessionOptions options,
-          Timers* timers, std::unique_ptr<world::World> world);
+          Timers* timers, std::unique_ptr<world::World> world,
+          std::unique_ptr<SessionRecorder> recorder,
+          std::optional<v1::Keyframe> initial_state);
+
+  // Hands the recorder its header, once.
+  void BeginRecording() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void Record(RecordedEvent event) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (recorder_) recorder_->Record(std::move(event));
+  }
+  static v1::RecordedAgent RecordedAgentOf(const Agent& a, uint64_t tick);
 
   // All of these run with mu_ held and collect what must be done after
   // unlocking into `done` and `wakes`.
@@ -195,6 +237,10 @@ class Session : public std::enable_shared_from_this<Session> {
   Timers* const timers_;
   const absl::Time created_ = absl::Now();
   const std::string maze_text_;
+  // Thread-safe on its own; null when the server records nothing.
+  const std::unique_ptr<SessionRecorder> recorder_;
+  // A forked session's first state, as ForkSession gave it.
+  const std::optional<v1::Keyframe> initial_state_;
 
   mutable absl::Mutex mu_;
   std::unique_ptr<world::World> world_ ABSL_GUARDED_BY(mu_);
@@ -211,6 +257,11 @@ class Session : public std::enable_shared_from_this<Session> {
   std::map<uint64_t, std::shared_ptr<const v1::Keyframe>> keyframes_
       ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const v1::StreamEnd> end_ ABSL_GUARDED_BY(mu_);
+  bool recording_begun_ ABSL_GUARDED_BY(mu_) = false;
+  // The open tick when the first tick opened.
+  uint64_t start_tick_ ABSL_GUARDED_BY(mu_) = 0;
+  // Per agent, the tick it joined at.
+  std::vector<uint64_t> joined_tick_ ABSL_GUARDED_BY(mu_);
   std::vector<std::shared_ptr<Watcher>> watchers_ ABSL_GUARDED_BY(mu_);
 };
 
