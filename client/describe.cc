@@ -155,9 +155,9 @@ namespace {
 
 // "recording s-0001-….umwrec (12 ticks, 3456 bytes)", "off", …
 std::string DescribeRecording(const v1::RecordingStatus& r) {
-  const std::string sizes = absl::StrCat(r.name(), " (", r.ticks_written(),
-                                         " ticks, ", r.bytes_written(),
-                                         " bytes)");
+  const std::string sizes =
+      absl::StrCat(r.name(), " (", r.ticks_written(), " ticks, ",
+                   r.bytes_written(), " bytes)");
   switch (r.state()) {
     case v1::RecordingStatus::STATE_RECORDING:
       return absl::StrCat("recording ", sizes);

@@ -1,7 +1,7 @@
 #include "client/recording_commands.h"
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <deque>
 #include <map>
 #include <memory>
@@ -77,7 +77,8 @@ int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
       last = entry.tick();
     }
   }
-  if (h.has_initial_state()) agents.assign(h.agents().begin(), h.agents().end());
+  if (h.has_initial_state())
+    agents.assign(h.agents().begin(), h.agents().end());
   out << "recording   " << flags.file << "\n";
   out << "format      version " << reader.format_version() << ", server "
       << h.server_version() << ", protocol " << h.protocol() << " revision "
@@ -121,8 +122,7 @@ int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
     for (const auto& s : last->scores()) {
       out << absl::StrFormat(
           "  %s  food %d  bumps %d  steps %d  idles %d  reward %.2f\n",
-          s.agent_id(), s.food(), s.bumps(), s.steps(), s.idles(),
-          s.reward());
+          s.agent_id(), s.food(), s.bumps(), s.steps(), s.idles(), s.reward());
     }
     out << absl::StrFormat("final hash  %016x\n", last->state_hash());
   }
@@ -132,11 +132,11 @@ int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
         << " at tick " << end->tick() << " (" << end->message() << ")\n";
   } else {
     out << "complete    no: "
-        << (!reader.status().ok()   ? "the file is damaged mid-file"
-            : reader.warning()      ? "the file ends inside a record"
-            : damaged               ? "damaged ranges were skipped"
-            : end                   ? end->message()
-                                    : "the file ends before the session's end")
+        << (!reader.status().ok() ? "the file is damaged mid-file"
+            : reader.warning()    ? "the file ends inside a record"
+            : damaged             ? "damaged ranges were skipped"
+            : end                 ? end->message()
+                                  : "the file ends before the session's end")
         << "\n";
   }
   out.flush();
@@ -180,8 +180,8 @@ int Show(const ReplayFlags& flags, record::RecordingReader& reader,
          std::ostream& out, std::ostream& err) {
   const bool frames = flags.terminal && !flags.lines;
   TickDisplay::Options options;
-  options.style = frames ? TickDisplay::Style::kFrames
-                         : TickDisplay::Style::kLines;
+  options.style =
+      frames ? TickDisplay::Style::kFrames : TickDisplay::Style::kLines;
   options.render.tick_limit = reader.header().config().tick_limit();
   if (flags.terminal_columns > 0 && flags.terminal_rows > 0) {
     // As watch does: room for the border, the status lines and the agents.
@@ -243,7 +243,8 @@ int Show(const ReplayFlags& flags, record::RecordingReader& reader,
       err << "umwelt: " << flags.file << ": " << s.message() << std::endl;
       return kExitError;
     }
-    if (flags.to_tick && entry.has_tick() && entry.tick().tick() >= *flags.to_tick) {
+    if (flags.to_tick && entry.has_tick() &&
+        entry.tick().tick() >= *flags.to_tick) {
       stopped = true;
     }
   }
@@ -289,8 +290,8 @@ int ReplayCommand(const ReplayFlags& flags, std::ostream& out,
         << *flags.from_tick << std::endl;
     return kExitUsage;
   }
-  auto reader = record::RecordingReader::OpenFile(
-      flags.file, {.salvage = flags.salvage});
+  auto reader =
+      record::RecordingReader::OpenFile(flags.file, {.salvage = flags.salvage});
   if (!reader.ok()) return Unreadable(err, flags.file, reader.status());
   if (flags.summary) return Summary(flags, **reader, out, err);
   if (!flags.export_format.empty()) return Export(flags, **reader, out, err);
@@ -312,8 +313,8 @@ int VerifyCommand(const std::string& file, std::ostream& out,
       return kExitUsage;
     }
     if (const auto& d = (*sim)->divergence()) {
-      out << file << ": diverges at tick " << d->tick << " (" << d->what
-          << ")" << std::endl;
+      out << file << ": diverges at tick " << d->tick << " (" << d->what << ")"
+          << std::endl;
       err << "umwelt: " << file << ": the re-simulation diverges at tick "
           << d->tick << std::endl;
       return kExitError;
@@ -377,9 +378,8 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
     if ((*sim)->tick() > flags.at_tick) break;
   }
   if ((*sim)->tick() != flags.at_tick) {
-    err << "umwelt: " << flags.file << " holds ticks up to "
-        << (*sim)->tick() << "; --at-tick " << flags.at_tick
-        << " is past its end" << std::endl;
+    err << "umwelt: " << flags.file << " holds ticks up to " << (*sim)->tick()
+        << "; --at-tick " << flags.at_tick << " is past its end" << std::endl;
     return kExitUsage;
   }
   if (!(*reader)->status().ok()) {

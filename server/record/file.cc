@@ -70,7 +70,8 @@ class PosixSink final : public Sink {
   absl::Status Flush() override {
     size_t done = 0;
     while (done < buffer_.size()) {
-      const ssize_t w = write(fd_, buffer_.data() + done, buffer_.size() - done);
+      const ssize_t w =
+          write(fd_, buffer_.data() + done, buffer_.size() - done);
       if (w < 0) {
         if (errno == EINTR) continue;
         const int err = errno;
@@ -98,7 +99,8 @@ absl::StatusOr<absl::string_view> StringSource::Read(size_t n, char*) {
   return out;
 }
 
-absl::StatusOr<std::unique_ptr<Source>> OpenSourceFile(const std::string& path) {
+absl::StatusOr<std::unique_ptr<Source>> OpenSourceFile(
+    const std::string& path) {
   const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return ErrnoError(errno, "open", path);
   return std::make_unique<PosixSource>(fd, path);

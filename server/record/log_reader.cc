@@ -52,9 +52,9 @@ bool Reader::NextBlock() {
 bool Reader::HeaderPlausible(size_t p) const {
   if (p + kHeaderSize > block_.size()) return false;
   const char* h = block_.data() + p;
-  const size_t length = static_cast<unsigned char>(h[4]) |
-                        (static_cast<size_t>(static_cast<unsigned char>(h[5]))
-                         << 8);
+  const size_t length =
+      static_cast<unsigned char>(h[4]) |
+      (static_cast<size_t>(static_cast<unsigned char>(h[5])) << 8);
   const unsigned char type = static_cast<unsigned char>(h[6]);
   if (type != kFullType && type != kFirstType) return false;
   if (p + kHeaderSize + length > block_.size()) return false;
@@ -78,9 +78,9 @@ Reader::Physical Reader::ReadPhysical(unsigned char* type,
     }
     const char* h = block_.data() + pos_;
     *offset = block_start_ + pos_;
-    const size_t length = static_cast<unsigned char>(h[4]) |
-                          (static_cast<size_t>(static_cast<unsigned char>(h[5]))
-                           << 8);
+    const size_t length =
+        static_cast<unsigned char>(h[4]) |
+        (static_cast<size_t>(static_cast<unsigned char>(h[5])) << 8);
     *type = static_cast<unsigned char>(h[6]);
     if (kHeaderSize + length > left) {
       if (eof_) return kTorn;  // the file ends inside this record

@@ -7,7 +7,9 @@
 namespace umwelt::record::log {
 
 Writer::Writer(Sink* dest, uint64_t dest_length)
-    : dest_(dest), block_offset_(dest_length % kBlockSize), offset_(dest_length) {}
+    : dest_(dest),
+      block_offset_(dest_length % kBlockSize),
+      offset_(dest_length) {}
 
 void Writer::EmitPhysical(RecordType type, absl::string_view fragment) {
   const char type_byte = static_cast<char>(type);

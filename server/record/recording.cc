@@ -1,5 +1,6 @@
 #include "server/record/recording.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "absl/strings/ascii.h"
@@ -24,6 +25,33 @@ void AddFile(const google::protobuf::FileDescriptor* file,
   seen->push_back(file->name());
   file->CopyTo(set->add_file());
 }
+
+// Keeps the first bytes read, to tell "not a recording" from "a damaged
+// recording" when the first record cannot be read.
+class FirstBytesSource final : public Source {
+ public:
+  explicit FirstBytesSource(std::unique_ptr<Source> inner)
+      : inner_(std::move(inner)) {}
+  absl::StatusOr<absl::string_view> Read(size_t n, char* scratch) override {
+    auto r = inner_->Read(n, scratch);
+    if (r.ok() && first_.size() < kFirst) {
+      first_.append(r->data(), std::min(r->size(), kFirst - first_.size()));
+    }
+    return r;
+  }
+  // Whether the file starts as a recording does: a record header, then
+  // the magic.
+  bool LooksLikeARecording() const {
+    return first_.size() == kFirst &&
+           std::memcmp(first_.data() + log::kHeaderSize, kMagic, kMagicSize) ==
+               0;
+  }
+
+ private:
+  static constexpr size_t kFirst = log::kHeaderSize + kMagicSize;
+  std::unique_ptr<Source> inner_;
+  std::string first_;
+};
 
 }  // namespace
 
@@ -56,9 +84,10 @@ absl::Status ValidateRecordingName(absl::string_view name) {
         "recording name has ", name.size(), " characters; at most 200"));
   }
   if (name[0] == '.') {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "recording name '", name, "' starts with '.'; names are plain file "
-                                  "names in the record directory"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("recording name '", name,
+                     "' starts with '.'; names are plain file "
+                     "names in the record directory"));
   }
   for (char c : name) {
     if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '-' &&
@@ -101,7 +130,7 @@ absl::Status RecordingWriter::Append(const v1::RecordingEntry& entry) {
 
 RecordingReader::RecordingReader(std::unique_ptr<Source> source,
                                  ReadOptions options)
-    : source_(std::move(source)),
+    : source_(std::make_unique<FirstBytesSource>(std::move(source))),
       options_(options),
       log_(source_.get(), options.salvage ? log::Reader::Mode::kSalvage
                                           : log::Reader::Mode::kStrict) {}
@@ -125,6 +154,12 @@ absl::StatusOr<std::unique_ptr<RecordingReader>> RecordingReader::Open(
   uint64_t offset = 0;
   // The preamble is never salvaged: without it nothing can be trusted.
   if (!r->log_.ReadRecord(&r->record_, &offset) || offset != 0) {
+    if (!static_cast<const FirstBytesSource&>(*r->source_)
+             .LooksLikeARecording()) {
+      return absl::InvalidArgumentError(
+          "not an Umwelt recording: it does not start with a record holding "
+          "the magic \"UMWELTRC\"");
+    }
     if (!r->log_.status().ok()) return r->log_.status();
     if (r->log_.torn_tail()) {
       return absl::DataLossError(
@@ -153,10 +188,10 @@ absl::StatusOr<std::unique_ptr<RecordingReader>> RecordingReader::Open(
                << (8 * i);
   }
   if (version > kFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "the recording has format version ", version,
-        ", newer than the newest this program reads (", kFormatVersion,
-        "); read it with a newer umwelt"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("the recording has format version ", version,
+                     ", newer than the newest this program reads (",
+                     kFormatVersion, "); read it with a newer umwelt"));
   }
   if (version == 0) {
     return absl::InvalidArgumentError(
@@ -171,9 +206,9 @@ absl::StatusOr<std::unique_ptr<RecordingReader>> RecordingReader::Open(
                      r->log_.end_of_last_record(), ")"));
   }
   if (!r->header_.ParseFromString(r->record_)) {
-    return absl::DataLossError(absl::StrCat(
-        "byte offset ", offset, ": the header does not parse as a "
-                                "umwelt.v1.RecordingHeader"));
+    return absl::DataLossError(absl::StrCat("byte offset ", offset,
+                                            ": the header does not parse as a "
+                                            "umwelt.v1.RecordingHeader"));
   }
   if (r->header_.magic() != std::string(kMagic, kMagicSize) ||
       r->header_.format_version() != version) {

@@ -33,9 +33,9 @@ absl::StatusOr<std::unique_ptr<Resimulator>> Resimulator::Create(
   }
   auto resolved = wire::Resolve(header.config(), WideLimits(), 0);
   if (!resolved.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the recording's config does not resolve: ",
-        resolved.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("the recording's config does not resolve: ",
+                     resolved.status().message()));
   }
   std::unique_ptr<Resimulator> r(new Resimulator());
   if (!header.has_initial_state()) {
@@ -65,9 +65,9 @@ absl::StatusOr<std::unique_ptr<Resimulator>> Resimulator::Create(
   }
   for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
   if (state.rng_state_size() != 4) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "initial_state.rng_state has ", state.rng_state_size(),
-        " words; the RNG state is 4"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("initial_state.rng_state has ", state.rng_state_size(),
+                     " words; the RNG state is 4"));
   }
   for (int i = 0; i < 4; ++i) snap.rng[i] = state.rng_state(i);
   auto world = world::World::Restore(resolved->world, snap);
@@ -92,16 +92,15 @@ absl::Status Resimulator::Apply(const v1::RecordingEntry& entry) {
       const auto& a = entry.joined().agent();
       const std::string expected = absl::StrCat("agent-", agents_.size() + 1);
       if (a.agent_id() != expected) {
-        return absl::DataLossError(absl::StrCat(
-            "tick ", t, ": agent '", a.agent_id(), "' joined where ",
-            expected, " was next"));
+        return absl::DataLossError(absl::StrCat("tick ", t, ": agent '",
+                                                a.agent_id(), "' joined where ",
+                                                expected, " was next"));
       }
       auto index = world_->AddAgent();
       if (!index.ok()) {
         return absl::DataLossError(absl::StrCat(
             "tick ", t, ": ", a.agent_id(),
-            " cannot join the re-simulated world: ",
-            index.status().message()));
+            " cannot join the re-simulated world: ", index.status().message()));
       }
       agents_.push_back({a.agent_id(), a.body()});
       intents_.resize(agents_.size());
@@ -111,19 +110,19 @@ absl::Status Resimulator::Apply(const v1::RecordingEntry& entry) {
       auto i = Find(entry.left().agent_id());
       if (!i.ok()) return i.status();
       if (auto s = world_->RemoveAgent(*i); !s.ok()) {
-        return absl::DataLossError(absl::StrCat(
-            "tick ", t, ": ", entry.left().agent_id(),
-            " cannot leave: ", s.message()));
+        return absl::DataLossError(
+            absl::StrCat("tick ", t, ": ", entry.left().agent_id(),
+                         " cannot leave: ", s.message()));
       }
       return absl::OkStatus();
     }
     case v1::RecordingEntry::kInputs: {
       const auto& in = entry.inputs();
       if (in.tick() != t || inputs_tick_) {
-        return absl::DataLossError(absl::StrCat(
-            "input log for tick ", in.tick(),
-            " where the re-simulated world is at tick ", t,
-            inputs_tick_ ? " and already holds its inputs" : ""));
+        return absl::DataLossError(
+            absl::StrCat("input log for tick ", in.tick(),
+                         " where the re-simulated world is at tick ", t,
+                         inputs_tick_ ? " and already holds its inputs" : ""));
       }
       intents_.assign(agents_.size(), std::nullopt);
       for (const auto& input : in.inputs()) {
@@ -151,8 +150,8 @@ absl::Status Resimulator::Apply(const v1::RecordingEntry& entry) {
       auto report = world_->Step(intents_);
       if (!report.ok()) {
         return absl::DataLossError(absl::StrCat(
-            "tick ", t, " cannot be re-simulated: ",
-            report.status().message()));
+            "tick ", t,
+            " cannot be re-simulated: ", report.status().message()));
       }
       inputs_tick_.reset();
       ++ticks_checked_;

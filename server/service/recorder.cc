@@ -19,8 +19,8 @@
 namespace umwelt::service {
 namespace {
 
-using Item = std::variant<std::shared_ptr<const v1::RecordingHeader>,
-                          RecordedEvent>;
+using Item =
+    std::variant<std::shared_ptr<const v1::RecordingHeader>, RecordedEvent>;
 
 // One session's file.
 struct FileState {
@@ -147,9 +147,10 @@ class SessionRecorderImpl final : public SessionRecorder {
 };
 
 // Writes one item on the writer thread; an error stops the file.
-absl::Status WriteItem(const RecorderOptions& options, FileState& f,
-                       Item& item, uint64_t* ticks, std::string* name) {
-  if (auto* h = std::get_if<std::shared_ptr<const v1::RecordingHeader>>(&item)) {
+absl::Status WriteItem(const RecorderOptions& options, FileState& f, Item& item,
+                       uint64_t* ticks, std::string* name) {
+  if (auto* h =
+          std::get_if<std::shared_ptr<const v1::RecordingHeader>>(&item)) {
     const std::string base = f.session_id;
     absl::StatusOr<std::unique_ptr<record::Sink>> sink;
     for (int n = 1; n <= 100; ++n) {

@@ -155,10 +155,9 @@ class RecordingStreamReactor
     } else {
       how = "incomplete: it ends without the session's end";
     }
-    end->set_message(absl::StrCat("recording ", name_, " of session ",
-                                  reader_->header().session_id(),
-                                  " ends at tick ", last_tick_, " (", how,
-                                  ")"));
+    end->set_message(absl::StrCat(
+        "recording ", name_, " of session ", reader_->header().session_id(),
+        " ends at tick ", last_tick_, " (", how, ")"));
     StartWriteLast(&out_, grpc::WriteOptions());
   }
 
@@ -182,9 +181,9 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
   }
   DIR* dir = opendir(record_dir_.c_str());
   if (dir == nullptr) {
-    return FinishNow(ctx, absl::UnavailableError(absl::StrCat(
-                              "cannot read the record directory ",
-                              record_dir_)));
+    return FinishNow(ctx,
+                     absl::UnavailableError(absl::StrCat(
+                         "cannot read the record directory ", record_dir_)));
   }
   std::vector<std::string> names;
   while (dirent* e = readdir(dir)) {

@@ -255,12 +255,12 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
         claim = &other;
         break;
       }
-      absl::StrAppend(&waiting, waiting.empty() ? "" : ", ", other.id, " (",
-                      other.body.has_scoped()
-                          ? absl::StrCat("scoped body, scope ",
-                                         other.body.scoped().scope())
-                          : std::string("enactive body"),
-                      ")");
+      absl::StrAppend(
+          &waiting, waiting.empty() ? "" : ", ", other.id, " (",
+          other.body.has_scoped()
+              ? absl::StrCat("scoped body, scope ", other.body.scoped().scope())
+              : std::string("enactive body"),
+          ")");
     }
     if (claim == nullptr && !waiting.empty()) {
       return absl::InvalidArgumentError(absl::StrCat(

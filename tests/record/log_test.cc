@@ -73,9 +73,10 @@ class LogTest : public ::testing::Test {
   // Rewrites the checksum of the physical record at `offset` to match its
   // (possibly changed) type and payload.
   void FixChecksum(uint64_t offset, size_t length) {
-    uint32_t crc = crc32c::Mask(
-        crc32c::Value(absl::string_view(file_.data() + offset + 6, 1 + length)));
-    for (int i = 0; i < 4; ++i) file_[offset + i] = static_cast<char>(crc >> (8 * i));
+    uint32_t crc = crc32c::Mask(crc32c::Value(
+        absl::string_view(file_.data() + offset + 6, 1 + length)));
+    for (int i = 0; i < 4; ++i)
+      file_[offset + i] = static_cast<char>(crc >> (8 * i));
   }
 
   std::string file_;
@@ -201,8 +202,8 @@ TEST_F(LogTest, AChecksumMismatchIsAnErrorNamingTheOffset) {
   auto strict = Read(file_);
   EXPECT_EQ(strict.records, (std::vector<std::string>{"one"}));
   EXPECT_EQ(strict.status.code(), absl::StatusCode::kDataLoss);
-  EXPECT_NE(strict.status.message().find(
-                absl::StrCat("byte offset ", offsets_[1], ": checksum mismatch")),
+  EXPECT_NE(strict.status.message().find(absl::StrCat(
+                "byte offset ", offsets_[1], ": checksum mismatch")),
             std::string::npos)
       << strict.status;
 
@@ -217,7 +218,7 @@ TEST_F(LogTest, AChecksumMismatchIsAnErrorNamingTheOffset) {
 TEST_F(LogTest, ABadLengthIsAnErrorBeforeTheEnd) {
   Write("one");
   Write("two");
-  Write(BigString(kBlockSize, 5));  // the file goes on into the next block
+  Write(BigString(kBlockSize, 5));   // the file goes on into the next block
   SetByte(offsets_[1] + 4, '\xff');  // length 0x..ff, past the block
   SetByte(offsets_[1] + 5, '\x7f');
   auto strict = Read(file_);
@@ -279,9 +280,10 @@ TEST_F(LogTest, AFragmentOutOfOrderIsAnError) {
   SetByte(offsets_[1] + 6, kFirstType);
   FixChecksum(offsets_[1], 3);
   strict = Read(file_);
-  EXPECT_NE(strict.status.message().find(absl::StrCat(
-                "byte offset ", offsets_[1], ": the record starting here has "
-                                             "no LAST fragment")),
+  EXPECT_NE(strict.status.message().find(
+                absl::StrCat("byte offset ", offsets_[1],
+                             ": the record starting here has "
+                             "no LAST fragment")),
             std::string::npos)
       << strict.status;
   salvaged = Read(file_, Reader::Mode::kSalvage);

@@ -1,0 +1,797 @@
+// Recording files (header, schema, versions, names), the server's recorder
+// and RecordingService, and the `umwelt replay / verify / fork` commands,
+// end to end against real servers, agents and files.
+#include "server/record/recording.h"
+
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/time/clock.h"
+#include "client/connection.h"
+#include "google/protobuf/descriptor.pb.h"
+#include "google/protobuf/util/json_util.h"
+#include "grpcpp/create_channel.h"
+#include "gtest/gtest.h"
+#include "server/record/resimulator.h"
+#include "server/service/recorder.h"
+#include "server/world/rng.h"
+#include "tests/client/test_support.h"
+#include "umwelt/v1/recording.grpc.pb.h"
+
+namespace umwelt::record {
+namespace {
+
+using client::testing::RunCli;
+using client::testing::RunResult;
+using client::testing::Subprocess;
+using client::testing::TestServer;
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteFile(const std::string& path, const std::string& data) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << data;
+}
+
+// A new empty directory under the test's temporary directory.
+std::string MakeTempDir() {
+  std::string tmpl = absl::StrCat(::testing::TempDir(), "/record_test_XXXXXX");
+  char* dir = mkdtemp(tmpl.data());
+  EXPECT_NE(dir, nullptr);
+  return tmpl;
+}
+
+v1::RecordingHeader SmallHeader() {
+  v1::RecordingHeader h;
+  h.set_server_version("0.1.0");
+  h.set_protocol("umwelt.v1");
+  h.set_protocol_revision(1);
+  h.set_session_id("s-test");
+  h.mutable_config()->set_seed(3);
+  h.mutable_config()->mutable_maze()->set_builtin("paper-8x10");
+  return h;
+}
+
+// ---------------------------------------------------------------------------
+// The file format.
+
+TEST(RecordingFile, HeaderEntriesAndSchemaRoundTrip) {
+  std::string file;
+  auto w = RecordingWriter::Create(std::make_unique<StringSink>(&file),
+                                   SmallHeader());
+  ASSERT_TRUE(w.ok()) << w.status();
+  for (int t = 0; t < 500; ++t) {
+    v1::RecordingEntry e;
+    e.mutable_tick()->set_tick(t);
+    e.mutable_tick()->set_state_hash(0x1234567890abcdefULL * (t + 1));
+    ASSERT_TRUE((*w)->Append(e).ok());
+  }
+  ASSERT_TRUE((*w)->Flush().ok());
+  EXPECT_EQ((*w)->bytes_written(), file.size());
+
+  auto r = RecordingReader::Open(std::make_unique<StringSource>(file));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ((*r)->format_version(), kFormatVersion);
+  EXPECT_EQ((*r)->header().magic(), "UMWELTRC");
+  EXPECT_EQ((*r)->header().session_id(), "s-test");
+  google::protobuf::FileDescriptorSet schema;
+  ASSERT_TRUE(schema.ParseFromString((*r)->schema()));
+  std::vector<std::string> files;
+  for (const auto& f : schema.file()) files.push_back(f.name());
+  EXPECT_EQ(files.back(), "umwelt/v1/recording.proto");
+  EXPECT_NE(std::find(files.begin(), files.end(), "umwelt/v1/world.proto"),
+            files.end());
+  v1::RecordingEntry e;
+  int n = 0;
+  while ((*r)->Next(&e)) {
+    ASSERT_EQ(e.tick().tick(), static_cast<uint64_t>(n));
+    ++n;
+  }
+  EXPECT_EQ(n, 500);
+  EXPECT_TRUE((*r)->status().ok());
+  EXPECT_FALSE((*r)->warning());
+}
+
+TEST(RecordingFile, ANewerFormatVersionIsAClearError) {
+  std::string file;
+  StringSink sink(&file);
+  log::Writer w(&sink);
+  ASSERT_TRUE(w.AddRecord(Preamble(kFormatVersion + 1)).ok());
+  ASSERT_TRUE(w.AddRecord(SmallHeader().SerializeAsString()).ok());
+  auto r = RecordingReader::Open(std::make_unique<StringSource>(file));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("format version 2, newer than the "
+                                      "newest this program reads (1)"),
+            std::string::npos)
+      << r.status();
+}
+
+TEST(RecordingFile, WhatIsNotARecordingIsSaidSo) {
+  for (const std::string& data : {std::string(), std::string("hello, world\n"),
+                                  std::string(40000, '\0')}) {
+    auto r = RecordingReader::Open(std::make_unique<StringSource>(data));
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.status().message().find("not an Umwelt recording"),
+              std::string::npos)
+        << r.status();
+  }
+  std::string file;
+  StringSink sink(&file);
+  log::Writer w(&sink);
+  ASSERT_TRUE(w.AddRecord("PNG and more").ok());
+  auto r = RecordingReader::Open(std::make_unique<StringSource>(file));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("magic"), std::string::npos);
+}
+
+TEST(RecordingFile, AnEntryThatDoesNotParseIsDataLossUnlessSalvaged) {
+  std::string file;
+  {
+    auto w = RecordingWriter::Create(std::make_unique<StringSink>(&file),
+                                     SmallHeader());
+    ASSERT_TRUE(w.ok());
+    v1::RecordingEntry e;
+    e.mutable_tick()->set_tick(0);
+    ASSERT_TRUE((*w)->Append(e).ok());
+  }
+  const uint64_t bad_offset = file.size();
+  {
+    StringSink sink(&file);
+    log::Writer w(&sink, file.size());
+    ASSERT_TRUE(w.AddRecord("\xff\xff\xff garbage").ok());
+    v1::RecordingEntry e;
+    e.mutable_tick()->set_tick(1);
+    ASSERT_TRUE(w.AddRecord(e.SerializeAsString()).ok());
+  }
+  auto strict = RecordingReader::Open(std::make_unique<StringSource>(file));
+  ASSERT_TRUE(strict.ok());
+  v1::RecordingEntry e;
+  EXPECT_TRUE((*strict)->Next(&e));
+  EXPECT_FALSE((*strict)->Next(&e));
+  EXPECT_EQ((*strict)->status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE((*strict)->status().message().find(
+                absl::StrCat("byte offset ", bad_offset)),
+            std::string::npos)
+      << (*strict)->status();
+
+  auto salvage = RecordingReader::Open(std::make_unique<StringSource>(file),
+                                       {.salvage = true});
+  ASSERT_TRUE(salvage.ok());
+  std::vector<uint64_t> ticks;
+  while ((*salvage)->Next(&e)) ticks.push_back(e.tick().tick());
+  EXPECT_EQ(ticks, (std::vector<uint64_t>{0, 1}));
+  EXPECT_EQ((*salvage)->skipped().size(), 1u);
+}
+
+TEST(RecordingFile, NamesArePlainFileNames) {
+  EXPECT_TRUE(ValidateRecordingName("s-0001-3fa9c2.umwrec").ok());
+  EXPECT_TRUE(ValidateRecordingName("s-0001-3fa9c2-2.umwrec").ok());
+  for (const char* bad :
+       {"", "../s-1.umwrec", "a/b.umwrec", "/etc/passwd", ".hidden.umwrec",
+        "s-1.txt", "s 1.umwrec", "..", "s-1.umwrec/", "\n.umwrec"}) {
+    auto s = ValidateRecordingName(bad);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
+  }
+  EXPECT_FALSE(ValidateRecordingName(std::string(300, 'a') + ".umwrec").ok());
+}
+
+// ---------------------------------------------------------------------------
+// Sessions recorded by a server.
+
+// Plays `ticks` ticks of a lockstep session with two agents (one enactive,
+// one scoped) in-process, with experiments from a seeded RNG.
+struct Played {
+  std::string session_id;
+  std::string file;  // the recording, once complete
+};
+
+void WaitForRecording(service::Session& s, v1::RecordingStatus::State state) {
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  while (s.Info().recording().state() != state && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  ASSERT_EQ(s.Info().recording().state(), state)
+      << s.Info().recording().ShortDebugString();
+}
+
+void Play(service::Session& session, std::vector<v1::JoinResponse>& agents,
+          uint64_t from_tick, uint64_t ticks, uint64_t seed,
+          std::vector<std::vector<v1::ExperimentType>>* chosen = nullptr) {
+  world::Rng rng(seed);
+  for (uint64_t t = from_tick; t < from_tick + ticks; ++t) {
+    std::vector<v1::ExperimentType> row;
+    for (auto& a : agents) {
+      const auto type = static_cast<v1::ExperimentType>(1 + rng.Uniform(3));
+      row.push_back(type);
+      v1::Experiment e;
+      e.set_session_id(a.session_id());
+      e.set_agent_id(a.agent_id());
+      e.set_agent_token(a.agent_token());
+      e.set_tick(t);
+      e.set_seq(t + 1);
+      e.set_experiment(type);
+      session.Submit(e, [](absl::StatusOr<v1::Result> r) {
+        ASSERT_TRUE(r.ok()) << r.status();
+      });
+    }
+    if (chosen) chosen->push_back(row);
+  }
+}
+
+std::vector<v1::JoinResponse> JoinTwo(service::Session& session) {
+  std::vector<v1::JoinResponse> agents;
+  v1::JoinRequest j;
+  j.set_session_id(session.id());
+  j.set_name("enactive");
+  auto a = session.Join(j);
+  EXPECT_TRUE(a.ok()) << a.status();
+  agents.push_back(*a);
+  j.set_name("scoped");
+  j.mutable_body()->mutable_scoped()->set_scope(3);
+  auto b = session.Join(j);
+  EXPECT_TRUE(b.ok()) << b.status();
+  agents.push_back(*b);
+  return agents;
+}
+
+v1::SessionConfig TwoAgentConfig(uint64_t ticks) {
+  v1::SessionConfig c;
+  c.set_seed(11);
+  c.set_tick_limit(ticks);
+  c.set_agents(2);
+  c.set_keyframe_interval(25);
+  c.mutable_food()->set_period(40);
+  return c;
+}
+
+service::ServerConfig Recording(const std::string& dir) {
+  service::ServerConfig config;
+  config.record.dir = dir;
+  return config;
+}
+
+class RecorderTest : public ::testing::Test {
+ protected:
+  std::string dir_ = MakeTempDir();
+};
+
+TEST_F(RecorderTest, ASessionIsRecordedVerifiesAndStreamsAsItRanLive) {
+  TestServer server(Recording(dir_));
+  auto info = server.Create(TwoAgentConfig(120));
+  auto session = *server.server().registry().Get(info.session_id());
+  auto agents = JoinTwo(*session);
+  Play(*session, agents, 0, 120, 5);
+  WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
+  const auto rec = session->Info().recording();
+  EXPECT_EQ(rec.name(), info.session_id() + ".umwrec");
+  EXPECT_EQ(rec.ticks_written(), 120u);
+  const std::string path = dir_ + "/" + rec.name();
+  struct stat st {};
+  ASSERT_EQ(stat(path.c_str(), &st), 0);
+  EXPECT_EQ(static_cast<uint64_t>(st.st_size), rec.bytes_written());
+
+  // Re-simulation agrees with every hash.
+  auto reader = RecordingReader::OpenFile(path);
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  EXPECT_EQ((*reader)->header().agents_size(), 2);
+  EXPECT_EQ((*reader)->header().config().seed(), 11u);
+  auto sim = Resimulator::Create((*reader)->header());
+  ASSERT_TRUE(sim.ok()) << sim.status();
+  v1::RecordingEntry entry;
+  int inputs = 0, ends = 0;
+  while ((*reader)->Next(&entry)) {
+    ASSERT_TRUE((*sim)->Apply(entry).ok());
+    inputs += entry.has_inputs() ? 1 : 0;
+    ends += entry.has_end() ? 1 : 0;
+  }
+  EXPECT_TRUE((*reader)->status().ok());
+  EXPECT_FALSE((*sim)->divergence());
+  EXPECT_EQ((*sim)->ticks_checked(), 120u);
+  EXPECT_EQ(inputs, 120);
+  EXPECT_EQ(ends, 1);
+
+  // StreamRecording sends what StreamTicks sends for the same session.
+  auto live = server.StreamAll(info.session_id(), 0);
+  auto channel =
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::RecordingService::NewStub(channel);
+  grpc::ClientContext ctx;
+  client::SetDeadline(&ctx, absl::Seconds(10));
+  v1::StreamRecordingRequest req;
+  req.set_name(rec.name());
+  auto stream = stub->StreamRecording(&ctx, req);
+  std::vector<std::string> recorded;
+  v1::StreamRecordingResponse msg;
+  std::string end_message;
+  while (stream->Read(&msg)) {
+    if (msg.has_end()) {
+      end_message = msg.end().message();
+      continue;
+    }
+    recorded.push_back(msg.SerializeAsString());
+  }
+  ASSERT_TRUE(stream->Finish().ok());
+  std::vector<std::string> want;
+  for (const auto& m : live) {
+    if (!m.has_end()) want.push_back(m.SerializeAsString());
+  }
+  EXPECT_EQ(recorded.size(), 120u + 6u);  // ticks, keyframes 0,25,…,100,120
+  EXPECT_EQ(recorded, want);
+  EXPECT_NE(end_message.find("complete: tick limit 120 reached"),
+            std::string::npos)
+      << end_message;
+
+  // From a tick: the newest keyframe at or before it, then on.
+  grpc::ClientContext ctx2;
+  client::SetDeadline(&ctx2, absl::Seconds(10));
+  req.set_from_tick(60);
+  stream = stub->StreamRecording(&ctx2, req);
+  ASSERT_TRUE(stream->Read(&msg));
+  EXPECT_TRUE(msg.has_keyframe());
+  EXPECT_EQ(msg.keyframe().tick(), 50u);
+  ASSERT_TRUE(stream->Read(&msg));
+  EXPECT_EQ(msg.tick().tick(), 50u);
+  while (stream->Read(&msg)) {
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(RecorderTest, RecordingNamesFromClientsAreChecked) {
+  TestServer server(Recording(dir_));
+  WriteFile(dir_ + "/../outside.umwrec", "x");
+  auto channel =
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::RecordingService::NewStub(channel);
+  for (const char* name : {"../outside.umwrec", "/etc/passwd", ""}) {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(10));
+    v1::StreamRecordingRequest req;
+    req.set_name(name);
+    auto stream = stub->StreamRecording(&ctx, req);
+    v1::StreamRecordingResponse msg;
+    EXPECT_FALSE(stream->Read(&msg));
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << name;
+  }
+  grpc::ClientContext ctx;
+  client::SetDeadline(&ctx, absl::Seconds(10));
+  v1::StreamRecordingRequest req;
+  req.set_name("s-9999-000000.umwrec");
+  auto stream = stub->StreamRecording(&ctx, req);
+  v1::StreamRecordingResponse msg;
+  EXPECT_FALSE(stream->Read(&msg));
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::NOT_FOUND);
+
+  // A damaged file in the directory is listed with its error.
+  WriteFile(dir_ + "/junk.umwrec", "not a recording");
+  grpc::ClientContext list_ctx;
+  client::SetDeadline(&list_ctx, absl::Seconds(10));
+  v1::ListRecordingsResponse list;
+  ASSERT_TRUE(
+      stub->ListRecordings(&list_ctx, v1::ListRecordingsRequest(), &list).ok());
+  ASSERT_EQ(list.recordings_size(), 1);
+  EXPECT_EQ(list.recordings(0).name(), "junk.umwrec");
+  EXPECT_NE(list.recordings(0).error().find("not an Umwelt recording"),
+            std::string::npos);
+}
+
+TEST(RecorderOff, AServerWithoutRecordingSaysSo) {
+  TestServer server;
+  auto info = server.Create(TwoAgentConfig(10));
+  EXPECT_EQ(info.recording().state(), v1::RecordingStatus::STATE_OFF);
+  auto channel =
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::RecordingService::NewStub(channel);
+  grpc::ClientContext ctx;
+  client::SetDeadline(&ctx, absl::Seconds(10));
+  v1::ListRecordingsResponse list;
+  EXPECT_EQ(stub->ListRecordings(&ctx, v1::ListRecordingsRequest(), &list)
+                .error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+// A file whose every write takes `delay`.
+class SlowSink final : public Sink {
+ public:
+  SlowSink(std::unique_ptr<Sink> inner, absl::Duration delay)
+      : inner_(std::move(inner)), delay_(delay) {}
+  absl::Status Append(absl::string_view data) override {
+    absl::SleepFor(delay_);
+    return inner_->Append(data);
+  }
+  absl::Status Flush() override { return inner_->Flush(); }
+
+ private:
+  std::unique_ptr<Sink> inner_;
+  absl::Duration delay_;
+};
+
+TEST_F(RecorderTest, ADiskThatCannotKeepUpNeverSlowsTheSession) {
+  service::ServerConfig config;
+  service::RecorderOptions options;
+  options.dir = dir_;
+  options.queue_entries = 32;
+  options.create_file =
+      [](const std::string& path) -> absl::StatusOr<std::unique_ptr<Sink>> {
+    auto file = CreateSinkFile(path);
+    if (!file.ok()) return file.status();
+    return std::unique_ptr<Sink>(
+        new SlowSink(*std::move(file), absl::Milliseconds(20)));
+  };
+  auto recorder = service::Recorder::Open(options);
+  ASSERT_TRUE(recorder.ok());
+  config.registry.recorder = *recorder;
+  TestServer server(std::move(config));
+  auto info = server.Create(TwoAgentConfig(400));
+  auto session = *server.server().registry().Get(info.session_id());
+  auto agents = JoinTwo(*session);
+  const absl::Time start = absl::Now();
+  Play(*session, agents, 0, 400, 6);
+  const absl::Duration played = absl::Now() - start;
+  // 400 ticks write ~1200 entries; at 20 ms each a session waiting for
+  // its recorder would take 24 s.
+  EXPECT_LT(played, absl::Seconds(3));
+  EXPECT_EQ(session->Info().tick(), 400u);
+  WaitForRecording(*session, v1::RecordingStatus::STATE_FELL_BEHIND);
+  // The file ends with the recorder's own end, once everything queued is
+  // written.
+  const std::string path = dir_ + "/" + session->Info().recording().name();
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  std::optional<v1::RecordingEnd> end;
+  uint64_t checked = 0;
+  while (!end && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(50));
+    auto reader = RecordingReader::OpenFile(path);
+    if (!reader.ok()) continue;
+    auto sim = Resimulator::Create((*reader)->header());
+    ASSERT_TRUE(sim.ok());
+    v1::RecordingEntry e;
+    while ((*reader)->Next(&e)) {
+      ASSERT_TRUE((*sim)->Apply(e).ok());
+      if (e.has_end()) end = e.end();
+    }
+    ASSERT_FALSE((*sim)->divergence());
+    checked = (*sim)->ticks_checked();
+  }
+  ASSERT_TRUE(end);
+  EXPECT_EQ(end->status(), v1::EPISODE_STATUS_RUNNING);
+  EXPECT_NE(end->message().find("the disk did not keep up"), std::string::npos);
+  EXPECT_GT(checked, 0u);
+  EXPECT_LT(checked, 400u);
+  EXPECT_EQ(session->Info().recording().ticks_written(), checked);
+}
+
+// Rewrites a recording with `change` applied to every entry.
+std::string Rewrite(const std::string& path, const std::string& out_path,
+                    const std::function<void(v1::RecordingEntry&)>& change) {
+  auto reader = RecordingReader::OpenFile(path);
+  EXPECT_TRUE(reader.ok());
+  auto sink = CreateSinkFile(out_path);
+  EXPECT_TRUE(sink.ok());
+  auto writer = RecordingWriter::Create(*std::move(sink), (*reader)->header());
+  EXPECT_TRUE(writer.ok());
+  v1::RecordingEntry e;
+  while ((*reader)->Next(&e)) {
+    change(e);
+    EXPECT_TRUE((*writer)->Append(e).ok());
+  }
+  EXPECT_TRUE((*writer)->Flush().ok());
+  return out_path;
+}
+
+class CommandsTest : public RecorderTest {
+ protected:
+  // A complete recording of a 120-tick two-agent session.
+  std::string Record(uint64_t ticks = 120) {
+    TestServer server(Recording(dir_));
+    auto info = server.Create(TwoAgentConfig(ticks));
+    auto session = *server.server().registry().Get(info.session_id());
+    auto agents = JoinTwo(*session);
+    Play(*session, agents, 0, ticks, 5, &chosen_);
+    WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
+    return dir_ + "/" + session->Info().recording().name();
+  }
+  std::vector<std::vector<v1::ExperimentType>> chosen_;
+};
+
+TEST_F(CommandsTest, VerifyPassesAnUntouchedRecordingAndFindsAChangedInput) {
+  const std::string path = Record();
+  RunResult ok = RunCli({"verify", path});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("120 ticks re-simulated (0 to 119), every state hash "
+                        "identical"),
+            std::string::npos)
+      << ok.out;
+
+  // Agent-1 turns left instead of whatever it did at tick 37: the body's
+  // heading (at least) differs from then on.
+  const std::string changed =
+      Rewrite(path, dir_ + "/changed.umwrec", [](v1::RecordingEntry& e) {
+        if (e.has_inputs() && e.inputs().tick() == 37) {
+          auto* in = e.mutable_inputs()->mutable_inputs(0);
+          in->set_experiment(in->experiment() == v1::EXPERIMENT_TYPE_TURN_LEFT
+                                 ? v1::EXPERIMENT_TYPE_TURN_RIGHT
+                                 : v1::EXPERIMENT_TYPE_TURN_LEFT);
+        }
+      });
+  RunResult bad = RunCli({"verify", changed});
+  EXPECT_EQ(bad.exit_code, 1) << bad.out << bad.err;
+  EXPECT_NE(bad.out.find("diverges at tick 37"), std::string::npos) << bad.out;
+
+  // A changed recorded hash is found the same way.
+  const std::string hashed =
+      Rewrite(path, dir_ + "/hashed.umwrec", [](v1::RecordingEntry& e) {
+        if (e.has_tick() && e.tick().tick() == 90) {
+          e.mutable_tick()->set_state_hash(e.tick().state_hash() ^ 1);
+        }
+      });
+  bad = RunCli({"verify", hashed});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.out.find("diverges at tick 90"), std::string::npos) << bad.out;
+}
+
+TEST_F(CommandsTest, VerifyAndReplayOnDamagedFiles) {
+  const std::string path = Record();
+  const std::string whole = ReadFile(path);
+
+  // Mid-file corruption: an error naming the byte offset (exit 2), and
+  // replay --salvage reads on.
+  std::string damaged = whole;
+  damaged[whole.size() / 2] ^= 0x20;
+  WriteFile(dir_ + "/damaged.umwrec", damaged);
+  RunResult r = RunCli({"verify", dir_ + "/damaged.umwrec"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("byte offset "), std::string::npos) << r.err;
+  r = RunCli({"replay", "--summary", dir_ + "/damaged.umwrec"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("byte offset "), std::string::npos) << r.err;
+  r = RunCli({"replay", "--summary", "--salvage", dir_ + "/damaged.umwrec"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("skipped bytes"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("complete    no"), std::string::npos) << r.out;
+
+  // A torn tail: a warning, and everything before it verifies.
+  WriteFile(dir_ + "/torn.umwrec", whole.substr(0, whole.size() - 5));
+  r = RunCli({"verify", dir_ + "/torn.umwrec"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ends inside a record at byte offset"),
+            std::string::npos)
+      << r.err;
+
+  // Not a recording, a missing file, a newer format: exit 2.
+  WriteFile(dir_ + "/text.umwrec", "hello\n");
+  r = RunCli({"verify", dir_ + "/text.umwrec"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("not an Umwelt recording"), std::string::npos);
+  r = RunCli({"verify", dir_ + "/missing.umwrec"});
+  EXPECT_EQ(r.exit_code, 2);
+  std::string newer;
+  {
+    StringSink sink(&newer);
+    log::Writer w(&sink);
+    ASSERT_TRUE(w.AddRecord(Preamble(7)).ok());
+  }
+  WriteFile(dir_ + "/newer.umwrec", newer);
+  r = RunCli({"replay", "--summary", dir_ + "/newer.umwrec"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("format version 7"), std::string::npos) << r.err;
+}
+
+TEST_F(CommandsTest, ReplayShowsSummarisesAndExports) {
+  const std::string path = Record();
+  RunResult r = RunCli({"replay", "--summary", path});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("seed        11"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("agents      2"), std::string::npos);
+  EXPECT_NE(r.out.find("ticks       120 (0 to 119)"), std::string::npos);
+  EXPECT_NE(r.out.find("complete    yes: TRUNCATED at tick 120"),
+            std::string::npos)
+      << r.out;
+
+  r = RunCli({"replay", "--export", "jsonl", "--from-tick", "10", "--to-tick",
+              "19", path});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto lines = client::testing::Lines(r.out);
+  ASSERT_EQ(lines.size(), 10u);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    v1::Tick tick;
+    ASSERT_TRUE(
+        google::protobuf::util::JsonStringToMessage(lines[i], &tick).ok())
+        << lines[i];
+    EXPECT_EQ(tick.tick(), 10 + i);
+    EXPECT_EQ(tick.events_size(), 2);
+  }
+
+  // The lines view, as watch prints them: from the keyframe at 25.
+  r = RunCli({"replay", "--from-tick", "30", "--to-tick", "40", path});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  lines = client::testing::Lines(r.out);
+  ASSERT_GE(lines.size(), 3u);
+  EXPECT_TRUE(absl::StartsWith(lines[0], "keyframe 25")) << lines[0];
+  EXPECT_TRUE(absl::StartsWith(lines[1], "tick 25 ")) << lines[1];
+  EXPECT_TRUE(absl::StartsWith(lines[lines.size() - 2], "tick 40 "));
+  EXPECT_EQ(lines.back(), "replay stopped after tick 40 (--to-tick)");
+
+  // --speed paces the ticks: 5 ticks at 50 per second take ≥ 80 ms.
+  const absl::Time start = absl::Now();
+  r = RunCli({"replay", "--speed", "50", "--to-tick", "4", path});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(80));
+}
+
+TEST_F(CommandsTest, AForkFedTheRecordedInputsReproducesTheOriginal) {
+  const std::string path = Record(120);
+  TestServer server(Recording(dir_ + "/forks"));
+  const uint64_t fork_tick = 37;
+  RunResult r = RunCli({"--server", server.address(), "fork", path, "--at-tick",
+                        absl::StrCat(fork_tick)});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string id = client::testing::Lines(r.out)[0];
+  auto session = server.server().registry().Get(id);
+  ASSERT_TRUE(session.ok()) << r.out;
+  EXPECT_EQ((*session)->Info().status(), v1::EPISODE_STATUS_WAITING);
+  EXPECT_EQ((*session)->Info().tick(), fork_tick);
+
+  // A body that does not match is refused; the recorded ones are taken
+  // over in order.
+  v1::JoinRequest j;
+  j.set_session_id(id);
+  j.mutable_body()->mutable_scoped()->set_scope(99);
+  auto wrong = (*session)->Join(j);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  auto agents = JoinTwo(**session);
+  EXPECT_EQ(agents[0].agent_id(), "agent-1");
+  EXPECT_EQ(agents[1].agent_id(), "agent-2");
+  EXPECT_EQ(agents[0].next_tick(), fork_tick);
+  EXPECT_EQ((*session)->Info().status(), v1::EPISODE_STATUS_RUNNING);
+
+  // Feed the recorded inputs from the fork's tick on.
+  auto original = RecordingReader::OpenFile(path);
+  ASSERT_TRUE(original.ok());
+  std::map<uint64_t, uint64_t> hashes;
+  std::map<uint64_t, v1::TickInputs> inputs;
+  v1::RecordingEntry e;
+  while ((*original)->Next(&e)) {
+    if (e.has_tick()) hashes[e.tick().tick()] = e.tick().state_hash();
+    if (e.has_inputs()) inputs[e.inputs().tick()] = e.inputs();
+  }
+  for (uint64_t t = fork_tick; t < 120; ++t) {
+    for (size_t i = 0; i < agents.size(); ++i) {
+      v1::Experiment ex;
+      ex.set_session_id(id);
+      ex.set_agent_id(agents[i].agent_id());
+      ex.set_agent_token(agents[i].agent_token());
+      ex.set_tick(t);
+      ex.set_seq(t + 1);
+      ex.set_experiment(inputs[t].inputs(static_cast<int>(i)).experiment());
+      (*session)->Submit(ex, [](absl::StatusOr<v1::Result> res) {
+        ASSERT_TRUE(res.ok()) << res.status();
+      });
+    }
+  }
+  EXPECT_EQ((*session)->Info().status(), v1::EPISODE_STATUS_TRUNCATED);
+  auto live = server.StreamAll(id, fork_tick);
+  uint64_t compared = 0;
+  for (const auto& m : live) {
+    if (!m.has_tick()) continue;
+    EXPECT_EQ(m.tick().state_hash(), hashes[m.tick().tick()])
+        << "tick " << m.tick().tick();
+    ++compared;
+  }
+  EXPECT_EQ(compared, 120 - fork_tick);
+
+  // The fork's own recording starts from the forked state and verifies.
+  WaitForRecording(**session, v1::RecordingStatus::STATE_COMPLETE);
+  const std::string fork_file =
+      dir_ + "/forks/" + (*session)->Info().recording().name();
+  r = RunCli({"verify", fork_file});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find(absl::StrCat(120 - fork_tick, " ticks re-simulated (",
+                                    fork_tick, " to 119)")),
+            std::string::npos)
+      << r.out;
+
+  // Ticks the recording does not hold.
+  r = RunCli({"--server", server.address(), "fork", path, "--at-tick", "120"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("tick limit"), std::string::npos) << r.err;
+}
+
+TEST_F(CommandsTest, APythonScriptReadsARecordingWithItsEmbeddedSchema) {
+  const std::string path = Record(60);
+  auto reader = RecordingReader::OpenFile(path);
+  ASSERT_TRUE(reader.ok());
+  v1::RecordingEntry e;
+  uint64_t last_hash = 0;
+  while ((*reader)->Next(&e)) {
+    if (e.has_tick()) last_hash = e.tick().state_hash();
+  }
+  auto py = Subprocess::Start({"/usr/bin/python3", READ_RECORDING_PY, path});
+  RunResult r = py->Wait(absl::Seconds(60));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("session " + (*reader)->header().session_id()),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("ticks 60"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(absl::StrCat("last state_hash ", last_hash)),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("complete yes"), std::string::npos) << r.out;
+}
+
+// ---------------------------------------------------------------------------
+// A real server process killed mid-session.
+
+TEST_F(RecorderTest, AServerKilledMidSessionLeavesAReadableVerifiablePrefix) {
+  auto server = Subprocess::Start(
+      {UMWELT_SERVER_PATH, "--listen", "127.0.0.1:0", "--record-dir", dir_});
+  std::string address;
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  while (address.empty() && absl::Now() < deadline) {
+    const std::string out = server->OutputSoFar();
+    if (auto nl = out.find('\n'); nl != std::string::npos) {
+      address = out.substr(std::string("listening on ").size(),
+                           nl - std::string("listening on ").size());
+    }
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  ASSERT_FALSE(address.empty());
+  RunResult created =
+      RunCli({"--server", address, "session", "create", "--agents", "2",
+              "--ticks", "1000000", "--seed", "4"});
+  ASSERT_EQ(created.exit_code, 0) << created.err;
+  const std::string id = client::testing::Lines(created.out)[0];
+  auto el =
+      Subprocess::Start({UMWELT_EL_PATH, "--server", address, "--session", id});
+  auto rl = Subprocess::Start(
+      {UMWELT_RL_PATH, "--server", address, "--session", id, "--scope", "4"});
+  // Let it run a few hundred ticks.
+  const std::string path = dir_ + "/" + id + ".umwrec";
+  while (absl::Now() < deadline) {
+    struct stat st {};
+    if (stat(path.c_str(), &st) == 0 && st.st_size > 100000) break;
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  ASSERT_EQ(kill(server->pid(), SIGKILL), 0);
+  server->Wait(absl::Seconds(10));
+  el.reset();
+  rl.reset();
+
+  RunResult summary = RunCli({"replay", "--summary", path});
+  ASSERT_EQ(summary.exit_code, 0) << summary.err;
+  EXPECT_NE(summary.out.find("agents      2"), std::string::npos)
+      << summary.out;
+  EXPECT_NE(summary.out.find("complete    no"), std::string::npos)
+      << summary.out;
+  RunResult verify = RunCli({"verify", path});
+  EXPECT_EQ(verify.exit_code, 0) << verify.out << verify.err;
+  EXPECT_NE(verify.out.find("every state hash identical"), std::string::npos);
+  // "PATH: N ticks re-simulated (0 to N-1), …"
+  const uint64_t ticks =
+      std::strtoull(verify.out.c_str() + path.size() + 2, nullptr, 10);
+  EXPECT_GT(ticks, 100u);
+}
+
+}  // namespace
+}  // namespace umwelt::record
