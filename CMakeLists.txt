@@ -17,6 +17,7 @@ endif()
 option(UMWELT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(UMWELT_BUILD_TESTS "Build the tests" ON)
 option(UMWELT_BUILD_BENCH "Build the benchmarks" ON)
+option(UMWELT_FUZZ "Build the libFuzzer targets (clang only; deploy/fuzz.sh)" OFF)
 
 # Warnings for the project's own targets (generated code is exempt).
 add_library(umwelt_warnings INTERFACE)
@@ -25,6 +26,11 @@ target_compile_options(umwelt_warnings INTERFACE
 if(UMWELT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(UMWELT_FUZZ)
+  # Coverage and ASan in every library the fuzz targets link.
+  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address)
 endif()
 
 find_package(Threads REQUIRED)
@@ -49,4 +55,7 @@ add_subdirectory(agents)
 add_subdirectory(client)
 if(UMWELT_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(UMWELT_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -3,7 +3,8 @@
 #   1. formatting (clang-format, Google style) of all C++ sources;
 #   2. buf lint (STANDARD rules) of the protos;
 #   3. the release build (warnings as errors) and every test under CTest;
-#   4. the unit and integration tests again in an ASan/UBSan build.
+#   4. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh);
+#   5. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh first on a new machine.
 #   deploy/run-tests.sh [--no-asan]
 set -euo pipefail
@@ -37,6 +38,9 @@ cmake --build --preset release
 
 step "tests (release)"
 ctest --preset release
+
+step "fuzz the recording reader (30 s)"
+deploy/fuzz.sh 30
 
 if [ "$asan" = 1 ]; then
   step "ASan/UBSan build"

@@ -44,6 +44,9 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
        {"lockstep", "realtime", "batching", "watch", "health", "reflection"}) {
     resp->add_capabilities(c);
   }
+  // RecordingService: forks always, recordings when the server records.
+  resp->add_capabilities("fork");
+  if (registry_->options().recorder) resp->add_capabilities("recordings");
   for (const auto& name : world::Maze::BuiltinNames()) {
     resp->add_builtin_mazes(name);
   }

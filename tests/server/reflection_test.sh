@@ -17,7 +17,8 @@ curl_() { timeout 20 "$buf" curl --protocol grpc --http2-prior-knowledge "$@"; }
 
 methods=$(curl_ --list-methods "http://$address")
 for m in umwelt.v1.AgentService/ExperimentStream umwelt.v1.SessionService/StreamTicks \
-         umwelt.v1.ServerService/GetServerInfo grpc.health.v1.Health/Check; do
+         umwelt.v1.ServerService/GetServerInfo grpc.health.v1.Health/Check \
+         umwelt.v1.RecordingService/StreamRecording; do
   grep -qx "$m" <<<"$methods" || { echo "reflection does not list $m"; echo "$methods"; exit 1; }
 done
 curl_ "http://$address/umwelt.v1.ServerService/GetServerInfo" | grep -q '"protocol": "umwelt.v1"'
