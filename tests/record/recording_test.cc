@@ -478,6 +478,11 @@ TEST_F(RecorderTest, ADiskThatCannotKeepUpNeverSlowsTheSession) {
   EXPECT_NE(end->message().find("the disk did not keep up"), std::string::npos);
   EXPECT_GT(checked, 0u);
   EXPECT_LT(checked, 400u);
+  // The status catches up once the writer has counted its last batch.
+  while (session->Info().recording().ticks_written() != checked &&
+         absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
   EXPECT_EQ(session->Info().recording().ticks_written(), checked);
 }
 

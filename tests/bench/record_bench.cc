@@ -1,0 +1,114 @@
+// umwelt-record-bench: what recording costs a session, as a ratio measured
+// in one run: lockstep ticks per second of an in-process session with two
+// agents (Session::Submit, no gRPC), recorded into a temporary directory
+// and not recorded, interleaved in rounds, best round each.
+//
+//   umwelt-record-bench [--seconds 5] [--dir DIR]
+#include <stdlib.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "server/service/recorder.h"
+#include "server/service/registry.h"
+#include "spdlog/spdlog.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Ticks per second of one session played for `seconds`; `*fell_behind`
+// is set when its recording could not keep up.
+double Play(umwelt::service::Registry& registry, double seconds,
+            bool* fell_behind) {
+  umwelt::v1::SessionConfig config;
+  config.set_tick_limit(uint64_t{1} << 30);
+  config.set_agents(2);
+  auto session = registry.Create(config);
+  if (!session.ok()) std::abort();
+  std::vector<umwelt::v1::JoinResponse> agents;
+  for (int i = 0; i < 2; ++i) {
+    umwelt::v1::JoinRequest j;
+    j.set_session_id((*session)->id());
+    if (i == 1) j.mutable_body()->mutable_scoped()->set_scope(4);
+    auto joined = (*session)->Join(j);
+    if (!joined.ok()) std::abort();
+    agents.push_back(*joined);
+  }
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::duration<double>(seconds);
+  uint64_t t = 0;
+  umwelt::v1::Experiment e;
+  while (Clock::now() < end) {
+    for (int k = 0; k < 1000; ++k, ++t) {
+      for (const auto& a : agents) {
+        e.set_session_id(a.session_id());
+        e.set_agent_id(a.agent_id());
+        e.set_agent_token(a.agent_token());
+        e.set_tick(t);
+        e.set_seq(t + 1);
+        e.set_experiment(t % 5 == 4 ? umwelt::v1::EXPERIMENT_TYPE_TURN_LEFT
+                                    : umwelt::v1::EXPERIMENT_TYPE_STEP);
+        (*session)->Submit(e, [](absl::StatusOr<umwelt::v1::Result> r) {
+          if (!r.ok()) std::abort();
+        });
+      }
+    }
+  }
+  const double rate =
+      t / std::chrono::duration<double>(Clock::now() - start).count();
+  (*session)->Close("benchmark round over");
+  *fell_behind |= (*session)->Info().recording().state() ==
+                  umwelt::v1::RecordingStatus::STATE_FELL_BEHIND;
+  return rate;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 5;
+  std::string dir;
+  CLI::App app{"umwelt-record-bench: what recording costs a session"};
+  app.add_option("--seconds", seconds, "duration of each measurement")
+      ->check(CLI::Range(0.1, 600.0));
+  app.add_option("--dir", dir, "record directory (default: a new one in /tmp)");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+  if (dir.empty()) {
+    std::string tmpl = "/tmp/umwelt-record-bench-XXXXXX";
+    if (mkdtemp(tmpl.data()) == nullptr) return 1;
+    dir = tmpl;
+  }
+  umwelt::service::RegistryOptions plain;
+  plain.limits.max_tick_limit = uint64_t{1} << 30;
+  umwelt::service::RegistryOptions recorded = plain;
+  auto recorder = umwelt::service::Recorder::Open({.dir = dir});
+  if (!recorder.ok()) {
+    std::fprintf(stderr, "umwelt-record-bench: %s\n",
+                 recorder.status().ToString().c_str());
+    return 1;
+  }
+  recorded.recorder = *recorder;
+  umwelt::service::Registry off(plain), on(recorded);
+  constexpr int kRounds = 5;
+  double best_off = 0, best_on = 0;
+  bool fell_behind = false;
+  for (int r = 0; r < kRounds; ++r) {
+    best_off = std::max(best_off, Play(off, seconds / kRounds, &fell_behind));
+    best_on = std::max(best_on, Play(on, seconds / kRounds, &fell_behind));
+  }
+  std::printf("umwelt-record-bench: %.1f s per measurement in %d rounds\n",
+              seconds, kRounds);
+  std::printf("%-52s %12.0f\n", "lockstep ticks/s, 2 agents, not recorded",
+              best_off);
+  std::printf("%-52s %12.0f   %.2f x not recorded\n",
+              "lockstep ticks/s, 2 agents, recorded", best_on,
+              best_on / best_off);
+  std::printf("recordings in %s%s\n", dir.c_str(),
+              fell_behind ? " (the disk fell behind in some round: those "
+                            "files stop early)"
+                          : " (all complete)");
+  return 0;
+}
