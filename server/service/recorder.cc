@@ -68,6 +68,8 @@ struct Recorder::State {
   absl::CondVar work;
   std::vector<std::shared_ptr<FileState>> files ABSL_GUARDED_BY(mu);
   bool stopping ABSL_GUARDED_BY(mu) = false;
+  // The writer waits for work: only then is it woken.
+  bool writer_idle ABSL_GUARDED_BY(mu) = false;
 
   // Queues an item; over capacity the recording stops (see the header).
   void Push(FileState& f, Item item) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
@@ -78,7 +80,12 @@ struct Recorder::State {
     f.queue.push_back(std::move(item));
     Wake(f);
   }
-  void Wake(FileState&) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) { work.Signal(); }
+  void Wake(FileState&) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+    if (writer_idle) {
+      writer_idle = false;
+      work.Signal();
+    }
+  }
   void FellBehind(FileState& f) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
     f.stopped = true;
     f.status.set_state(v1::RecordingStatus::STATE_FELL_BEHIND);
@@ -93,7 +100,7 @@ struct Recorder::State {
     end->mutable_end()->set_tick(f.last_tick);
     end->mutable_end()->set_message(f.status.message());
     f.queue.push_back(RecordedEvent(std::move(end)));
-    work.Signal();
+    Wake(f);
   }
 };
 
@@ -194,7 +201,16 @@ void WriterLoop(std::shared_ptr<Recorder::State> state) {
         }
         for (auto& [f, _] : batch) f->queue.clear();
         if (!batch.empty() || state->stopping) break;
+        state->writer_idle = true;
         state->work.Wait(&state->mu);
+        state->writer_idle = false;
+        if (!state->stopping) {
+          // Let a few entries gather: fewer, larger writes, and fewer
+          // wake-ups competing with the sessions for the CPU.
+          state->mu.Unlock();
+          absl::SleepFor(absl::Milliseconds(2));
+          state->mu.Lock();
+        }
       }
       if (batch.empty()) return;  // stopping, and nothing left
     }
@@ -264,6 +280,7 @@ Recorder::~Recorder() {
   {
     absl::MutexLock lock(&state_->mu);
     state_->stopping = true;
+    state_->writer_idle = false;
     state_->work.SignalAll();
   }
   writer_.join();
