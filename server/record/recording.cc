@@ -128,6 +128,26 @@ absl::Status RecordingWriter::Append(const v1::RecordingEntry& entry) {
   return AppendMessage(entry);
 }
 
+absl::Status RecordingWriter::AppendAsEntry(
+    int field_number, const google::protobuf::Message& message) {
+  // The wire form of an entry with one length-delimited field set: its
+  // tag, the message's length (both varints), the message.
+  auto varint = [this](uint64_t v) {
+    while (v >= 0x80) {
+      scratch_.push_back(static_cast<char>((v & 0x7f) | 0x80));
+      v >>= 7;
+    }
+    scratch_.push_back(static_cast<char>(v));
+  };
+  scratch_.clear();
+  varint((static_cast<uint64_t>(field_number) << 3) | 2);
+  varint(message.ByteSizeLong());
+  if (!message.AppendToString(&scratch_)) {
+    return absl::InternalError("a recording entry could not be serialized");
+  }
+  return log_.AddRecord(scratch_);
+}
+
 RecordingReader::RecordingReader(std::unique_ptr<Source> source,
                                  ReadOptions options)
     : source_(std::make_unique<FirstBytesSource>(std::move(source))),

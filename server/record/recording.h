@@ -53,6 +53,14 @@ class RecordingWriter {
       std::unique_ptr<Sink> sink, v1::RecordingHeader header);
 
   absl::Status Append(const v1::RecordingEntry& entry);
+  // Appends the entry holding just `tick` (or `keyframe`), as Append would,
+  // without copying the message into an entry first.
+  absl::Status AppendTick(const v1::Tick& tick) {
+    return AppendAsEntry(v1::RecordingEntry::kTickFieldNumber, tick);
+  }
+  absl::Status AppendKeyframe(const v1::Keyframe& keyframe) {
+    return AppendAsEntry(v1::RecordingEntry::kKeyframeFieldNumber, keyframe);
+  }
   // Hands buffered bytes to the operating system.
   absl::Status Flush() { return sink_->Flush(); }
   uint64_t bytes_written() const { return log_.offset(); }
@@ -61,6 +69,8 @@ class RecordingWriter {
   explicit RecordingWriter(std::unique_ptr<Sink> sink)
       : sink_(std::move(sink)), log_(sink_.get()) {}
   absl::Status AppendMessage(const google::protobuf::Message& message);
+  absl::Status AppendAsEntry(int field_number,
+                             const google::protobuf::Message& message);
 
   std::unique_ptr<Sink> sink_;
   log::Writer log_;

@@ -1,6 +1,8 @@
 #include "server/service/recorder.h"
 
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -175,22 +177,23 @@ absl::Status WriteItem(const RecorderOptions& options, FileState& f, Item& item,
     return absl::OkStatus();
   }
   if (!f.writer) return absl::OkStatus();
-  v1::RecordingEntry entry;
   auto& ev = std::get<RecordedEvent>(item);
   if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-    *entry.mutable_tick() = **t;
     ++*ticks;
-  } else if (auto* k = std::get_if<std::shared_ptr<const v1::Keyframe>>(&ev)) {
-    *entry.mutable_keyframe() = **k;
-  } else {
-    const auto& e = *std::get<std::shared_ptr<const v1::RecordingEntry>>(ev);
-    if (e.has_end()) f.ended_written = true;
-    return f.writer->Append(e);
+    return f.writer->AppendTick(**t);
   }
-  return f.writer->Append(entry);
+  if (auto* k = std::get_if<std::shared_ptr<const v1::Keyframe>>(&ev)) {
+    return f.writer->AppendKeyframe(**k);
+  }
+  const auto& e = *std::get<std::shared_ptr<const v1::RecordingEntry>>(ev);
+  if (e.has_end()) f.ended_written = true;
+  return f.writer->Append(e);
 }
 
 void WriterLoop(std::shared_ptr<Recorder::State> state) {
+  // Sessions come first when the CPU is short: the writer runs at a lower
+  // priority (Linux gives each thread its own nice value). Best effort.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 5);
   while (true) {
     std::vector<std::pair<std::shared_ptr<FileState>, std::deque<Item>>> batch;
     {

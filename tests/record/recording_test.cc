@@ -111,6 +111,30 @@ TEST(RecordingFile, HeaderEntriesAndSchemaRoundTrip) {
   EXPECT_FALSE((*r)->warning());
 }
 
+TEST(RecordingFile, TicksAndKeyframesWrittenWithoutACopyAreTheSameBytes) {
+  v1::Tick tick;
+  tick.set_session_id("s-test");
+  tick.set_tick(300);
+  tick.set_state_hash(~0ULL);
+  for (int i = 0; i < 40; ++i) tick.add_food_added()->set_x(i);
+  v1::Keyframe keyframe;
+  keyframe.set_maze_text(std::string(500, '#'));
+  std::string direct, copied;
+  auto a = RecordingWriter::Create(std::make_unique<StringSink>(&direct),
+                                   SmallHeader());
+  auto b = RecordingWriter::Create(std::make_unique<StringSink>(&copied),
+                                   SmallHeader());
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE((*a)->AppendTick(tick).ok());
+  ASSERT_TRUE((*a)->AppendKeyframe(keyframe).ok());
+  v1::RecordingEntry e;
+  *e.mutable_tick() = tick;
+  ASSERT_TRUE((*b)->Append(e).ok());
+  *e.mutable_keyframe() = keyframe;
+  ASSERT_TRUE((*b)->Append(e).ok());
+  EXPECT_EQ(direct, copied);
+}
+
 TEST(RecordingFile, ANewerFormatVersionIsAClearError) {
   std::string file;
   StringSink sink(&file);
