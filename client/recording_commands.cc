@@ -356,14 +356,11 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
   auto sim = record::Resimulator::Create(header);
   if (!sim.ok()) return Unreadable(err, flags.file, sim.status());
   v1::RecordingEntry entry;
-  bool reached = (*sim)->tick() == flags.at_tick;
-  while (!((*sim)->tick() == flags.at_tick && reached) &&
-         (*reader)->Next(&entry)) {
-    // Stop before the input log of the tick: joins while it was open
+  while ((*reader)->Next(&entry)) {
+    // Stop before the input log of the tick: the joins while it was open
     // belong to the state.
     if ((*sim)->tick() == flags.at_tick &&
         (entry.has_inputs() || entry.has_tick() || entry.has_end())) {
-      reached = true;
       break;
     }
     if (auto s = (*sim)->Apply(entry); !s.ok()) {
@@ -375,7 +372,6 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
           << "); `umwelt verify` tells more" << std::endl;
       return kExitError;
     }
-    if ((*sim)->tick() > flags.at_tick) break;
   }
   if ((*sim)->tick() != flags.at_tick) {
     err << "umwelt: " << flags.file << " holds ticks up to " << (*sim)->tick()

@@ -741,6 +741,14 @@ TEST_F(CommandsTest, AForkFedTheRecordedInputsReproducesTheOriginal) {
             std::string::npos)
       << r.out;
 
+  // From the very start: the bodies of the agents that joined at tick 0.
+  r = RunCli({"--server", server.address(), "fork", path, "--at-tick", "0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto first = server.server().registry().Get(client::testing::Lines(r.out)[0]);
+  ASSERT_TRUE(first.ok());
+  EXPECT_EQ((*first)->Info().agents_size(), 2);
+  EXPECT_EQ((*first)->Info().tick(), 0u);
+
   // Ticks the recording does not hold.
   r = RunCli({"--server", server.address(), "fork", path, "--at-tick", "120"});
   EXPECT_EQ(r.exit_code, 2);
