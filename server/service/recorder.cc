@@ -113,6 +113,15 @@ class SessionRecorderImpl final : public SessionRecorder {
   SessionRecorderImpl(std::shared_ptr<Recorder::State> state,
                       std::shared_ptr<FileState> file)
       : state_(std::move(state)), file_(std::move(file)) {}
+  // A session that never began its recording (its creation failed) leaves
+  // nothing to write: the writer forgets the file.
+  ~SessionRecorderImpl() override {
+    absl::MutexLock lock(&state_->mu);
+    if (!file_->begun) {
+      file_->stopped = true;
+      file_->ended_written = true;
+    }
+  }
 
   void Begin(v1::RecordingHeader header) override {
     absl::MutexLock lock(&state_->mu);
