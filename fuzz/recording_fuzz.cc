@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "google/protobuf/stubs/logging.h"
 #include "server/record/file.h"
 #include "server/record/log_reader.h"
 #include "server/record/recording.h"
@@ -34,6 +35,13 @@ size_t ReadAll(const std::string& data, bool salvage) {
 }
 
 }  // namespace
+
+// Damaged strings make protobuf log every failed parse; the failures are
+// what is being tested, the log lines only noise.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string input(reinterpret_cast<const char*>(data), size);
