@@ -778,7 +778,27 @@ TEST_F(CommandsTest, APythonScriptReadsARecordingWithItsEmbeddedSchema) {
 }
 
 // ---------------------------------------------------------------------------
-// A real server process killed mid-session.
+// A real server process: its flags, and killed mid-session.
+
+TEST_F(RecorderTest, TheServerRefusesARecordDirItCannotMake) {
+  const std::string file = dir_ + "/a-file";
+  WriteFile(file, "x");
+  auto server =
+      Subprocess::Start({UMWELT_SERVER_PATH, "--listen", "127.0.0.1:0",
+                         "--record-dir", file + "/recordings"});
+  RunResult r = server->Wait(absl::Seconds(20));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot create the record directory"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("--no-record"), std::string::npos) << r.err;
+
+  server = Subprocess::Start(
+      {UMWELT_SERVER_PATH, "--no-record", "--record-dir", dir_});
+  r = server->Wait(absl::Seconds(20));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--record-dir excludes --no-record"), std::string::npos)
+      << r.err;
+}
 
 TEST_F(RecorderTest, AServerKilledMidSessionLeavesAReadableVerifiablePrefix) {
   auto server = Subprocess::Start(
