@@ -21,7 +21,8 @@ target_link_libraries(umwelt_client
 
 add_subdirectory(sweep)
 
-add_executable(umwelt main.cc commands.cc)
+add_executable(umwelt main.cc commands.cc recording_commands.cc)
 target_compile_definitions(umwelt PRIVATE UMWELT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(umwelt
-  PRIVATE umwelt_client umwelt_sweep CLI11::CLI11 umwelt_warnings)
+  PRIVATE umwelt_client umwelt_sweep umwelt_record umwelt_wire CLI11::CLI11
+          umwelt_warnings)

@@ -317,7 +317,15 @@ class Runner {
     TrialResult result = std::move(meter.result());
     result.memory = memory;
     result.wall_s = absl::ToDoubleSeconds(absl::Now() - start);
-    return results_->Append(trial, result);
+    if (absl::Status s = results_->Append(trial, result); !s.ok()) return s;
+    if (options_.record) {
+      // Named by trial rather than by session (the recorder may still be
+      // writing its last records: the open file is renamed, not copied).
+      const std::string dir = absl::StrCat(results_->dir(), "/recordings/");
+      std::rename(absl::StrCat(dir, session, ".umwrec").c_str(),
+                  absl::StrCat(dir, "trial-", trial.number, ".umwrec").c_str());
+    }
+    return absl::OkStatus();
   }
 
  private:
@@ -386,10 +394,12 @@ class Runner {
     }
 
     // Waits for the program; it is stopped (SIGTERM, then SIGKILL) when the
-    // trial runs out of time, or when it lingers after an interruption.
+    // trial runs out of time, when the sweep is interrupted, or when it
+    // lingers 10 s after its session ended.
     int wstatus = 0;
     std::optional<absl::Time> term_sent;
     std::optional<absl::Time> over_since;
+    const char* why = "";
     bool killed = false;
     for (;;) {
       const pid_t r = waitpid(pid, &wstatus, WNOHANG);
@@ -403,6 +413,10 @@ class Runner {
       const bool lingering =
           over_since && now > *over_since + absl::Seconds(10);
       if (!term_sent && (now > deadline || Stopping() || lingering)) {
+        why = Stopping()       ? "the sweep was interrupted"
+              : now > deadline ? "it took longer than trial_timeout_s"
+                               : "it was still running 10 s after its "
+                                 "session ended";
         kill(-pid, SIGTERM);
         term_sent = now;
       } else if (term_sent && !killed && now > *term_sent + absl::Seconds(5)) {
@@ -412,11 +426,6 @@ class Runner {
       absl::SleepFor(absl::Milliseconds(20));
     }
     if (term_sent) {
-      const char* why =
-          Stopping() ? "the sweep was interrupted"
-          : over_since.has_value()
-              ? "it was still running 10 s after its session ended"
-              : "it took longer than trial_timeout_s";
       return absl::DeadlineExceededError(absl::StrCat(
           "the agent command was stopped: ", why, "; its output is in ", log));
     }
@@ -452,6 +461,11 @@ std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd) {
 
 absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
                                     const RunOptions& options) {
+  if (options.record && !options.server.empty()) {
+    return absl::InvalidArgumentError(
+        "--record records the trials of the embedded server; a server given "
+        "with --server records them as its own --record-dir says");
+  }
   auto results =
       ResultsDir::Open(options.out_dir, sweep,
                        SpecFileText(sweep, options.agent_cmd), options.mode);
@@ -474,6 +488,9 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
   if (options.server.empty()) {
     service::ServerConfig config;
     config.listen = "127.0.0.1:0";
+    if (options.record) {
+      config.record.dir = absl::StrCat(options.out_dir, "/recordings");
+    }
     config.registry.session_ttl = absl::Seconds(5);
     config.registry.limits.max_sessions = std::max<uint32_t>(
         config.registry.limits.max_sessions, 2 * sweep.spec.concurrency() + 8);

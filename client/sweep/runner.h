@@ -38,6 +38,10 @@ struct RunOptions {
   std::string agent_cmd;
   Shard shard;
   ResultsDir::Mode mode = ResultsDir::Mode::kNew;
+  // Records every trial of the embedded server into
+  // OUT/recordings/trial-K.umwrec (docs/recordings.md). A server given
+  // with `server` records as its own --record-dir says.
+  bool record = false;
   // Where progress goes (stderr by default); a terminal gets a bar redrawn
   // in place, anything else a line every 10 % or 10 seconds.
   FILE* progress = stderr;
@@ -63,8 +67,9 @@ struct RunSummary {
 
 // Runs the trials of `options.shard` that are not done yet. Errors before
 // any trial runs: the directory's (ResultsDir::Open), the server's
-// (unreachable, incompatible). A trial that fails is reported in
-// RunSummary::failures and not written; the others go on.
+// (unreachable, incompatible); INVALID_ARGUMENT for `record` with `server`. A
+// trial that fails is reported in RunSummary::failures and not written; the
+// others go on.
 absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
                                     const RunOptions& options);
 

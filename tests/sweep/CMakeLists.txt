@@ -6,7 +6,7 @@ add_executable(sweep_test
   results_test.cc
   runner_test.cc)
 target_link_libraries(sweep_test
-  PRIVATE umwelt_sweep GTest::gtest_main GTest::gmock umwelt_warnings)
+  PRIVATE umwelt_sweep umwelt_record GTest::gtest_main GTest::gmock umwelt_warnings)
 target_compile_definitions(sweep_test PRIVATE
   UMWELT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
