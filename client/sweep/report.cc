@@ -542,6 +542,17 @@ absl::StatusOr<ReportOutcome> WriteReport(const Sweep& sweep,
           Num(config.rewards().free()), Num(config.rewards().obstacle())),
       "```text\n", maze.ToText(), "```\n\n");
 
+  // Batches come at the end of ticks t < ticks - 1 with (t + 1) % period
+  // == 0 (session.proto): the most any agent can eat.
+  const uint64_t food_placed =
+      config.food().initial() +
+      uint64_t{config.food().batch()} *
+          ((sweep.spec.ticks() - 1) / config.food().period());
+  const std::string placed = absl::StrFormat(
+      "%d units of food are placed in a run (%d at tick 0, %d every %d "
+      "ticks): the most an agent can eat.",
+      food_placed, config.food().initial(), config.food().batch(),
+      config.food().period());
   auto figure = [&](const char* png, const char* alt) {
     return plotted.ok()
                ? absl::StrCat("![", alt, "](figures/", png, ")\n\n")
@@ -591,7 +602,8 @@ absl::StatusOr<ReportOutcome> WriteReport(const Sweep& sweep,
       &md, "\n## 2. Foraging of the RL agent\n\n",
       "Food eaten in 1000 ticks by the RL agent (value iteration over what it "
       "sees within its scope δ, γ = 0.9) for α ∈ {0, 0.5} and δ ∈ {2^1 … "
-      "2^11}.\n\n",
+      "2^11}. ",
+      placed, "\n\n",
       figure("fig2-rl-foraging.png", "RL foraging against scope"),
       food_table(data->rl_food, "δ"));
   absl::StrAppend(
