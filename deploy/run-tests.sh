@@ -8,7 +8,8 @@
 #   5. deploy/check-deploy.sh: the Dockerfile and the README use the same
 #      installer, and the container, compose, Kubernetes and Slurm files fit
 #      the binaries just built (no Docker daemon needed);
-#   6. the unit and integration tests again in an ASan/UBSan build.
+#   6. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh);
+#   7. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh first on a new machine.
 #   deploy/run-tests.sh [--no-asan]
 set -euo pipefail
@@ -60,6 +61,9 @@ ctest --preset release
 
 step "deploy files"
 deploy/check-deploy.sh build
+
+step "fuzz the recording reader (30 s)"
+deploy/fuzz.sh 30
 
 if [ "$asan" = 1 ]; then
   step "ASan/UBSan build"

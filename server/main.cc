@@ -1,6 +1,7 @@
 // umwelt-server: the authoritative maze server.
 //
-//   umwelt-server [--listen 127.0.0.1:50051] [--log-level info] [limits…]
+//   umwelt-server [--listen 127.0.0.1:50051] [--log-level info]
+//                 [--record-dir umwelt-recordings | --no-record] [limits…]
 //                 [--tls-cert FILE --tls-key FILE [--tls-client-ca FILE]]
 //                 [--insecure-listen] [--admin-token-file FILE]
 //
@@ -95,6 +96,21 @@ int Run(int argc, char** argv) {
                  "messages a watcher may fall behind before it is dropped")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 24));
+  config.record.dir = "umwelt-recordings";
+  bool no_record = false;
+  auto* record_dir_opt =
+      app.add_option("--record-dir", config.record.dir,
+                     "records every session into this directory, one file "
+                     "per session named SESSION_ID.umwrec (created if "
+                     "missing; relative to the working directory)")
+          ->capture_default_str();
+  app.add_flag("--no-record", no_record, "record nothing")
+      ->excludes(record_dir_opt);
+  app.add_option("--record-queue", config.record.queue_entries,
+                 "entries a session's recording may fall behind the disk "
+                 "before it stops (the file keeps what came before)")
+      ->capture_default_str()
+      ->check(CLI::Range(16u, 1u << 24));
   // A standalone server limits each connection: generous for one agent
   // (a lockstep agent on loopback makes about 50 000 ticks/s), to be
   // raised for clients that batch many agents on one connection.
@@ -151,6 +167,7 @@ int Run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
   CLI11_PARSE(app, argc, argv);
+  if (no_record) config.record.dir.clear();
   config.registry.session_ttl = absl::Seconds(ttl_s);
   if (cert->count() > 0) config.tls = tls;
   if (!admin_token_file.empty()) {
@@ -192,6 +209,11 @@ int Run(int argc, char** argv) {
                umwelt::service::kServerVersion, (*server)->address(),
                (*server)->tls() ? "TLS" : "plaintext",
                tls.client_ca_file.empty() ? "" : ", client certificates");
+  if (config.record.dir.empty()) {
+    spdlog::info("recording nothing (--no-record)");
+  } else {
+    spdlog::info("recording every session into {}", config.record.dir);
+  }
 
   unsigned char sig = 0;
   while (read(signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {

@@ -103,6 +103,9 @@ ExperimentCommands::ExperimentCommands(CLI::App& app) {
       "run every trial's agent with this program instead of the built-in "
       "agents, e.g. 'python3 agents/python/umwelt_agent.py --server {server} "
       "--session {session} --seed {agent_seed} --alpha {alpha}'");
+  sweep_->add_flag("--record", record_,
+                   "record every trial into OUT/recordings/trial-K.umwrec "
+                   "(umwelt replay, verify and fork read them)");
   sweep_->add_flag("--quiet", quiet_, "no progress output");
   sweep_
       ->add_option("--log-level", log_level_, "the embedded server's log level")
@@ -183,6 +186,7 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
   options.agent_cmd = agent_cmd_;
   options.shard = *shard;
   options.mode = resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kNew;
+  options.record = record_;
   options.progress = quiet_ ? nullptr : stderr;
   options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
   return RunAndReport(*sweep, options, nullptr);

@@ -1,7 +1,8 @@
 // The experiment commands of the `umwelt` tool:
 //
 //   umwelt sweep SPEC [--out DIR] [--resume] [--shard I/N] [--server ADDR]
-//                     [--agent-cmd 'prog --server {server} …'] [--quiet]
+//                     [--agent-cmd 'prog --server {server} …'] [--record]
+//                     [--quiet]
 //   umwelt merge --out DIR SHARD_DIR…
 //   umwelt reproduce [--out DIR] [--reps N] [--concurrency N] [--server ADDR]
 //
@@ -47,6 +48,7 @@ class ExperimentCommands {
   std::string shard_ = "0/1";
   std::string agent_cmd_;
   bool quiet_ = false;
+  bool record_ = false;
   std::string log_level_ = "warn";
   std::vector<std::string> merge_dirs_;
   uint32_t reps_ = 15;

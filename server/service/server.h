@@ -13,6 +13,8 @@
 #include "absl/time/time.h"
 #include "grpcpp/server.h"
 #include "server/service/gate.h"
+#include "server/service/recorder.h"
+#include "server/service/recording_service.h"
 #include "server/service/registry.h"
 #include "server/service/service.h"
 
@@ -45,6 +47,10 @@ struct ServerConfig {
   // closed `max_connection_age_grace` later; InfiniteDuration: never.
   absl::Duration max_connection_age = absl::InfiniteDuration();
   absl::Duration max_connection_age_grace = absl::Seconds(30);
+  // Records every session into record.dir when it is set (and
+  // registry.recorder is not); INVALID_ARGUMENT from Start when the
+  // directory cannot be made.
+  RecorderOptions record;
 };
 
 class Server {
@@ -85,6 +91,7 @@ class Server {
   std::unique_ptr<ServerServiceImpl> server_service_;
   std::unique_ptr<SessionServiceImpl> session_service_;
   std::unique_ptr<AgentServiceImpl> agent_service_;
+  std::unique_ptr<RecordingServiceImpl> recording_service_;
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
   int port_ = 0;

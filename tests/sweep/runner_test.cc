@@ -18,6 +18,8 @@
 #include "client/config_file.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "server/record/recording.h"
+#include "server/record/resimulator.h"
 #include "server/service/server.h"
 
 namespace umwelt::sweep {
@@ -308,6 +310,40 @@ TEST(RunnerTest, AHangingAgentIsStoppedAtTheTrialTimeout) {
   ASSERT_EQ(summary->failures.size(), 1u);
   EXPECT_THAT(summary->failures[0].why,
               HasSubstr("took longer than trial_timeout_s"));
+}
+
+// --record: one recording per trial, named by trial, that verifies.
+TEST(RunnerTest, RecordsEveryTrial) {
+  const Sweep sweep = MakeSweep(
+      "ticks: 40 arms { agent: AGENT_KIND_EL alpha { values: [0, 0.5] } }");
+  const std::string dir = TempDir("record");
+  RunOptions options = Options(dir);
+  options.record = true;
+  RunOk(sweep, options);
+  for (int trial = 0; trial < 2; ++trial) {
+    const std::string file =
+        absl::StrCat(dir, "/recordings/trial-", trial, ".umwrec");
+    auto reader = record::RecordingReader::OpenFile(file);
+    ASSERT_TRUE(reader.ok()) << file << ": " << reader.status();
+    EXPECT_EQ((*reader)->header().config().seed(), sweep.trials[trial].seed);
+    auto sim = record::Resimulator::Create((*reader)->header());
+    ASSERT_TRUE(sim.ok()) << sim.status();
+    v1::RecordingEntry entry;
+    bool ended = false;
+    while ((*reader)->Next(&entry)) {
+      ASSERT_TRUE((*sim)->Apply(entry).ok());
+      ended = ended || entry.has_end();
+    }
+    EXPECT_TRUE((*reader)->status().ok()) << (*reader)->status();
+    EXPECT_FALSE((*reader)->warning().has_value());
+    EXPECT_TRUE(ended) << file;
+    EXPECT_FALSE((*sim)->divergence().has_value());
+    EXPECT_EQ((*sim)->ticks_checked(), 40u);
+  }
+  options.server = "127.0.0.1:1";
+  auto refused = RunSweep(sweep, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(refused.status().message(), HasSubstr("--record-dir"));
 }
 
 TEST(RunnerTest, AnUnreachableServerIsAnError) {
