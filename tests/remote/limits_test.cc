@@ -340,7 +340,7 @@ class ServerProcess {
 
 TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
   ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "20",
-                        "--log-level", "warn"});
+                        "--log-level", "warn", "--no-record"});
   ASSERT_FALSE(server.address().empty());
   auto channel = OwnChannel(server.address());
   auto health = grpc::health::v1::Health::NewStub(channel);
@@ -395,7 +395,7 @@ TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
 TEST(Drain, ServerFlagsAreChecked) {
   std::string out;
   EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
-                      " --listen 0.0.0.0:0 --log-level off",
+                      " --listen 0.0.0.0:0 --log-level off --no-record",
                   &out),
             1);
   EXPECT_THAT(out, HasSubstr("--insecure-listen"));

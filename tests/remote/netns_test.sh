@@ -60,7 +60,7 @@ head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' > "$work/admin.token"
 
 ip netns exec "$ns_srv" "$server_bin" --listen "$srv_ip:0" \
   --tls-cert "$pki/server.crt" --tls-key "$pki/server.key" --tls-client-ca "$pki/ca.crt" \
-  --admin-token-file "$work/admin.token" --log-level warn >"$work/server.out" 2>"$work/server.err" &
+  --admin-token-file "$work/admin.token" --record-dir "$work/recordings" --log-level warn >"$work/server.out" 2>"$work/server.err" &
 server_pid=$!
 for _ in $(seq 100); do
   if grep -q '^listening on ' "$work/server.out" 2>/dev/null; then break; fi
@@ -108,4 +108,6 @@ wait "$rl_pid" || { echo "FAIL: umwelt-rl exited $?:" >&2; cat "$work/rl.out" >&
 in_cli "$cli" "${tls[@]}" session show "$session" >"$work/show"
 grep -q TRUNCATED "$work/show" || { echo "FAIL: the session did not run to its end:" >&2; cat "$work/show" >&2; exit 1; }
 grep -q "300" "$work/show" || { cat "$work/show" >&2; exit 1; }
+# The server's recording of the session, in its --record-dir.
+[ -s "$work/recordings/$session.umwrec" ] || { echo "FAIL: no recording $work/recordings/$session.umwrec" >&2; ls -l "$work/recordings" >&2 || true; exit 1; }
 echo "PASS: an EL and an RL agent in $ns_cli played 300 ticks through mutual TLS against the server in $ns_srv"
