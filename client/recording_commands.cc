@@ -397,6 +397,7 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
   auto stub = v1::RecordingService::NewStub((*conn)->channel());
   grpc::ClientContext ctx;
   SetDeadline(&ctx, connect.timeout);
+  AddAdminToken(&ctx, connect);
   v1::ForkSessionResponse resp;
   const grpc::Status status = stub->ForkSession(&ctx, req, &resp);
   if (!status.ok()) {

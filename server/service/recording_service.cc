@@ -233,12 +233,23 @@ RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext*,
 grpc::ServerUnaryReactor* RecordingServiceImpl::ForkSession(
     grpc::CallbackServerContext* ctx, const v1::ForkSessionRequest* req,
     v1::ForkSessionResponse* resp) {
+  if (auto s = gate_->CheckAdmin(*ctx, "ForkSession"); !s.ok()) {
+    spdlog::info("ForkSession from {} refused: {}", ctx->peer(),
+                 std::string(s.message()));
+    return FinishNow(ctx, s);
+  }
+  if (gate_->draining()) {
+    return FinishNow(
+        ctx, absl::UnavailableError("the server is draining before it stops; "
+                                    "fork the session on another server"));
+  }
   auto session = registry_->Fork(*req);
   if (!session.ok()) {
     spdlog::info("ForkSession refused: {}", session.status().ToString());
     return FinishNow(ctx, session.status());
   }
   *resp->mutable_session() = (*session)->Info();
+  resp->set_watch_token((*session)->watch_token());
   spdlog::info("session {} forked at tick {}: {} bod{} waiting for agents",
                (*session)->id(), req->state().tick(),
                req->state().bodies_size(),

@@ -8,6 +8,7 @@
 
 #include <string>
 
+#include "server/service/gate.h"
 #include "server/service/registry.h"
 #include "umwelt/v1/recording.grpc.pb.h"
 
@@ -16,9 +17,11 @@ namespace umwelt::service {
 class RecordingServiceImpl final
     : public v1::RecordingService::CallbackService {
  public:
-  // `record_dir` empty: the server records nothing.
-  RecordingServiceImpl(Registry* registry, std::string record_dir)
-      : registry_(registry), record_dir_(std::move(record_dir)) {}
+  // `record_dir` empty: the server records nothing. ForkSession creates a
+  // session, so it passes `gate` as CreateSession does (admin token,
+  // drain); `gate` must outlive the service.
+  RecordingServiceImpl(Registry* registry, std::string record_dir, Gate* gate)
+      : registry_(registry), record_dir_(std::move(record_dir)), gate_(gate) {}
 
   grpc::ServerUnaryReactor* ListRecordings(
       grpc::CallbackServerContext* ctx, const v1::ListRecordingsRequest* req,
@@ -33,6 +36,7 @@ class RecordingServiceImpl final
  private:
   Registry* const registry_;
   const std::string record_dir_;
+  Gate* const gate_;
 };
 
 }  // namespace umwelt::service

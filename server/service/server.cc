@@ -118,8 +118,8 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
       std::make_unique<SessionServiceImpl>(s->registry_.get(), s->gate_.get());
   s->agent_service_ =
       std::make_unique<AgentServiceImpl>(s->registry_.get(), s->gate_.get());
-  s->recording_service_ =
-      std::make_unique<RecordingServiceImpl>(s->registry_.get(), record_dir);
+  s->recording_service_ = std::make_unique<RecordingServiceImpl>(
+      s->registry_.get(), record_dir, s->gate_.get());
 
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, *credentials, &s->port_);

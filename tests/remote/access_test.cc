@@ -10,6 +10,7 @@
 #include "gtest/gtest.h"
 #include "server/service/gate.h"
 #include "tests/remote/support.h"
+#include "umwelt/v1/recording.grpc.pb.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt::remote_test {
@@ -113,6 +114,25 @@ TEST_F(AccessTest, CreateSessionNeedsTheAdminToken) {
   ASSERT_TRUE(Create(kAdmin, &r).ok());
   EXPECT_EQ(server_->registry().List().size(), 1u);
   EXPECT_TRUE(r.watch_token().empty());  // a public session
+}
+
+TEST_F(AccessTest, ForkSessionNeedsTheAdminToken) {
+  auto recordings = v1::RecordingService::NewStub(grpc::CreateChannel(
+      server_->address(), grpc::InsecureChannelCredentials()));
+  v1::ForkSessionRequest req;    // empty: refused for its content only after
+  v1::ForkSessionResponse resp;  // the token check
+  EXPECT_EQ(recordings->ForkSession(Ctx("").get(), req, &resp).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(recordings
+                ->ForkSession(Ctx("0123456789abcdef0123456789abcdee").get(),
+                              req, &resp)
+                .error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  const grpc::Status admitted =
+      recordings->ForkSession(Ctx(kAdmin).get(), req, &resp);
+  EXPECT_NE(admitted.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_NE(admitted.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_TRUE(server_->registry().List().empty());
 }
 
 TEST_F(AccessTest, CloseSessionNeedsTheAdminTokenAndRefusalsChangeNothing) {
