@@ -143,6 +143,21 @@ absl::Status Gate::CheckWatch(const grpc::ServerContextBase& ctx,
       "watch_token CreateSession returned (umwelt --watch-token-file FILE)");
 }
 
+absl::Status Gate::CheckProtectedRecording(const grpc::ServerContextBase& ctx,
+                                           absl::string_view session_id) const {
+  const std::string what =
+      absl::StrCat("the recording of session ", session_id,
+                   ", which was watched by token, is served to the admin "
+                   "token only");
+  if (admin_token_.empty()) {
+    return absl::PermissionDeniedError(
+        absl::StrCat(what, ", and this server has none (--admin-token-file)"));
+  }
+  return CheckToken(ctx, admin_token_, "", what,
+                    "send the metadata 'authorization: Bearer <token>' "
+                    "(umwelt --admin-token-file FILE)");
+}
+
 absl::Status Gate::AdmitExperiments(const std::string& connection, int n) {
   if (rates_.rate() == 0) return absl::OkStatus();
   if (rates_.Take(connection, n, absl::Now())) return absl::OkStatus();

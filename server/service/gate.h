@@ -98,6 +98,13 @@ class Gate {
                           absl::string_view session_id,
                           absl::string_view watch_token) const;
 
+  // The recording of a session whose config has WATCH_ACCESS_TOKEN (its
+  // watch token is not kept in the file): OK with the admin token only;
+  // PERMISSION_DENIED when this server has no admin token, for then no one
+  // may read it.
+  absl::Status CheckProtectedRecording(const grpc::ServerContextBase& ctx,
+                                       absl::string_view session_id) const;
+
   // Admits `n` experiments from `connection` (a call's peer address,
   // ServerContextBase::peer(): one per TCP connection). RESOURCE_EXHAUSTED
   // naming max_experiments_per_second when it is over its rate.

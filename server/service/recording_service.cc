@@ -41,7 +41,8 @@ class RecordingStreamReactor
              const std::string& name, std::optional<uint64_t> from_tick) {
     if (!reader.ok()) {
       absl::Status s = reader.status();
-      if (!absl::IsNotFound(s) && !absl::IsInvalidArgument(s)) {
+      if (!absl::IsNotFound(s) && !absl::IsInvalidArgument(s) &&
+          !absl::IsUnauthenticated(s) && !absl::IsPermissionDenied(s)) {
         s = absl::FailedPreconditionError(s.message());
       }
       Finish(wire::ToGrpc(s));
@@ -213,7 +214,7 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
 }
 
 grpc::ServerWriteReactor<v1::StreamRecordingResponse>*
-RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext*,
+RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext* ctx,
                                       const v1::StreamRecordingRequest* req) {
   auto* reactor = new RecordingStreamReactor();
   std::optional<uint64_t> from;
@@ -222,11 +223,19 @@ RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext*,
   if (s.ok()) s = record::ValidateRecordingName(req->name());
   if (!s.ok()) {
     reactor->Begin(s, req->name(), from);
-  } else {
-    reactor->Begin(record::RecordingReader::OpenFile(
-                       absl::StrCat(record_dir_, "/", req->name())),
-                   req->name(), from);
+    return reactor;
   }
+  auto reader = record::RecordingReader::OpenFile(
+      absl::StrCat(record_dir_, "/", req->name()));
+  if (reader.ok() &&
+      (*reader)->header().config().watch_access() == v1::WATCH_ACCESS_TOKEN) {
+    s = gate_->CheckProtectedRecording(*ctx, (*reader)->header().session_id());
+    if (!s.ok()) {
+      reactor->Begin(s, req->name(), from);
+      return reactor;
+    }
+  }
+  reactor->Begin(std::move(reader), req->name(), from);
   return reactor;
 }
 

@@ -4,6 +4,8 @@
 // session is unchanged afterwards.
 #include <string>
 
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "client/connection.h"
 #include "gmock/gmock.h"
 #include "grpcpp/create_channel.h"
@@ -226,6 +228,74 @@ TEST_F(AccessTest, ProtectedSessionsNeedTheWatchToken) {
   ASSERT_TRUE(Create(kAdmin, &open).ok());
   EXPECT_EQ(open.session().config().watch_access(), v1::WATCH_ACCESS_PUBLIC);
   EXPECT_TRUE(Watch(open.session().session_id(), "", &first).ok());
+}
+
+// A session watched by token keeps its protection in its recording: only
+// the admin token reads it (the watch token is not in the file).
+TEST(RecordingAccess, RecordingsOfProtectedSessionsNeedTheAdminToken) {
+  service::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.admin_token = kAdmin;
+  config.record.dir =
+      absl::StrCat(::testing::TempDir(), "/access_recordings_",
+                   ::testing::UnitTest::GetInstance()->random_seed());
+  auto server = Start(config);
+  ASSERT_NE(server, nullptr);
+  auto channel = grpc::CreateChannel(server->address(),
+                                     grpc::InsecureChannelCredentials());
+  auto sessions = v1::SessionService::NewStub(channel);
+  auto recordings = v1::RecordingService::NewStub(channel);
+  auto ctx = [](const std::string& token) {
+    auto c = std::make_unique<grpc::ClientContext>();
+    client::SetDeadline(c.get(), absl::Seconds(10));
+    if (!token.empty()) c->AddMetadata("authorization", "Bearer " + token);
+    return c;
+  };
+  std::string protected_id, public_id, watch_token;
+  for (auto access : {v1::WATCH_ACCESS_TOKEN, v1::WATCH_ACCESS_PUBLIC}) {
+    v1::CreateSessionRequest req;
+    req.mutable_config()->set_watch_access(access);
+    v1::CreateSessionResponse resp;
+    ASSERT_TRUE(sessions->CreateSession(ctx(kAdmin).get(), req, &resp).ok());
+    v1::CloseSessionRequest close;
+    close.set_session_id(resp.session().session_id());
+    v1::CloseSessionResponse closed;
+    ASSERT_TRUE(sessions->CloseSession(ctx(kAdmin).get(), close, &closed).ok());
+    if (access == v1::WATCH_ACCESS_TOKEN) {
+      protected_id = resp.session().session_id();
+      watch_token = resp.watch_token();
+    } else {
+      public_id = resp.session().session_id();
+    }
+  }
+  // The recorder writes on its own thread: wait for both files.
+  for (int i = 0; i < 200; ++i) {
+    v1::ListRecordingsResponse list;
+    ASSERT_TRUE(
+        recordings
+            ->ListRecordings(ctx("").get(), v1::ListRecordingsRequest(), &list)
+            .ok());
+    if (list.recordings_size() == 2) break;
+    absl::SleepFor(absl::Milliseconds(25));
+  }
+  auto first = [&](const std::string& id, const std::string& token) {
+    auto c = ctx(token);
+    v1::StreamRecordingRequest req;
+    req.set_name(id + ".umwrec");
+    auto reader = recordings->StreamRecording(c.get(), req);
+    v1::StreamRecordingResponse msg;
+    while (reader->Read(&msg)) {
+    }
+    return reader->Finish();
+  };
+  EXPECT_TRUE(first(public_id, "").ok());
+  const grpc::Status none = first(protected_id, "");
+  EXPECT_EQ(none.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_THAT(none.error_message(), HasSubstr("admin token only"));
+  EXPECT_EQ(first(protected_id, watch_token).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_TRUE(first(protected_id, kAdmin).ok());
+  server->Shutdown(absl::Seconds(1));
 }
 
 TEST(Tokens, RandomAndComparedWhole) {
