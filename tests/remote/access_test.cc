@@ -268,16 +268,6 @@ TEST(RecordingAccess, RecordingsOfProtectedSessionsNeedTheAdminToken) {
       public_id = resp.session().session_id();
     }
   }
-  // The recorder writes on its own thread: wait for both files.
-  for (int i = 0; i < 200; ++i) {
-    v1::ListRecordingsResponse list;
-    ASSERT_TRUE(
-        recordings
-            ->ListRecordings(ctx("").get(), v1::ListRecordingsRequest(), &list)
-            .ok());
-    if (list.recordings_size() == 2) break;
-    absl::SleepFor(absl::Milliseconds(25));
-  }
   auto first = [&](const std::string& id, const std::string& token) {
     auto c = ctx(token);
     v1::StreamRecordingRequest req;
@@ -288,6 +278,20 @@ TEST(RecordingAccess, RecordingsOfProtectedSessionsNeedTheAdminToken) {
     }
     return reader->Finish();
   };
+  // The recorder writes on its own thread: wait until both headers read.
+  for (int i = 0; i < 400; ++i) {
+    v1::ListRecordingsResponse list;
+    ASSERT_TRUE(
+        recordings
+            ->ListRecordings(ctx("").get(), v1::ListRecordingsRequest(), &list)
+            .ok());
+    int readable = 0;
+    for (const auto& r : list.recordings()) {
+      readable += !r.session_id().empty() && r.error().empty() ? 1 : 0;
+    }
+    if (readable == 2) break;
+    absl::SleepFor(absl::Milliseconds(25));
+  }
   EXPECT_TRUE(first(public_id, "").ok());
   const grpc::Status none = first(protected_id, "");
   EXPECT_EQ(none.error_code(), grpc::StatusCode::UNAUTHENTICATED);
