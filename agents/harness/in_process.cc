@@ -22,9 +22,13 @@ absl::StatusOr<v1::Result> InProcessLink::Enact(const v1::Experiment& e) {
     std::optional<absl::StatusOr<v1::Result>> result ABSL_GUARDED_BY(mu);
   };
   auto answer = std::make_shared<Answer>();
-  session_->Submit(e, [answer](absl::StatusOr<v1::Result> r) {
+  session_->Submit(e, [answer](absl::StatusOr<const v1::Result*> r) {
     absl::MutexLock lock(&answer->mu);
-    answer->result = std::move(r);
+    if (r.ok()) {
+      answer->result = **r;
+    } else {
+      answer->result = r.status();
+    }
   });
   absl::MutexLock lock(&answer->mu);
   answer->mu.Await(absl::Condition(

@@ -1,6 +1,7 @@
 #include "server/service/service.h"
 
 #include <algorithm>
+#include <atomic>
 #include <deque>
 #include <memory>
 #include <utility>
@@ -320,8 +321,8 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Experiment(
   auto session = registry_->Get(e.session_id());
   if (!session.ok()) return FinishNow(ctx, session.status());
   auto* reactor = ctx->DefaultReactor();
-  (*session)->Submit(e, [reactor, resp](absl::StatusOr<v1::Result> r) {
-    if (r.ok()) *resp->mutable_result() = *std::move(r);
+  (*session)->Submit(e, [reactor, resp](absl::StatusOr<const v1::Result*> r) {
+    if (r.ok()) *resp->mutable_result() = **r;
     reactor->Finish(wire::ToGrpc(r.status()));
   });
   return reactor;
@@ -336,7 +337,9 @@ namespace {
 //
 // Each batch lives on its own protobuf arena (request, response and all the
 // results copied into it), so that a batch of many experiments costs a few
-// allocations rather than a few per experiment.
+// allocations rather than a few per experiment; written batches are reset
+// and reused, their arena's first block grown to what a batch of this
+// stream needs, so that a steady stream allocates nothing per batch.
 class ExperimentStreamReactor final
     : public grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
                                      v1::ExperimentStreamResponse> {
@@ -347,7 +350,7 @@ class ExperimentStreamReactor final
         gate_(gate),
         connection_(std::move(connection)),
         max_batch_(max_batch) {
-    next_ = std::make_shared<Batch>(this);
+    next_ = std::make_shared<Batch>(this, kFirstBlock);
     StartRead(next_->request);
   }
 
@@ -404,6 +407,7 @@ class ExperimentStreamReactor final
   void OnWriteDone(bool ok) override {
     absl::MutexLock lock(&mu_);
     writing_ = false;
+    Recycle(std::move(batches_.front()));
     batches_.pop_front();
     if (!ok) broken_ = true;
     if (read_paused_ && !broken_ && batches_.size() < kMaxInflight) {
@@ -425,31 +429,75 @@ class ExperimentStreamReactor final
  private:
   static constexpr size_t kMaxInflight = 256;
   static constexpr size_t kMaxCachedSessions = 4096;
+  // A batch arena's first block: at first, and at most.
+  static constexpr size_t kFirstBlock = 8 << 10;
+  static constexpr size_t kMaxFirstBlock = 1 << 20;
+  // Written batches kept for reuse.
+  static constexpr size_t kMaxSpare = 4;
 
   struct Batch {
-    explicit Batch(ExperimentStreamReactor* r)
+    Batch(ExperimentStreamReactor* r, size_t first_block)
         : reactor(r),
-          arena(ArenaOptions()),
-          request(google::protobuf::Arena::CreateMessage<
-                  v1::ExperimentStreamRequest>(&arena)),
-          response(google::protobuf::Arena::CreateMessage<
-                   v1::ExperimentStreamResponse>(&arena)) {}
-    static google::protobuf::ArenaOptions ArenaOptions() {
+          block_size(first_block),
+          block(new char[first_block]),
+          arena(ArenaOptions(block.get(), first_block)) {
+      Reset();
+    }
+    static google::protobuf::ArenaOptions ArenaOptions(char* block,
+                                                       size_t size) {
       google::protobuf::ArenaOptions o;
+      o.initial_block = block;
+      o.initial_block_size = size;
       o.start_block_size = 8 << 10;
       o.max_block_size = 256 << 10;
       return o;
     }
+    // Empties the arena (keeping its first block) for the next request.
+    void Reset() {
+      arena.Reset();
+      request =
+          google::protobuf::Arena::CreateMessage<v1::ExperimentStreamRequest>(
+              &arena);
+      response =
+          google::protobuf::Arena::CreateMessage<v1::ExperimentStreamResponse>(
+              &arena);
+      remaining = 0;
+    }
     ExperimentStreamReactor* const reactor;
+    const size_t block_size;
+    const std::unique_ptr<char[]> block;  // the arena's first block
     google::protobuf::Arena arena;
-    v1::ExperimentStreamRequest* const request;    // on `arena`
-    v1::ExperimentStreamResponse* const response;  // on `arena`
-    int remaining = 0;                             // guarded by reactor->mu_
+    v1::ExperimentStreamRequest* request = nullptr;    // on `arena`
+    v1::ExperimentStreamResponse* response = nullptr;  // on `arena`
+    int remaining = 0;  // guarded by reactor->mu_
   };
 
   void StartNextReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    next_ = std::make_shared<Batch>(this);
+    if (spare_.empty()) {
+      next_ = std::make_shared<Batch>(this, first_block_);
+    } else {
+      next_ = std::move(spare_.back());
+      spare_.pop_back();
+    }
     StartRead(next_->request);
+  }
+
+  // Keeps a written batch for reuse when nothing else holds it and its
+  // first block held it whole; otherwise lets it go, and sizes the next
+  // batches' first block to what this one needed.
+  void Recycle(std::shared_ptr<Batch> batch)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const size_t used = batch->arena.SpaceAllocated();
+    if (used > batch->block_size) {
+      first_block_ = std::min(kMaxFirstBlock, std::max(first_block_, used));
+      return;
+    }
+    // OnReadDone may still hold it for a moment after its last Submit; the
+    // acquire fence orders the end of that use before the reset.
+    if (batch.use_count() != 1 || spare_.size() >= kMaxSpare) return;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    batch->Reset();
+    spare_.push_back(std::move(batch));
   }
 
   // The session of an experiment: streams usually drive the same sessions
@@ -474,8 +522,8 @@ class ExperimentStreamReactor final
   void Submit(Batch* batch, int i) {
     const v1::Experiment& e = batch->request->experiments(i);
     // Small enough to be stored inside the std::function.
-    auto done = [batch, i](absl::StatusOr<v1::Result> r) {
-      batch->reactor->Complete(batch, i, std::move(r));
+    auto done = [batch, i](absl::StatusOr<const v1::Result*> r) {
+      batch->reactor->Complete(batch, i, r);
     };
     if (auto s = gate_->AdmitExperiments(connection_, 1); !s.ok()) {
       done(s);
@@ -489,14 +537,14 @@ class ExperimentStreamReactor final
     (*session)->Submit(e, std::move(done));
   }
 
-  void Complete(Batch* batch, int i, absl::StatusOr<v1::Result> r) {
+  void Complete(Batch* batch, int i, absl::StatusOr<const v1::Result*> r) {
     bool finish = false;
     grpc::Status status;
     {
       absl::MutexLock lock(&mu_);
       auto* o = batch->response->mutable_outcomes(i);
       if (r.ok()) {
-        o->mutable_result()->CopyFrom(*r);
+        o->mutable_result()->CopyFrom(**r);
       } else {
         const v1::Experiment& failed = batch->request->experiments(i);
         auto* err = o->mutable_error();
@@ -555,6 +603,8 @@ class ExperimentStreamReactor final
   absl::Mutex mu_;
   // The batch the read in progress fills.
   std::shared_ptr<Batch> next_;
+  std::vector<std::shared_ptr<Batch>> spare_ ABSL_GUARDED_BY(mu_);
+  size_t first_block_ ABSL_GUARDED_BY(mu_) = kFirstBlock;
   std::deque<std::shared_ptr<Batch>> batches_ ABSL_GUARDED_BY(mu_);
   int64_t outstanding_ ABSL_GUARDED_BY(mu_) = 0;
   bool writing_ ABSL_GUARDED_BY(mu_) = false;

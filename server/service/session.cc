@@ -1,6 +1,7 @@
 #include "server/service/session.h"
 
 #include <algorithm>
+#include <atomic>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -374,8 +375,8 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
     } else if (Agent& a = **agent; !a.active) {
       fail(absl::FailedPreconditionError(
           absl::StrCat(a.id, " has left session ", id_)));
-    } else if (a.has_last && e.seq() == a.last_seq &&
-               e.tick() == a.last_result.tick()) {
+    } else if (a.last_result && e.seq() == a.last_seq &&
+               e.tick() == a.last_result->tick()) {
       // A repeat (for example after a reconnect): answered, not re-applied.
       done.emplace_back(std::move(done_cb), a.last_result);
     } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
@@ -397,7 +398,7 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
             absl::StrCat(a.id, " already sent experiment seq=", a.pending->seq,
                          " for tick ", e.tick(), "; one experiment per tick")));
       }
-    } else if (a.has_last && e.seq() <= a.last_seq) {
+    } else if (a.last_result && e.seq() <= a.last_seq) {
       fail(absl::FailedPreconditionError(
           absl::StrCat("seq ", e.seq(), " of ", a.id,
                        " is not greater than its last seq ", a.last_seq)));
@@ -472,7 +473,8 @@ void Session::OnTimer() {
 }
 
 void Session::Resolve(Completions& done, Wakes& wakes) {
-  std::vector<std::optional<world::Experiment>> intents(agents_.size());
+  absl::InlinedVector<std::optional<world::Experiment>, 8> intents(
+      agents_.size());
   for (size_t i = 0; i < agents_.size(); ++i) {
     const Agent& a = agents_[i];
     if (a.active && a.pending) {
@@ -520,7 +522,16 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     const world::Outcome& o = report->outcomes[i];
     a.lagging = o.idle;
     if (!a.pending) continue;
-    v1::Result r;
+    // The last result is refilled in place when no completion still holds
+    // it (the acquire fence orders the holder's reads before our writes),
+    // so a steady stream of ticks allocates nothing here.
+    if (a.last_result && a.last_result.use_count() == 1) {
+      std::atomic_thread_fence(std::memory_order_acquire);
+      a.last_result->Clear();
+    } else {
+      a.last_result = std::make_shared<v1::Result>();
+    }
+    v1::Result& r = *a.last_result;
     r.set_session_id(id_);
     r.set_agent_id(a.id);
     r.set_tick(t);
@@ -534,13 +545,8 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     }
     r.set_status(after);
     a.last_seq = a.pending->seq;
-    a.has_last = true;
     a.pending.reset();
-    a.last_result = r;
-    for (size_t w = 0; w + 1 < a.waiters.size(); ++w) {
-      done.emplace_back(std::move(a.waiters[w]), r);
-    }
-    done.emplace_back(std::move(a.waiters.back()), std::move(r));
+    for (auto& w : a.waiters) done.emplace_back(std::move(w), a.last_result);
     a.waiters.clear();
   }
   pending_ = 0;
@@ -804,7 +810,13 @@ absl::Time Session::ended_at() const {
 }
 
 void Session::Finish(Completions& done, Wakes& wakes) {
-  for (auto& [cb, result] : done) cb(std::move(result));
+  for (auto& [cb, result] : done) {
+    if (result.ok()) {
+      cb(result->get());
+    } else {
+      cb(result.status());
+    }
+  }
   for (auto& w : wakes) w();
 }
 

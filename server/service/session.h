@@ -101,7 +101,9 @@ class SessionRecorder {
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  using ResultCallback = std::function<void(absl::StatusOr<v1::Result>)>;
+  // Gets an experiment's result, or why there is none. The result is the
+  // session's own and valid only during the call: copy what you keep.
+  using ResultCallback = std::function<void(absl::StatusOr<const v1::Result*>)>;
 
   static absl::StatusOr<std::shared_ptr<Session>> Create(
       std::string id, wire::ResolvedConfig config, SessionOptions options,
@@ -172,19 +174,22 @@ class Session : public std::enable_shared_from_this<Session> {
     };
     std::optional<Pending> pending;
     std::vector<ResultCallback> waiters;
-    // The last answered experiment, for repeats after a reconnect.
+    // The last answered experiment, for repeats after a reconnect; null
+    // before the first. Shared with the completions that deliver it, and
+    // refilled in place by the next tick once none holds it any more.
     uint64_t last_seq = 0;
-    bool has_last = false;
-    v1::Result last_result;
+    std::shared_ptr<v1::Result> last_result;
   };
   // One resolved tick, kept compact; TickProto() makes its message.
   struct TickRecord {
     world::TickReport report;
-    std::vector<world::Score> scores;  // by agent index, after the tick
-    std::vector<bool> active;          // by agent index, at the tick
+    absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
+    absl::InlinedVector<bool, 8> active;          // by agent index, at
     v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
   };
-  using Completion = std::pair<ResultCallback, absl::StatusOr<v1::Result>>;
+  using Completion =
+      std::pair<ResultCallback,
+                absl::StatusOr<std::shared_ptr<const v1::Result>>>;
   using Wake = std::function<void()>;
   // What a locked section leaves to do once the lock is released.
   using Completions = absl::InlinedVector<Completion, 2>;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/container/inlined_vector.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "server/world/maze.h"
@@ -84,7 +85,7 @@ struct TickReport {
   uint64_t tick = 0;
   // By agent index. Inactive agents: idle, order 0, their last cell and
   // heading, and not counted in score.idles.
-  std::vector<Outcome> outcomes;
+  absl::InlinedVector<Outcome, 2> outcomes;
   std::vector<Cell> food_eaten;  // in resolution order
   std::vector<Cell> food_added;  // in placement order
   uint64_t state_hash = 0;       // of S_{tick+1}

@@ -51,7 +51,7 @@ double Play(umwelt::service::Registry& registry, double seconds,
         e.set_seq(t + 1);
         e.set_experiment(t % 5 == 4 ? umwelt::v1::EXPERIMENT_TYPE_TURN_LEFT
                                     : umwelt::v1::EXPERIMENT_TYPE_STEP);
-        (*session)->Submit(e, [](absl::StatusOr<umwelt::v1::Result> r) {
+        (*session)->Submit(e, [](absl::StatusOr<const umwelt::v1::Result*> r) {
           if (!r.ok()) std::abort();
         });
       }

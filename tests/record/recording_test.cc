@@ -254,7 +254,7 @@ void Play(service::Session& session, std::vector<v1::JoinResponse>& agents,
       e.set_tick(t);
       e.set_seq(t + 1);
       e.set_experiment(type);
-      session.Submit(e, [](absl::StatusOr<v1::Result> r) {
+      session.Submit(e, [](absl::StatusOr<const v1::Result*> r) {
         ASSERT_TRUE(r.ok()) << r.status();
       });
     }
@@ -714,7 +714,7 @@ TEST_F(CommandsTest, AForkFedTheRecordedInputsReproducesTheOriginal) {
       ex.set_tick(t);
       ex.set_seq(t + 1);
       ex.set_experiment(inputs[t].inputs(static_cast<int>(i)).experiment());
-      (*session)->Submit(ex, [](absl::StatusOr<v1::Result> res) {
+      (*session)->Submit(ex, [](absl::StatusOr<const v1::Result*> res) {
         ASSERT_TRUE(res.ok()) << res.status();
       });
     }

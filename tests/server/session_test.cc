@@ -40,8 +40,13 @@ class SessionTest : public ::testing::Test {
                                                       const v1::Experiment& e) {
     auto p = std::make_shared<std::promise<absl::StatusOr<v1::Result>>>();
     auto f = p->get_future();
-    s.Submit(e,
-             [p](absl::StatusOr<v1::Result> r) { p->set_value(std::move(r)); });
+    s.Submit(e, [p](absl::StatusOr<const v1::Result*> r) {
+      if (r.ok()) {
+        p->set_value(**r);
+      } else {
+        p->set_value(r.status());
+      }
+    });
     return f;
   }
 
