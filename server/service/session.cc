@@ -511,9 +511,9 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   const v1::EpisodeStatus after =
       ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
 
-  TickRecord record;
-  record.active.reserve(agents_.size());
-  record.scores.reserve(agents_.size());
+  TickRecord& record = history_.Push();
+  record.active.clear();
+  record.scores.clear();
   for (size_t i = 0; i < agents_.size(); ++i) {
     Agent& a = agents_[i];
     record.active.push_back(a.active);
@@ -552,8 +552,6 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   pending_ = 0;
   record.report = *std::move(report);
   record.status = after;
-  history_.push_back(std::move(record));
-  while (history_.size() > options_.tick_history) history_.pop_front();
   // A keyframe is useful while every tick after it is held.
   const uint64_t oldest = history_.front().report.tick;
   while (!keyframes_.empty() && keyframes_.begin()->first < oldest) {
@@ -682,9 +680,9 @@ absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
     }
     --kf;
     backlog.push_back(kf->second);
-    for (const auto& record : history_) {
+    history_.ForEach([&](const TickRecord& record) {
       if (record.report.tick >= kf->first) backlog.push_back(TickProto(record));
-    }
+    });
     // The keyframes that follow in the stream, as a live watcher sees them.
     std::vector<TickEvent> merged;
     auto next = std::next(kf);

@@ -187,6 +187,42 @@ class Session : public std::enable_shared_from_this<Session> {
     absl::InlinedVector<bool, 8> active;          // by agent index, at
     v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
   };
+  // The last ticks, oldest first, in a ring whose slots (and their
+  // storage) are reused once it is full.
+  class History {
+   public:
+    explicit History(size_t capacity) : capacity_(capacity) {}
+    // The slot of a new newest record: the oldest one's once full.
+    TickRecord& Push() {
+      if (ring_.size() < capacity_) return ring_.emplace_back();
+      TickRecord& slot = ring_[start_];
+      start_ = (start_ + 1) % ring_.size();
+      // The next Push writes the slot after this one, which a full ring
+      // last touched `capacity_` ticks ago: fetching it now keeps that
+      // cache miss off the next tick's path.
+      const char* next = reinterpret_cast<const char*>(&ring_[start_]);
+      for (size_t line = 0; line < sizeof(TickRecord); line += 64) {
+        __builtin_prefetch(next + line, 1);
+      }
+      return slot;
+    }
+    // Not empty: after a Push.
+    const TickRecord& front() const { return ring_[start_]; }
+    const TickRecord& back() const {
+      return ring_[(start_ + ring_.size() - 1) % ring_.size()];
+    }
+    template <typename F>
+    void ForEach(F&& f) const {
+      for (size_t i = 0; i < ring_.size(); ++i) {
+        f(ring_[(start_ + i) % ring_.size()]);
+      }
+    }
+
+   private:
+    const size_t capacity_;
+    std::vector<TickRecord> ring_;
+    size_t start_ = 0;
+  };
   using Completion =
       std::pair<ResultCallback,
                 absl::StatusOr<std::shared_ptr<const v1::Result>>>;
@@ -262,7 +298,7 @@ class Session : public std::enable_shared_from_this<Session> {
   bool timer_armed_ ABSL_GUARDED_BY(mu_) = false;
   // Held for late watchers: the last ticks, and keyframes at multiples of
   // keyframe_interval (plus S_0) not older than the oldest held tick.
-  std::deque<TickRecord> history_ ABSL_GUARDED_BY(mu_);
+  History history_ ABSL_GUARDED_BY(mu_){options_.tick_history};
   std::map<uint64_t, std::shared_ptr<const v1::Keyframe>> keyframes_
       ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const v1::StreamEnd> end_ ABSL_GUARDED_BY(mu_);

@@ -1,7 +1,7 @@
 // umwelt-bench: how fast the world and the server are, as ratios measured
 // in one run on this machine.
 //
-//   umwelt-bench [--seconds 2] [--agents 64]
+//   umwelt-bench [--seconds 5] [--agents 64]
 //
 // 1. World ticks per second in-process (World::Step, one agent, paper-8x10).
 // 2. A plain gRPC ping-pong on a bidirectional stream (a generic echo
@@ -10,13 +10,19 @@
 // 3. One ExperimentStream driving --agents agents in as many sessions, one
 //    batched request per tick: agent-ticks per second against the
 //    single-agent rate (target: at least 20 times).
+// 4. The process's CPU time per agent-tick (client and server together)
+//    in each stream run: what batching saves when the machine is busy.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
+#include <deque>
 #include <functional>
 #include <future>
+#include <mutex>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "CLI/CLI.hpp"
@@ -39,6 +45,14 @@ double Seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
+// CPU time of the whole process (client and server threads), in seconds.
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) +
+         static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
 // Ping-pong on a client bidi reactor: writes request i, waits for its
 // answer (and for the write to complete), then writes request i+1, until
 // `seconds` have passed. Returns round trips per second.
@@ -54,11 +68,18 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
     ctx_.set_deadline(std::chrono::system_clock::now() +
                       std::chrono::seconds(static_cast<int>(seconds_) + 30));
     start(&ctx_, this);
+    cpu_begin_ = CpuSeconds();
     begin_ = Clock::now();
     Next();
     this->StartCall();
     done_.get_future().wait();
     return static_cast<double>(rounds_) / Seconds(end_ - begin_);
+  }
+  // Process CPU seconds per round trip during Run.
+  double cpu_per_round() const {
+    return rounds_ == 0
+               ? 0
+               : (cpu_end_ - cpu_begin_) / static_cast<double>(rounds_);
   }
 
   void OnWriteDone(bool ok) override { Step(ok); }
@@ -85,6 +106,7 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
     ++rounds_;
     if (failed_ || Seconds(Clock::now() - begin_) >= seconds_) {
       end_ = Clock::now();
+      cpu_end_ = CpuSeconds();
       finishing_ = true;
       this->StartWritesDone();
       this->StartRead(&resp_);  // drains to the end of the stream
@@ -103,6 +125,7 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
   bool finishing_ = false;
   uint64_t rounds_ = 0;
   Clock::time_point begin_, end_;
+  double cpu_begin_ = 0, cpu_end_ = 0;
   std::promise<void> done_;
 };
 
@@ -261,7 +284,7 @@ int main(int argc, char** argv) {
         std::exit(1);
       }
     }
-    return std::pair{rate, pp.last()};
+    return std::tuple{rate, pp.last(), pp.cpu_per_round()};
   };
 
   // The baseline: the same request bytes, answered with a result-sized reply.
@@ -269,8 +292,7 @@ int main(int argc, char** argv) {
   uint64_t single_tick = 0;
   umwelt::v1::ExperimentStreamRequest sample;
   fill_for(single)(0, &sample);
-  auto [warm_rate, sample_answer] = run_stream(single, &single_tick, 0.2);
-  (void)warm_rate;
+  auto sample_answer = std::get<1>(run_stream(single, &single_tick, 0.2));
   Echo echo(Serialize(sample_answer));
   grpc::ServerBuilder builder;
   int echo_port = 0;
@@ -296,39 +318,53 @@ int main(int argc, char** argv) {
   for (int i = 0; i < agents; ++i) many.push_back(join_new_session());
   uint64_t many_tick = 0;
 
-  // The machine is shared: the three measurements are interleaved in
-  // rounds, and each figure is the best of its rounds.
+  // The machine is shared: the measurements are interleaved in rounds, and
+  // each figure is the best of its rounds (rate: highest; CPU time per
+  // agent-tick: lowest).
   constexpr int kRounds = 5;
   const double slice = seconds / kRounds;
-  double ping_rate = 0, single_rate = 0, batch_rounds = 0;
+  double ping_rate = 0, single_rate = 0, batch_rate = 0;
+  double single_cpu = 0, batch_cpu = 0;
+  auto lowest = [](double* best, double v) {
+    if (*best == 0 || v < *best) *best = v;
+  };
   for (int r = 0; r < kRounds; ++r) {
     if (wanted("ping")) ping_rate = std::max(ping_rate, run_ping(slice));
     if (wanted("single")) {
-      single_rate =
-          std::max(single_rate, run_stream(single, &single_tick, slice).first);
+      auto [rate, last, cpu] = run_stream(single, &single_tick, slice);
+      single_rate = std::max(single_rate, rate);
+      lowest(&single_cpu, cpu);
     }
     if (wanted("batched")) {
-      batch_rounds =
-          std::max(batch_rounds, run_stream(many, &many_tick, slice).first);
+      auto [rate, last, cpu] = run_stream(many, &many_tick, slice);
+      batch_rate = std::max(batch_rate, rate * agents);
+      lowest(&batch_cpu, cpu / agents);
     }
   }
-  const double batch_rate = batch_rounds * agents;
 
+  // A ratio is printed only when both of its figures were measured.
+  auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
   std::printf("umwelt-bench: %.1f s per measurement in %d rounds, %d cores\n",
               seconds, kRounds,
               static_cast<int>(std::thread::hardware_concurrency()));
-  std::printf("%-58s %14.0f\n",
+  std::printf("%-62s %10.0f\n",
               "world ticks/s in-process (1 agent, paper-8x10)", world_rate);
-  std::printf("%-58s %14.0f\n",
+  std::printf("%-62s %10.0f\n",
               "gRPC ping-pong round trips/s (bidi, same bytes)", ping_rate);
-  std::printf("%-58s %14.0f   %.2f x ping-pong (target >= 0.8)\n",
+  std::printf("%-62s %10.0f   %.2f x ping-pong (target >= 0.8)\n",
               "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
-              single_rate / ping_rate);
-  std::printf("%-58s %14.0f   %.1f x single agent (target >= 20)\n",
+              ratio(single_rate, ping_rate));
+  std::printf("%-62s %10.0f   %.1f x single agent (target >= 20)\n",
               ("agent-ticks/s, " + std::to_string(agents) +
                " agents in as many sessions, one stream, batched")
                   .c_str(),
-              batch_rate, batch_rate / single_rate);
+              batch_rate, ratio(batch_rate, single_rate));
+  std::printf("%-62s %10.2f\n",
+              "CPU us per agent-tick, 1 agent (client + server)",
+              single_cpu * 1e6);
+  std::printf("%-62s %10.2f   %.1f x less\n",
+              "CPU us per agent-tick, batched (client + server)",
+              batch_cpu * 1e6, ratio(single_cpu, batch_cpu));
   echo_server->Shutdown(std::chrono::system_clock::now());
   (*server)->Shutdown(absl::Seconds(1));
   return 0;
