@@ -3,6 +3,7 @@
 #include "server/service/session.h"
 
 #include <future>
+#include <map>
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
@@ -308,6 +309,39 @@ TEST_F(SessionTest, LateWatcherGetsKeyframeThenEveryTick) {
   auto more = Drain(**w);
   ASSERT_EQ(more.size(), 1u);
   EXPECT_EQ(std::get<std::shared_ptr<const v1::Tick>>(more[0])->tick(), 10u);
+}
+
+TEST_F(SessionTest, LateWatcherAfterTheHistoryWrappedSeesWhatALiveOneSaw) {
+  SessionOptions opts;
+  opts.tick_history = 12;  // 23 ticks wrap it: ticks 11..22 are held
+  auto s = Make("keyframe_interval: 5", opts);
+  auto a = Join(*s);
+  auto live = s->Watch(std::nullopt, [] {});
+  ASSERT_TRUE(live.ok());
+  for (uint64_t t = 0; t < 23; ++t) {
+    ASSERT_TRUE(Send(*s, Exp(a, t, t + 1)).get().ok());
+  }
+  std::map<uint64_t, std::string> seen;  // tick -> its message, live
+  for (auto& ev : Drain(**live)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      seen[(*t)->tick()] = (*t)->SerializeAsString();
+    }
+  }
+  ASSERT_EQ(seen.size(), 23u);
+  auto late = s->Watch(uint64_t{16}, [] {});
+  ASSERT_TRUE(late.ok()) << late.status();
+  std::vector<uint64_t> ticks;
+  for (auto& ev : Drain(**late)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      ticks.push_back((*t)->tick());
+      EXPECT_EQ((*t)->SerializeAsString(), seen[(*t)->tick()])
+          << "tick " << (*t)->tick();
+    }
+  }
+  // From the keyframe of S_15, oldest first.
+  EXPECT_EQ(ticks, (std::vector<uint64_t>{15, 16, 17, 18, 19, 20, 21, 22}));
+  EXPECT_EQ(s->Watch(uint64_t{10}, [] {}).status().code(),
+            absl::StatusCode::kFailedPrecondition);
 }
 
 TEST_F(SessionTest, WatcherFromTheFutureOrForgottenPastIsRefused) {
