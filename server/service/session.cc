@@ -63,7 +63,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Create(
                                          options, timers, *std::move(world),
                                          std::move(recorder), std::nullopt));
   absl::MutexLock lock(&s->mu_);
-  s->keyframes_[0] = s->MakeKeyframe();
+  s->PutKeyframe(s->MakeKeyframe());
   return s;
 }
 
@@ -140,7 +140,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     s->agent_index_[a.id] = i;
     s->joined_tick_.push_back(state.tick());
   }
-  s->keyframes_[state.tick()] = s->MakeKeyframe();
+  s->PutKeyframe(s->MakeKeyframe());
   return s;
 }
 
@@ -427,7 +427,7 @@ void Session::Start(Wakes& wakes) {
   status_ = v1::EPISODE_STATUS_RUNNING;
   start_tick_ = world_->tick();
   auto kf = MakeKeyframe();
-  keyframes_[world_->tick()] = kf;
+  PutKeyframe(kf);
   BeginRecording();
   Record(kf);
   Publish(kf, wakes);
@@ -554,8 +554,8 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   record.status = after;
   // A keyframe is useful while every tick after it is held.
   const uint64_t oldest = history_.front().report.tick;
-  while (!keyframes_.empty() && keyframes_.begin()->first < oldest) {
-    keyframes_.erase(keyframes_.begin());
+  while (!keyframes_.empty() && keyframes_.front()->tick() < oldest) {
+    keyframes_.pop_front();
   }
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
@@ -567,7 +567,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   if (ended) {
     status_ = after;
     auto kf = MakeKeyframe(hash);
-    keyframes_[world_->tick()] = kf;
+    PutKeyframe(kf);
     Record(kf);
     Publish(kf, wakes);
     End(after,
@@ -577,7 +577,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   }
   if (world_->tick() % config_.keyframe_interval == 0) {
     auto kf = MakeKeyframe(hash);
-    keyframes_[world_->tick()] = kf;
+    PutKeyframe(kf);
     Record(kf);
     Publish(kf, wakes);
   }
@@ -668,20 +668,21 @@ absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
           " is at tick ", world_->tick()));
     }
     // The current state can always start a stream.
-    if (*from_tick == world_->tick()) {
-      keyframes_[world_->tick()] = MakeKeyframe();
-    }
-    auto kf = keyframes_.upper_bound(*from_tick);
+    if (*from_tick == world_->tick()) PutKeyframe(MakeKeyframe());
+    auto kf = std::upper_bound(
+        keyframes_.begin(), keyframes_.end(), *from_tick,
+        [](uint64_t tick, const auto& k) { return tick < k->tick(); });
     if (kf == keyframes_.begin()) {
       return absl::FailedPreconditionError(absl::StrCat(
           "tick ", *from_tick, " is no longer held by session ", id_,
           "; the oldest tick a stream can start from is ",
-          keyframes_.empty() ? world_->tick() : keyframes_.begin()->first));
+          keyframes_.empty() ? world_->tick() : keyframes_.front()->tick()));
     }
     --kf;
-    backlog.push_back(kf->second);
+    const uint64_t first = (*kf)->tick();
+    backlog.push_back(*kf);
     history_.ForEach([&](const TickRecord& record) {
-      if (record.report.tick >= kf->first) backlog.push_back(TickProto(record));
+      if (record.report.tick >= first) backlog.push_back(TickProto(record));
     });
     // The keyframes that follow in the stream, as a live watcher sees them.
     std::vector<TickEvent> merged;
@@ -689,8 +690,8 @@ absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
     for (auto& ev : backlog) {
       merged.push_back(ev);
       if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-        if (next != keyframes_.end() && next->first == (*t)->tick() + 1) {
-          merged.push_back(next->second);
+        if (next != keyframes_.end() && (*next)->tick() == (*t)->tick() + 1) {
+          merged.push_back(*next);
           ++next;
         }
       }
@@ -729,6 +730,14 @@ std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
   kf->set_state_hash(hash ? *hash : world_->StateHash());
   kf->set_status(status_);
   return kf;
+}
+
+void Session::PutKeyframe(std::shared_ptr<const v1::Keyframe> kf) {
+  if (!keyframes_.empty() && keyframes_.back()->tick() == kf->tick()) {
+    keyframes_.back() = std::move(kf);  // the same state
+  } else {
+    keyframes_.push_back(std::move(kf));
+  }
 }
 
 std::shared_ptr<const v1::Tick> Session::TickProto(

@@ -12,7 +12,6 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
-#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -263,6 +262,10 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<const v1::Keyframe> MakeKeyframe(
       std::optional<uint64_t> hash = std::nullopt) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Holds `kf` (of the current state) for late watchers, in place of one
+  // of the same tick.
+  void PutKeyframe(std::shared_ptr<const v1::Keyframe> kf)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   std::shared_ptr<const v1::Tick> TickProto(const TickRecord& record) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void FillResultBody(const Agent& agent, v1::Result* result) const
@@ -299,7 +302,8 @@ class Session : public std::enable_shared_from_this<Session> {
   // Held for late watchers: the last ticks, and keyframes at multiples of
   // keyframe_interval (plus S_0) not older than the oldest held tick.
   History history_ ABSL_GUARDED_BY(mu_){options_.tick_history};
-  std::map<uint64_t, std::shared_ptr<const v1::Keyframe>> keyframes_
+  // By tick, ascending: a new keyframe is never older than the newest.
+  std::deque<std::shared_ptr<const v1::Keyframe>> keyframes_
       ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const v1::StreamEnd> end_ ABSL_GUARDED_BY(mu_);
   bool recording_begun_ ABSL_GUARDED_BY(mu_) = false;

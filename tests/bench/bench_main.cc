@@ -23,6 +23,7 @@
 #include <mutex>
 #include <string>
 #include <tuple>
+#include <type_traits>
 #include <vector>
 
 #include "CLI/CLI.hpp"
@@ -89,15 +90,19 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
       std::fprintf(stderr, "stream ended: %s\n", s.error_message().c_str());
     done_.set_value();
   }
-  const Resp& last() const { return resp_; }
+  const Resp& last() const { return *resp_; }
   uint64_t rounds() const { return rounds_; }
 
  private:
   void Next() {
     fill_(rounds_, &req_);
+    if constexpr (kOnArena) {
+      arena_.Reset();
+      resp_ = google::protobuf::Arena::CreateMessage<Resp>(&arena_);
+    }
     pending_ = 2;
     this->StartWrite(&req_);
-    this->StartRead(&resp_);
+    this->StartRead(resp_);
   }
   void Step(bool ok) {
     if (finishing_) return;  // the drain read at the end
@@ -109,7 +114,7 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
       cpu_end_ = CpuSeconds();
       finishing_ = true;
       this->StartWritesDone();
-      this->StartRead(&resp_);  // drains to the end of the stream
+      this->StartRead(resp_);  // drains to the end of the stream
       return;
     }
     Next();
@@ -119,7 +124,13 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
   const double seconds_;
   grpc::ClientContext ctx_;
   Req req_;
-  Resp resp_;
+  // A protobuf answer is read onto an arena reset each round, as a client
+  // reading large answers would.
+  static constexpr bool kOnArena =
+      std::is_base_of_v<google::protobuf::Message, Resp>;
+  google::protobuf::Arena arena_;
+  Resp plain_;
+  Resp* resp_ = &plain_;
   std::atomic<int> pending_{0};
   bool failed_ = false;
   bool finishing_ = false;
