@@ -560,7 +560,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
   if (!watchers_.empty() || recorder_) {
-    auto tick = TickProto(history_.back());
+    auto tick = TickProto(record);
     Record(tick);
     Publish(std::move(tick), wakes);
   }

@@ -9,6 +9,7 @@
 #ifndef UMWELT_SERVER_SERVICE_SESSION_H_
 #define UMWELT_SERVER_SERVICE_SESSION_H_
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -187,40 +188,46 @@ class Session : public std::enable_shared_from_this<Session> {
     v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
   };
   // The last ticks, oldest first, in a ring whose slots (and their
-  // storage) are reused once it is full.
+  // storage) are reused once it is full. Slots live in blocks that never
+  // move, allocated as the ring first fills.
   class History {
    public:
     explicit History(size_t capacity) : capacity_(capacity) {}
     // The slot of a new newest record: the oldest one's once full.
     TickRecord& Push() {
-      if (ring_.size() < capacity_) return ring_.emplace_back();
-      TickRecord& slot = ring_[start_];
-      start_ = (start_ + 1) % ring_.size();
+      if (size_ < capacity_) {
+        if (size_ % kBlock == 0) {
+          blocks_.push_back(std::make_unique<TickRecord[]>(
+              std::min(kBlock, capacity_ - size_)));
+        }
+        return Slot(size_++);
+      }
+      TickRecord& slot = Slot(start_);
+      start_ = (start_ + 1) % size_;
       // The next Push writes the slot after this one, which a full ring
       // last touched `capacity_` ticks ago: fetching it now keeps that
       // cache miss off the next tick's path.
-      const char* next = reinterpret_cast<const char*>(&ring_[start_]);
+      const char* next = reinterpret_cast<const char*>(&Slot(start_));
       for (size_t line = 0; line < sizeof(TickRecord); line += 64) {
         __builtin_prefetch(next + line, 1);
       }
       return slot;
     }
     // Not empty: after a Push.
-    const TickRecord& front() const { return ring_[start_]; }
-    const TickRecord& back() const {
-      return ring_[(start_ + ring_.size() - 1) % ring_.size()];
-    }
+    const TickRecord& front() const { return Slot(start_); }
     template <typename F>
     void ForEach(F&& f) const {
-      for (size_t i = 0; i < ring_.size(); ++i) {
-        f(ring_[(start_ + i) % ring_.size()]);
-      }
+      for (size_t i = 0; i < size_; ++i) f(Slot((start_ + i) % size_));
     }
 
    private:
+    static constexpr size_t kBlock = 256;
+    TickRecord& Slot(size_t i) const { return blocks_[i / kBlock][i % kBlock]; }
+
     const size_t capacity_;
-    std::vector<TickRecord> ring_;
-    size_t start_ = 0;
+    std::vector<std::unique_ptr<TickRecord[]>> blocks_;
+    size_t size_ = 0;
+    size_t start_ = 0;  // the oldest slot once full
   };
   using Completion =
       std::pair<ResultCallback,

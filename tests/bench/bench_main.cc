@@ -332,7 +332,7 @@ int main(int argc, char** argv) {
   // The machine is shared: the measurements are interleaved in rounds, and
   // each figure is the best of its rounds (rate: highest; CPU time per
   // agent-tick: lowest).
-  constexpr int kRounds = 5;
+  constexpr int kRounds = 10;
   const double slice = seconds / kRounds;
   double ping_rate = 0, single_rate = 0, batch_rate = 0;
   double single_cpu = 0, batch_cpu = 0;
