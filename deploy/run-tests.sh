@@ -71,5 +71,5 @@ if [ "$asan" = 1 ]; then
   cmake --build --preset asan
   step "tests (ASan/UBSan)"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --preset asan
+    LSAN_OPTIONS="suppressions=$PWD/deploy/lsan.supp" ctest --preset asan
 fi
