@@ -17,10 +17,8 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
-#include <deque>
 #include <functional>
 #include <future>
-#include <mutex>
 #include <string>
 #include <tuple>
 #include <type_traits>
