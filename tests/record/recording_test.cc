@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdint>
 #include <fstream>
 #include <map>
@@ -378,6 +379,42 @@ TEST_F(RecorderTest, ASessionIsRecordedVerifiesAndStreamsAsItRanLive) {
   while (stream->Read(&msg)) {
   }
   EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(RecorderTest, ManyViewersStreamTheSameRecordingAtOnce) {
+  TestServer server(Recording(dir_));
+  auto info = server.Create(TwoAgentConfig(60));
+  auto session = *server.server().registry().Get(info.session_id());
+  auto agents = JoinTwo(*session);
+  Play(*session, agents, 0, 60, 5);
+  WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
+  const std::string name = session->Info().recording().name();
+  auto channel =
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::RecordingService::NewStub(channel);
+  // 4 viewers, 25 streams each, every one read to its end within its deadline.
+  std::vector<std::thread> viewers;
+  std::atomic<int> complete{0};
+  for (int v = 0; v < 4; ++v) {
+    viewers.emplace_back([&] {
+      for (int i = 0; i < 25; ++i) {
+        grpc::ClientContext ctx;
+        client::SetDeadline(&ctx, absl::Seconds(20));
+        v1::StreamRecordingRequest req;
+        req.set_name(name);
+        auto stream = stub->StreamRecording(&ctx, req);
+        v1::StreamRecordingResponse msg;
+        int n = 0;
+        while (stream->Read(&msg)) ++n;
+        const grpc::Status s = stream->Finish();
+        EXPECT_TRUE(s.ok()) << s.error_message();
+        EXPECT_EQ(n, 60 + 4 + 1);  // ticks, keyframes 0,25,50,60, the end
+        if (s.ok()) ++complete;
+      }
+    });
+  }
+  for (auto& t : viewers) t.join();
+  EXPECT_EQ(complete.load(), 100);
 }
 
 TEST_F(RecorderTest, RecordingNamesFromClientsAreChecked) {
