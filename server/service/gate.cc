@@ -12,6 +12,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "spdlog/spdlog.h"
 
 namespace umwelt::service {
 
@@ -128,6 +129,22 @@ absl::Status Gate::CheckAdmin(const grpc::ServerContextBase& ctx,
                     absl::StrCat(rpc, " needs this server's admin token"),
                     "send the metadata 'authorization: Bearer <token>' "
                     "(umwelt --admin-token-file FILE)");
+}
+
+absl::Status Gate::AdmitNewSession(const grpc::ServerContextBase& ctx,
+                                   absl::string_view rpc,
+                                   absl::string_view verb) const {
+  if (auto s = CheckAdmin(ctx, rpc); !s.ok()) {
+    spdlog::info("{} from {} refused: {}", std::string(rpc), ctx.peer(),
+                 std::string(s.message()));
+    return s;
+  }
+  if (draining()) {
+    return absl::UnavailableError(
+        absl::StrCat("the server is draining before it stops; ", verb,
+                     " the session on another server"));
+  }
+  return absl::OkStatus();
 }
 
 absl::Status Gate::CheckWatch(const grpc::ServerContextBase& ctx,

@@ -110,6 +110,13 @@ class Gate {
   // naming max_experiments_per_second when it is over its rate.
   absl::Status AdmitExperiments(const std::string& connection, int n);
 
+  // Whether `rpc`, which makes a new session, may run: CheckAdmin, then
+  // UNAVAILABLE while draining ("<verb> the session on another server").
+  // Refusals are logged with the caller's address.
+  absl::Status AdmitNewSession(const grpc::ServerContextBase& ctx,
+                               absl::string_view rpc,
+                               absl::string_view verb) const;
+
   // From StartDrain on, draining() is true: new sessions are refused with
   // UNAVAILABLE while running ones go on.
   void StartDrain() { draining_.store(true); }

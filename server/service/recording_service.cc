@@ -18,13 +18,6 @@
 namespace umwelt::service {
 namespace {
 
-grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx,
-                                    const absl::Status& status) {
-  auto* reactor = ctx->DefaultReactor();
-  reactor->Finish(wire::ToGrpc(status));
-  return reactor;
-}
-
 absl::Status RequireRecording(const std::string& dir) {
   if (dir.empty()) {
     return absl::FailedPreconditionError(
@@ -178,13 +171,13 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
     grpc::CallbackServerContext* ctx, const v1::ListRecordingsRequest*,
     v1::ListRecordingsResponse* resp) {
   if (auto s = RequireRecording(record_dir_); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   DIR* dir = opendir(record_dir_.c_str());
   if (dir == nullptr) {
-    return FinishNow(ctx,
-                     absl::UnavailableError(absl::StrCat(
-                         "cannot read the record directory ", record_dir_)));
+    return wire::FinishNow(
+        ctx, absl::UnavailableError(absl::StrCat(
+                 "cannot read the record directory ", record_dir_)));
   }
   std::vector<std::string> names;
   while (dirent* e = readdir(dir)) {
@@ -210,7 +203,7 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
     r->set_session_id((*reader)->header().session_id());
     *r->mutable_config() = (*reader)->header().config();
   }
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerWriteReactor<v1::StreamRecordingResponse>*
@@ -242,20 +235,13 @@ RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext* ctx,
 grpc::ServerUnaryReactor* RecordingServiceImpl::ForkSession(
     grpc::CallbackServerContext* ctx, const v1::ForkSessionRequest* req,
     v1::ForkSessionResponse* resp) {
-  if (auto s = gate_->CheckAdmin(*ctx, "ForkSession"); !s.ok()) {
-    spdlog::info("ForkSession from {} refused: {}", ctx->peer(),
-                 std::string(s.message()));
-    return FinishNow(ctx, s);
-  }
-  if (gate_->draining()) {
-    return FinishNow(
-        ctx, absl::UnavailableError("the server is draining before it stops; "
-                                    "fork the session on another server"));
+  if (auto s = gate_->AdmitNewSession(*ctx, "ForkSession", "fork"); !s.ok()) {
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Fork(*req);
   if (!session.ok()) {
     spdlog::info("ForkSession refused: {}", session.status().ToString());
-    return FinishNow(ctx, session.status());
+    return wire::FinishNow(ctx, session.status());
   }
   *resp->mutable_session() = (*session)->Info();
   resp->set_watch_token((*session)->watch_token());
@@ -263,7 +249,7 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ForkSession(
                (*session)->id(), req->state().tick(),
                req->state().bodies_size(),
                req->state().bodies_size() == 1 ? "y" : "ies");
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 }  // namespace umwelt::service

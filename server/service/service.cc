@@ -18,13 +18,6 @@
 namespace umwelt::service {
 namespace {
 
-grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx,
-                                    const absl::Status& status) {
-  auto* reactor = ctx->DefaultReactor();
-  reactor->Finish(wire::ToGrpc(status));
-  return reactor;
-}
-
 absl::Status RequireSessionId(const std::string& id) {
   if (id.empty()) {
     return absl::InvalidArgumentError(
@@ -52,26 +45,20 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
     resp->add_builtin_mazes(name);
   }
   wire::ToProto(registry_->options().limits, resp->mutable_limits());
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* SessionServiceImpl::CreateSession(
     grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
     v1::CreateSessionResponse* resp) {
-  if (auto s = gate_->CheckAdmin(*ctx, "CreateSession"); !s.ok()) {
-    spdlog::info("CreateSession from {} refused: {}", ctx->peer(),
-                 std::string(s.message()));
-    return FinishNow(ctx, s);
-  }
-  if (gate_->draining()) {
-    return FinishNow(
-        ctx, absl::UnavailableError("the server is draining before it stops; "
-                                    "create the session on another server"));
+  if (auto s = gate_->AdmitNewSession(*ctx, "CreateSession", "create");
+      !s.ok()) {
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Create(req->config());
   if (!session.ok()) {
     spdlog::info("CreateSession refused: {}", session.status().ToString());
-    return FinishNow(ctx, session.status());
+    return wire::FinishNow(ctx, session.status());
   }
   *resp->mutable_session() = (*session)->Info();
   resp->set_watch_token((*session)->watch_token());
@@ -80,26 +67,26 @@ grpc::ServerUnaryReactor* SessionServiceImpl::CreateSession(
                resp->session().height(), resp->session().config().seed(),
                resp->session().config().tick_limit(),
                resp->session().config().agents());
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* SessionServiceImpl::GetSession(
     grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
     v1::GetSessionResponse* resp) {
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Get(req->session_id());
-  if (!session.ok()) return FinishNow(ctx, session.status());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
   *resp->mutable_session() = (*session)->Info();
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* SessionServiceImpl::ListSessions(
     grpc::CallbackServerContext* ctx, const v1::ListSessionsRequest*,
     v1::ListSessionsResponse* resp) {
   for (const auto& s : registry_->List()) *resp->add_sessions() = s->Info();
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* SessionServiceImpl::CloseSession(
@@ -108,17 +95,17 @@ grpc::ServerUnaryReactor* SessionServiceImpl::CloseSession(
   if (auto s = gate_->CheckAdmin(*ctx, "CloseSession"); !s.ok()) {
     spdlog::info("CloseSession from {} refused: {}", ctx->peer(),
                  std::string(s.message()));
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Get(req->session_id());
-  if (!session.ok()) return FinishNow(ctx, session.status());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
   (*session)->Close("closed by CloseSession");
   *resp->mutable_session() = (*session)->Info();
   spdlog::info("session {} closed", req->session_id());
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 namespace {
@@ -278,34 +265,34 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Join(
     grpc::CallbackServerContext* ctx, const v1::JoinRequest* req,
     v1::JoinResponse* resp) {
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Get(req->session_id());
-  if (!session.ok()) return FinishNow(ctx, session.status());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
   auto joined = (*session)->Join(*req);
-  if (!joined.ok()) return FinishNow(ctx, joined.status());
+  if (!joined.ok()) return wire::FinishNow(ctx, joined.status());
   *resp = *std::move(joined);
   spdlog::info(
       "session {}: {} joined ({})", resp->session_id(), resp->agent_id(),
       req->body().has_scoped()
           ? absl::StrCat("scoped body, scope ", req->body().scoped().scope())
           : std::string("enactive body"));
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* AgentServiceImpl::Leave(
     grpc::CallbackServerContext* ctx, const v1::LeaveRequest* req,
     v1::LeaveResponse* resp) {
   if (auto s = RequireSessionId(req->session_id()); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Get(req->session_id());
-  if (!session.ok()) return FinishNow(ctx, session.status());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
   auto score = (*session)->Leave(req->agent_id(), req->agent_token());
-  if (!score.ok()) return FinishNow(ctx, score.status());
+  if (!score.ok()) return wire::FinishNow(ctx, score.status());
   *resp->mutable_score() = *std::move(score);
   spdlog::info("session {}: {} left", req->session_id(), req->agent_id());
-  return FinishNow(ctx, absl::OkStatus());
+  return wire::FinishNow(ctx, absl::OkStatus());
 }
 
 grpc::ServerUnaryReactor* AgentServiceImpl::Experiment(
@@ -313,13 +300,13 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Experiment(
     v1::ExperimentResponse* resp) {
   const v1::Experiment& e = req->experiment();
   if (auto s = RequireSessionId(e.session_id()); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   if (auto s = gate_->AdmitExperiments(ctx->peer(), 1); !s.ok()) {
-    return FinishNow(ctx, s);
+    return wire::FinishNow(ctx, s);
   }
   auto session = registry_->Get(e.session_id());
-  if (!session.ok()) return FinishNow(ctx, session.status());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
   auto* reactor = ctx->DefaultReactor();
   (*session)->Submit(e, [reactor, resp](absl::StatusOr<const v1::Result*> r) {
     if (r.ok()) *resp->mutable_result() = **r;

@@ -22,4 +22,11 @@ std::string Describe(const grpc::Status& status) {
   return FromGrpc(status).ToString();
 }
 
+grpc::ServerUnaryReactor* FinishNow(grpc::CallbackServerContext* ctx,
+                                    const absl::Status& status) {
+  auto* reactor = ctx->DefaultReactor();
+  reactor->Finish(ToGrpc(status));
+  return reactor;
+}
+
 }  // namespace umwelt::wire
