@@ -297,18 +297,26 @@ service::ServerConfig Recording(const std::string& dir) {
 
 class RecorderTest : public ::testing::Test {
  protected:
+  // Plays a two-agent session of `ticks` on `server` to its end, and waits
+  // until its recording is complete.
+  static std::shared_ptr<service::Session> PlayRecorded(TestServer& server,
+                                                        uint64_t ticks) {
+    auto info = server.Create(TwoAgentConfig(ticks));
+    auto session = *server.server().registry().Get(info.session_id());
+    auto agents = JoinTwo(*session);
+    Play(*session, agents, 0, ticks, 5);
+    WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
+    return session;
+  }
+
   std::string dir_ = MakeTempDir();
 };
 
 TEST_F(RecorderTest, ASessionIsRecordedVerifiesAndStreamsAsItRanLive) {
   TestServer server(Recording(dir_));
-  auto info = server.Create(TwoAgentConfig(120));
-  auto session = *server.server().registry().Get(info.session_id());
-  auto agents = JoinTwo(*session);
-  Play(*session, agents, 0, 120, 5);
-  WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
+  auto session = PlayRecorded(server, 120);
   const auto rec = session->Info().recording();
-  EXPECT_EQ(rec.name(), info.session_id() + ".umwrec");
+  EXPECT_EQ(rec.name(), session->id() + ".umwrec");
   EXPECT_EQ(rec.ticks_written(), 120u);
   const std::string path = dir_ + "/" + rec.name();
   struct stat st {};
@@ -336,7 +344,7 @@ TEST_F(RecorderTest, ASessionIsRecordedVerifiesAndStreamsAsItRanLive) {
   EXPECT_EQ(ends, 1);
 
   // StreamRecording sends what StreamTicks sends for the same session.
-  auto live = server.StreamAll(info.session_id(), 0);
+  auto live = server.StreamAll(session->id(), 0);
   auto channel =
       grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   auto stub = v1::RecordingService::NewStub(channel);
@@ -383,12 +391,7 @@ TEST_F(RecorderTest, ASessionIsRecordedVerifiesAndStreamsAsItRanLive) {
 
 TEST_F(RecorderTest, ManyViewersStreamTheSameRecordingAtOnce) {
   TestServer server(Recording(dir_));
-  auto info = server.Create(TwoAgentConfig(60));
-  auto session = *server.server().registry().Get(info.session_id());
-  auto agents = JoinTwo(*session);
-  Play(*session, agents, 0, 60, 5);
-  WaitForRecording(*session, v1::RecordingStatus::STATE_COMPLETE);
-  const std::string name = session->Info().recording().name();
+  const std::string name = PlayRecorded(server, 60)->Info().recording().name();
   auto channel =
       grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   auto stub = v1::RecordingService::NewStub(channel);
