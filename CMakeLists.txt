@@ -9,15 +9,23 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
+# ccache, told that precompiled headers are fine to cache (their
+# timestamps and the macros defined before them do not change the result).
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      env CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+      ${CCACHE_PROGRAM})
 endif()
+
+# Every program in one place: build/bin/umwelt, build/bin/umwelt-server, …
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(UMWELT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(UMWELT_BUILD_TESTS "Build the tests" ON)
 option(UMWELT_BUILD_BENCH "Build the benchmarks" ON)
 option(UMWELT_FUZZ "Build the libFuzzer targets (clang only; deploy/fuzz.sh)" OFF)
+option(UMWELT_PCH "Precompile the heavy third-party headers" ON)
 
 # Warnings for the project's own targets (generated code is exempt).
 add_library(umwelt_warnings INTERFACE)
@@ -40,7 +48,10 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
-set(UMWELT_VERSION "${PROJECT_VERSION}")
+# The protocol this build speaks (proto/umwelt/v1) and its revision; with
+# PROJECT_VERSION they make the generated umwelt/version.h.
+set(UMWELT_PROTOCOL "umwelt.v1")
+set(UMWELT_PROTOCOL_REVISION 1)
 
 # Before any add_subdirectory: tests are registered in agents/ as well.
 if(UMWELT_BUILD_TESTS)
@@ -49,10 +60,17 @@ if(UMWELT_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+# Folders in dependency order (docs/architecture.md); an include never
+# points up this list (deploy/check-layers.sh).
+include(cmake/pch.cmake)
 add_subdirectory(proto)
+add_subdirectory(world)
+add_subdirectory(wire)
 add_subdirectory(server)
-add_subdirectory(agents)
 add_subdirectory(client)
+add_subdirectory(agents)
+add_subdirectory(experiments)
+add_subdirectory(tools)
 if(UMWELT_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -3,46 +3,21 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <utility>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "grpcpp/support/channel_arguments.h"
-#include "server/wire/status.h"
-#include "server/wire/tls.h"
+#include "wire/status.h"
+#include "wire/tls.h"
+#include "wire/token_file.h"
 
 namespace umwelt::client {
 namespace {
-
-absl::StatusOr<std::string> ReadToken(absl::string_view flag,
-                                      const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(flag, " ", path, ": ", std::strerror(errno)));
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string token(absl::StripAsciiWhitespace(text.str()));
-  if (token.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(flag, " ", path, ": the file holds no token"));
-  }
-  for (char c : token) {
-    if (absl::ascii_isspace(static_cast<unsigned char>(c)) ||
-        absl::ascii_iscntrl(static_cast<unsigned char>(c))) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(flag, " ", path,
-                       ": the token holds white space or control characters"));
-    }
-  }
-  return token;
-}
 
 void AddBearer(grpc::ClientContext* ctx, const std::string& token) {
   if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
@@ -103,23 +78,18 @@ absl::StatusOr<ConnectOptions> ResolveConnection(const ConnectionOptions& flags,
         "--tls-server-name needs TLS: give --tls-ca (or --tls)");
   }
   if (!flags.admin_token_file.empty()) {
-    auto token = ReadToken("--admin-token-file", flags.admin_token_file);
+    auto token =
+        wire::ReadTokenFile("--admin-token-file", flags.admin_token_file);
     if (!token.ok()) return token.status();
     options.admin_token = *std::move(token);
   }
   if (!flags.watch_token_file.empty()) {
-    auto token = ReadToken("--watch-token-file", flags.watch_token_file);
+    auto token =
+        wire::ReadTokenFile("--watch-token-file", flags.watch_token_file);
     if (!token.ok()) return token.status();
     options.watch_token = *std::move(token);
   }
   return options;
-}
-
-absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(
-    const ConnectionOptions& flags, absl::Duration timeout) {
-  auto options = ResolveConnection(flags, timeout);
-  if (!options.ok()) return options.status();
-  return MakeChannel(*options);
 }
 
 void AddAdminToken(grpc::ClientContext* ctx, const ConnectOptions& options) {
@@ -130,6 +100,8 @@ void AddWatchToken(grpc::ClientContext* ctx, const ConnectOptions& options) {
   AddBearer(ctx, options.watch_token.empty() ? options.admin_token
                                              : options.watch_token);
 }
+
+namespace {
 
 std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
     const ConnectOptions& options) {
@@ -146,6 +118,8 @@ std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
   }
   return grpc::InsecureChannelCredentials();
 }
+
+}  // namespace
 
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options) {
   grpc::ChannelArguments args;
@@ -202,75 +176,218 @@ absl::Status CallError(const grpc::Status& status, absl::string_view server,
   }
 }
 
-absl::StatusOr<v1::GetServerInfoResponse> FetchServerInfo(
-    const std::shared_ptr<grpc::Channel>& channel,
+Connection::Connection(const ConnectOptions& options)
+    : options_(options),
+      channel_(MakeChannel(options)),
+      server_(v1::ServerService::NewStub(channel_)),
+      sessions_(v1::SessionService::NewStub(channel_)),
+      agents_(v1::AgentService::NewStub(channel_)),
+      recordings_(v1::RecordingService::NewStub(channel_)) {}
+
+std::unique_ptr<Connection> Connection::Unchecked(
     const ConnectOptions& options) {
-  auto stub = v1::ServerService::NewStub(channel);
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options.timeout);
-  v1::GetServerInfoResponse info;
-  grpc::Status status =
-      stub->GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
-  if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
-    return absl::UnimplementedError(absl::StrCat(
-        "the server at ", options.server, " does not offer ", kProtocol,
-        ".ServerService (is it an umwelt server?): ", status.error_message()));
-  }
-  if (!status.ok()) {
-    absl::Status s = CallError(status, options.server, options.timeout);
-    if (s.code() != absl::StatusCode::kUnavailable) return s;
-    // Say what a failed handshake most likely means.
-    const std::string detail = absl::AsciiStrToLower(status.error_message());
-    const bool handshake = absl::StrContains(detail, "handshake") ||
-                           absl::StrContains(detail, "ssl") ||
-                           absl::StrContains(detail, "certificate");
-    const bool closed = absl::StrContains(detail, "socket closed") ||
-                        absl::StrContains(detail, "reset");
-    if (options.transport == Transport::kTls && handshake) {
-      return absl::UnavailableError(absl::StrCat(
-          s.message(),
-          " — the TLS handshake failed: the server's certificate is not "
-          "signed by a CA in --tls-ca, or does not name the host of --server "
-          "(see --tls-server-name)"));
-    }
-    if (options.transport == Transport::kTls && closed) {
-      return absl::UnavailableError(absl::StrCat(
-          s.message(),
-          options.tls.cert_chain.empty()
-              ? " — the server closed the connection during the TLS "
-                "handshake: it may require a client certificate (--tls-cert, "
-                "--tls-key), or not speak TLS at all"
-              : " — the server closed the connection during the TLS "
-                "handshake: it may not accept the client certificate of "
-                "--tls-cert (signed by a CA it does not trust), or not speak "
-                "TLS at all"));
-    }
-    if (options.transport == Transport::kInsecure && closed) {
-      return absl::UnavailableError(absl::StrCat(
-          s.message(),
-          " (if the server uses TLS, connect with --tls-ca FILE)"));
-    }
-    return s;
-  }
-  return info;
+  return std::unique_ptr<Connection>(new Connection(options));
 }
 
 absl::StatusOr<std::unique_ptr<Connection>> Connection::Open(
     const ConnectOptions& options) {
-  std::unique_ptr<Connection> conn(new Connection());
-  conn->options_ = options;
-  conn->channel_ = MakeChannel(options);
-  conn->server_ = v1::ServerService::NewStub(conn->channel_);
-  conn->sessions_ = v1::SessionService::NewStub(conn->channel_);
-  conn->agents_ = v1::AgentService::NewStub(conn->channel_);
-
-  auto info = FetchServerInfo(conn->channel_, options);
+  std::unique_ptr<Connection> conn = Unchecked(options);
+  auto info = conn->GetServerInfo();
   if (!info.ok()) return info.status();
   if (absl::Status s = CheckServerInfo(*info, options.server); !s.ok()) {
     return s;
   }
   conn->info_ = *std::move(info);
   return conn;
+}
+
+template <typename Call>
+absl::Status Connection::Unary(void (*token)(grpc::ClientContext*,
+                                             const ConnectOptions&),
+                               Call call) const {
+  grpc::ClientContext ctx;
+  SetDeadline(&ctx, options_.timeout);
+  if (token != nullptr) token(&ctx, options_);
+  const grpc::Status status = call(&ctx);
+  return status.ok() ? absl::OkStatus() : Error(status);
+}
+
+absl::StatusOr<v1::GetServerInfoResponse> Connection::GetServerInfo() const {
+  grpc::ClientContext ctx;
+  SetDeadline(&ctx, options_.timeout);
+  v1::GetServerInfoResponse info;
+  grpc::Status status =
+      server_->GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
+  if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
+    return absl::UnimplementedError(absl::StrCat(
+        "the server at ", options_.server, " does not offer ", kProtocol,
+        ".ServerService (is it an umwelt server?): ", status.error_message()));
+  }
+  if (status.ok()) return info;
+  absl::Status s = Error(status);
+  if (s.code() != absl::StatusCode::kUnavailable) return s;
+  // Say what a failed handshake most likely means.
+  const std::string detail = absl::AsciiStrToLower(status.error_message());
+  const bool handshake = absl::StrContains(detail, "handshake") ||
+                         absl::StrContains(detail, "ssl") ||
+                         absl::StrContains(detail, "certificate");
+  const bool closed = absl::StrContains(detail, "socket closed") ||
+                      absl::StrContains(detail, "reset");
+  const bool tls = options_.transport == Transport::kTls;
+  if (tls && handshake) {
+    return absl::UnavailableError(absl::StrCat(
+        s.message(),
+        " — the TLS handshake failed: the server's certificate is not "
+        "signed by a CA in --tls-ca, or does not name the host of --server "
+        "(see --tls-server-name)"));
+  }
+  if (tls && closed) {
+    return absl::UnavailableError(absl::StrCat(
+        s.message(),
+        options_.tls.cert_chain.empty()
+            ? " — the server closed the connection during the TLS "
+              "handshake: it may require a client certificate (--tls-cert, "
+              "--tls-key), or not speak TLS at all"
+            : " — the server closed the connection during the TLS "
+              "handshake: it may not accept the client certificate of "
+              "--tls-cert (signed by a CA it does not trust), or not speak "
+              "TLS at all"));
+  }
+  if (!tls && closed) {
+    return absl::UnavailableError(absl::StrCat(
+        s.message(), " (if the server uses TLS, connect with --tls-ca FILE)"));
+  }
+  return s;
+}
+
+absl::StatusOr<Health> Connection::CheckHealth() const {
+  using grpc::health::v1::HealthCheckResponse;
+  auto stub = grpc::health::v1::Health::NewStub(channel_);
+  HealthCheckResponse resp;
+  absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
+    return stub->Check(ctx, grpc::health::v1::HealthCheckRequest(), &resp);
+  });
+  if (!s.ok()) return s;
+  switch (resp.status()) {
+    case HealthCheckResponse::SERVING:
+      return Health::kServing;
+    case HealthCheckResponse::NOT_SERVING:
+      return Health::kNotServing;
+    default:
+      return Health::kUnknown;
+  }
+}
+
+absl::StatusOr<v1::CreateSessionResponse> Connection::CreateSession(
+    const v1::SessionConfig& config) const {
+  v1::CreateSessionRequest req;
+  *req.mutable_config() = config;
+  v1::CreateSessionResponse resp;
+  absl::Status s = Unary(&AddAdminToken, [&](grpc::ClientContext* ctx) {
+    return sessions_->CreateSession(ctx, req, &resp);
+  });
+  if (!s.ok()) return s;
+  return resp;
+}
+
+absl::StatusOr<v1::SessionInfo> Connection::GetSession(
+    const std::string& session_id) const {
+  v1::GetSessionRequest req;
+  req.set_session_id(session_id);
+  v1::GetSessionResponse resp;
+  absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
+    return sessions_->GetSession(ctx, req, &resp);
+  });
+  if (!s.ok()) return s;
+  return std::move(*resp.mutable_session());
+}
+
+absl::StatusOr<v1::ListSessionsResponse> Connection::ListSessions() const {
+  v1::ListSessionsResponse resp;
+  absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
+    return sessions_->ListSessions(ctx, v1::ListSessionsRequest(), &resp);
+  });
+  if (!s.ok()) return s;
+  return resp;
+}
+
+absl::StatusOr<v1::SessionInfo> Connection::CloseSession(
+    const std::string& session_id) const {
+  v1::CloseSessionRequest req;
+  req.set_session_id(session_id);
+  v1::CloseSessionResponse resp;
+  absl::Status s = Unary(&AddAdminToken, [&](grpc::ClientContext* ctx) {
+    return sessions_->CloseSession(ctx, req, &resp);
+  });
+  if (!s.ok()) return s;
+  return std::move(*resp.mutable_session());
+}
+
+absl::StatusOr<v1::JoinResponse> Connection::Join(
+    const v1::JoinRequest& request) const {
+  v1::JoinResponse resp;
+  absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
+    return agents_->Join(ctx, request, &resp);
+  });
+  if (!s.ok()) return s;
+  return resp;
+}
+
+absl::StatusOr<v1::AgentScore> Connection::Leave(
+    const std::string& session_id, const std::string& agent_id,
+    const std::string& agent_token) const {
+  v1::LeaveRequest req;
+  req.set_session_id(session_id);
+  req.set_agent_id(agent_id);
+  req.set_agent_token(agent_token);
+  v1::LeaveResponse resp;
+  absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
+    return agents_->Leave(ctx, req, &resp);
+  });
+  if (!s.ok()) return s;
+  return std::move(*resp.mutable_score());
+}
+
+absl::StatusOr<v1::ListRecordingsResponse> Connection::ListRecordings() const {
+  v1::ListRecordingsResponse resp;
+  absl::Status s = Unary(&AddAdminToken, [&](grpc::ClientContext* ctx) {
+    return recordings_->ListRecordings(ctx, v1::ListRecordingsRequest(), &resp);
+  });
+  if (!s.ok()) return s;
+  return resp;
+}
+
+absl::StatusOr<v1::ForkSessionResponse> Connection::ForkSession(
+    const v1::ForkSessionRequest& request) const {
+  v1::ForkSessionResponse resp;
+  absl::Status s = Unary(&AddAdminToken, [&](grpc::ClientContext* ctx) {
+    return recordings_->ForkSession(ctx, request, &resp);
+  });
+  if (!s.ok()) return s;
+  return resp;
+}
+
+std::unique_ptr<StreamReader<v1::StreamTicksResponse>> Connection::StreamTicks(
+    const v1::StreamTicksRequest& request, absl::Time deadline) const {
+  return std::make_unique<StreamReader<v1::StreamTicksResponse>>(
+      deadline,
+      [this](grpc::ClientContext* ctx) { AddWatchToken(ctx, options_); },
+      [&](grpc::ClientContext* ctx) {
+        return sessions_->StreamTicks(ctx, request);
+      },
+      [this](const grpc::Status& status) { return Error(status); });
+}
+
+std::unique_ptr<StreamReader<v1::StreamRecordingResponse>>
+Connection::StreamRecording(const v1::StreamRecordingRequest& request,
+                            absl::Time deadline) const {
+  return std::make_unique<StreamReader<v1::StreamRecordingResponse>>(
+      deadline,
+      [this](grpc::ClientContext* ctx) { AddWatchToken(ctx, options_); },
+      [&](grpc::ClientContext* ctx) {
+        return recordings_->StreamRecording(ctx, request);
+      },
+      [this](const grpc::Status& status) { return Error(status); });
 }
 
 }  // namespace umwelt::client

@@ -1,25 +1,24 @@
-// Connecting to an umwelt server: the command-line flags every client
-// shares (--server, TLS, tokens), the channel, deadlines, and the check
-// every client makes at connect (GetServerInfo: right protocol, recent
-// enough revision).
+// Connecting to an umwelt server and calling it: the command-line flags
+// every client shares (--server, TLS, tokens), the channel, and one typed
+// method per RPC, each with its deadline, the token it needs and its error
+// mapped to an absl::Status that names the server.
 //
 //   ConnectionOptions flags;                 // a tool's command line
 //   AddConnectionFlags(app, &flags);         // --server --tls-ca … tokens
 //   …parse…
 //   auto options = ResolveConnection(flags, absl::Seconds(10));
 //   if (!options.ok()) return options.status();  // names the bad file
-//   auto conn = Connection::Open(*options);
+//   auto conn = Connection::Open(*options);  // checks the server's protocol
 //   if (!conn.ok()) return conn.status();  // names the server and the cause
-//   grpc::ClientContext ctx;
-//   SetDeadline(&ctx, options.timeout);
-//   (*conn)->sessions().GetSession(&ctx, request, &response);
+//   absl::StatusOr<v1::SessionInfo> info = (*conn)->GetSession(id);
 //
-// A Connection is immutable after Open; its stubs may be used from any
+// A Connection is immutable after Open; its methods may be called from any
 // thread (gRPC stubs are thread-safe).
 #ifndef UMWELT_CLIENT_CONNECTION_H_
 #define UMWELT_CLIENT_CONNECTION_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -27,18 +26,21 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "grpcpp/channel.h"
 #include "grpcpp/client_context.h"
 #include "grpcpp/security/credentials.h"
+#include "umwelt/v1/recording.grpc.pb.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
+#include "umwelt/version.h"
 
 namespace umwelt::client {
 
 // The protocol this client speaks, and the oldest revision of it that it
-// can work with (GetServerInfoResponse.protocol_revision).
-inline constexpr char kProtocol[] = "umwelt.v1";
-inline constexpr uint32_t kProtocolRevision = 1;
+// can work with (GetServerInfoResponse.protocol_revision): this build's.
+using ::umwelt::kProtocol;
+using ::umwelt::kProtocolRevision;
 
 // How the channel is secured: plaintext, or TLS (the server checked
 // against a CA bundle, optionally a client certificate for mutual TLS).
@@ -106,19 +108,12 @@ void AddConnectionFlags(CLI::App& app, ConnectionOptions* options);
 absl::StatusOr<ConnectOptions> ResolveConnection(
     const ConnectionOptions& options, absl::Duration timeout);
 
-// A channel for parsed flags: ResolveConnection, then MakeChannel.
-absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(
-    const ConnectionOptions& options, absl::Duration timeout);
-
-// Adds the admin token (if any) to a call's metadata; for CreateSession
-// and CloseSession.
+// Adds the admin token (if any) to a call's metadata; for CreateSession,
+// CloseSession, ForkSession and ListRecordings.
 void AddAdminToken(grpc::ClientContext* ctx, const ConnectOptions& options);
-// Adds the watch token, else the admin token (if any); for StreamTicks.
+// Adds the watch token, else the admin token (if any); for StreamTicks and
+// StreamRecording.
 void AddWatchToken(grpc::ClientContext* ctx, const ConnectOptions& options);
-
-// The channel credentials for `options.transport`.
-std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
-    const ConnectOptions& options);
 
 // A new channel to options.server (isolated as options.isolated says).
 // Connecting is lazy: nothing is sent until the first call. Received
@@ -142,13 +137,54 @@ absl::Status CheckServerInfo(const v1::GetServerInfoResponse& info,
 absl::Status CallError(const grpc::Status& status, absl::string_view server,
                        absl::Duration timeout);
 
-// Calls GetServerInfo on `channel` with options.timeout, without checking
-// the answer (see CheckServerInfo). Errors: UNIMPLEMENTED naming
-// options.server when what answers is not an umwelt server; CallError's
-// otherwise.
-absl::StatusOr<v1::GetServerInfoResponse> FetchServerInfo(
-    const std::shared_ptr<grpc::Channel>& channel,
-    const ConnectOptions& options);
+// A server-streaming call in progress (StreamTicks, StreamRecording). It
+// owns its context; Read() until it returns false, then Finish(). To stop
+// early, Stop(). One thread reads it at a time.
+template <typename Message>
+class StreamReader {
+ public:
+  using Start = std::function<std::unique_ptr<grpc::ClientReader<Message>>(
+      grpc::ClientContext*)>;
+  // Starts the call with `start` on a context with `deadline` and the
+  // metadata `prepare` adds. `error` maps a failed status (CallError).
+  StreamReader(absl::Time deadline,
+               const std::function<void(grpc::ClientContext*)>& prepare,
+               const Start& start,
+               std::function<absl::Status(const grpc::Status&)> error)
+      : error_(std::move(error)) {
+    ctx_.set_deadline(absl::ToChronoTime(deadline));
+    prepare(&ctx_);
+    reader_ = start(&ctx_);
+  }
+  StreamReader(const StreamReader&) = delete;
+  StreamReader& operator=(const StreamReader&) = delete;
+
+  // The next message; false at the end of the stream (or on an error).
+  bool Read(Message* message) { return reader_->Read(message); }
+  // After Read returned false: how the call ended (OK, or the mapped
+  // error).
+  absl::Status Finish() {
+    const grpc::Status status = reader_->Finish();
+    return status.ok() ? absl::OkStatus() : error_(status);
+  }
+  // Ends the call before its end (cancels it, discards what is still on
+  // its way and collects its status).
+  void Stop() {
+    ctx_.TryCancel();
+    Message rest;
+    while (reader_->Read(&rest)) {
+    }
+    static_cast<void>(reader_->Finish());  // CANCELLED: we stopped it
+  }
+
+ private:
+  grpc::ClientContext ctx_;
+  std::unique_ptr<grpc::ClientReader<Message>> reader_;
+  const std::function<absl::Status(const grpc::Status&)> error_;
+};
+
+// What the server's health service (grpc.health.v1) says of the server.
+enum class Health { kServing, kNotServing, kUnknown };
 
 class Connection {
  public:
@@ -159,14 +195,46 @@ class Connection {
   // names the server.
   static absl::StatusOr<std::unique_ptr<Connection>> Open(
       const ConnectOptions& options);
+  // A connection that makes no call now (a new channel after a broken
+  // one, to a server already checked; or the health check, which must
+  // work on a server that does not speak umwelt.v1 yet). server_info() is
+  // empty.
+  static std::unique_ptr<Connection> Unchecked(const ConnectOptions& options);
 
   const ConnectOptions& options() const { return options_; }
   const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
-  // The server's answer at connect.
+  // The server's answer at Open.
   const v1::GetServerInfoResponse& server_info() const { return info_; }
 
-  v1::ServerService::Stub& server() const { return *server_; }
-  v1::SessionService::Stub& sessions() const { return *sessions_; }
+  // The RPCs. Each call's deadline is options().timeout; the admin token
+  // goes with CreateSession, CloseSession, ForkSession and ListRecordings,
+  // the watch token (else the admin token) with the streams. Errors are the
+  // server's (its code and sentence) or CallError's.
+  absl::StatusOr<v1::GetServerInfoResponse> GetServerInfo() const;
+  absl::StatusOr<Health> CheckHealth() const;
+  absl::StatusOr<v1::CreateSessionResponse> CreateSession(
+      const v1::SessionConfig& config) const;
+  absl::StatusOr<v1::SessionInfo> GetSession(
+      const std::string& session_id) const;
+  absl::StatusOr<v1::ListSessionsResponse> ListSessions() const;
+  // The session as it is after the call.
+  absl::StatusOr<v1::SessionInfo> CloseSession(
+      const std::string& session_id) const;
+  absl::StatusOr<v1::JoinResponse> Join(const v1::JoinRequest& request) const;
+  absl::StatusOr<v1::AgentScore> Leave(const std::string& session_id,
+                                       const std::string& agent_id,
+                                       const std::string& agent_token) const;
+  absl::StatusOr<v1::ListRecordingsResponse> ListRecordings() const;
+  absl::StatusOr<v1::ForkSessionResponse> ForkSession(
+      const v1::ForkSessionRequest& request) const;
+  // Server-streaming calls that end at `deadline` at the latest.
+  std::unique_ptr<StreamReader<v1::StreamTicksResponse>> StreamTicks(
+      const v1::StreamTicksRequest& request, absl::Time deadline) const;
+  std::unique_ptr<StreamReader<v1::StreamRecordingResponse>> StreamRecording(
+      const v1::StreamRecordingRequest& request, absl::Time deadline) const;
+
+  // The agent service's stub, for ExperimentStream (whose callers drive
+  // the bidirectional stream themselves) and tests.
   v1::AgentService::Stub& agents() const { return *agents_; }
 
   // CallError for this connection's server and timeout.
@@ -175,7 +243,12 @@ class Connection {
   }
 
  private:
-  Connection() = default;
+  explicit Connection(const ConnectOptions& options);
+  // A unary call with a fresh context: deadline, `token` metadata, and the
+  // status mapped by Error().
+  template <typename Call>
+  absl::Status Unary(void (*token)(grpc::ClientContext*, const ConnectOptions&),
+                     Call call) const;
 
   ConnectOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
@@ -183,6 +256,7 @@ class Connection {
   std::unique_ptr<v1::ServerService::Stub> server_;
   std::unique_ptr<v1::SessionService::Stub> sessions_;
   std::unique_ptr<v1::AgentService::Stub> agents_;
+  std::unique_ptr<v1::RecordingService::Stub> recordings_;
 };
 
 }  // namespace umwelt::client

@@ -9,7 +9,7 @@
 #include "absl/time/time.h"
 #include "client/render.h"
 #include "google/protobuf/util/json_util.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::client {
 namespace {

@@ -7,7 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::client {
 namespace {

@@ -4,7 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::client {
 namespace {

@@ -23,8 +23,8 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "server/world/maze.h"
 #include "umwelt/v1/world.pb.h"
+#include "world/maze.h"
 
 namespace umwelt::client {
 

@@ -22,8 +22,8 @@ RUN rm -rf build \
  && cmake --preset release \
  && cmake --build --preset release --target umwelt-server umwelt umwelt-el umwelt-rl \
  && install -d /out/bin \
- && install -m 0755 build/server/umwelt-server build/client/umwelt \
-      build/agents/el/umwelt-el build/agents/rl/umwelt-rl /out/bin/ \
+ && install -m 0755 build/bin/umwelt-server build/bin/umwelt \
+      build/bin/umwelt-el build/bin/umwelt-rl /out/bin/ \
  && strip /out/bin/*
 
 FROM debian:bookworm-slim AS runtime

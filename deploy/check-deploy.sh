@@ -36,10 +36,10 @@ if grep -nE 'apt-get (install|update)|apt install' "$dockerfile"; then
 fi
 grep -q "deploy/install-deps.sh && cmake --preset release" README.md ||
   fail "README.md: the main-job command does not start with deploy/install-deps.sh"
-grep -q "deploy/install-deps.sh && deploy/run-tests.sh" README.md ||
+grep -q "deploy/install-deps.sh --tests && deploy/run-tests.sh" README.md ||
   fail "README.md: the test command does not start with deploy/install-deps.sh"
-grep -q "deploy/install-deps.sh && deploy/run-tests.sh" .ci/run ||
-  fail ".ci/run: does not run deploy/install-deps.sh && deploy/run-tests.sh"
+grep -q "deploy/install-deps.sh --tests && deploy/run-tests.sh" .ci/run ||
+  fail ".ci/run: does not run deploy/install-deps.sh --tests && deploy/run-tests.sh"
 
 # --- the Dockerfile ---------------------------------------------------------
 while read -r image; do
@@ -100,8 +100,8 @@ for doc in yaml.safe_load_all(open(sys.argv[1])):
 print("\n".join(sorted(flags)))
 PY
 }
-server_bin=$build/server/umwelt-server
-cli_bin=$build/client/umwelt
+server_bin=$build/bin/umwelt-server
+cli_bin=$build/bin/umwelt
 for file in deploy/compose.yaml deploy/k8s/*.yaml; do
   mapfile -t sflags < <(server_flags "$file")
   [ ${#sflags[@]} -eq 0 ] || check_flags "$server_bin" umwelt-server "$file" "${sflags[@]}"
@@ -109,7 +109,7 @@ for file in deploy/compose.yaml deploy/k8s/*.yaml; do
   [ ${#cflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$file" "${cflags[@]}"
   for agent in el rl; do
     mapfile -t aflags < <(flags_after "umwelt-$agent " "$file")
-    [ ${#aflags[@]} -eq 0 ] || check_flags "$build/agents/$agent/umwelt-$agent" "umwelt-$agent" "$file" "${aflags[@]}"
+    [ ${#aflags[@]} -eq 0 ] || check_flags "$build/bin/umwelt-$agent" "umwelt-$agent" "$file" "${aflags[@]}"
   done
 done
 mapfile -t dflags < <(sed -nE 's/^CMD \[(.*)\]$/\1/p' "$dockerfile" | tr ',' '\n' |
@@ -211,7 +211,7 @@ if [ -x "$server_bin" ] && command -v apt-cache >/dev/null && command -v dpkg >/
   closure=$(apt-cache depends --recurse --no-recommends --no-suggests --no-conflicts \
     --no-breaks --no-replaces --no-enhances "${runtime_pkgs[@]}" 2>/dev/null |
     grep -vE '^ ' | sed 's/:.*//' | sort -u)
-  for bin in "$server_bin" "$cli_bin" "$build/agents/el/umwelt-el" "$build/agents/rl/umwelt-rl"; do
+  for bin in "$server_bin" "$cli_bin" "$build/bin/umwelt-el" "$build/bin/umwelt-rl"; do
     [ -x "$bin" ] || continue
     while read -r lib; do
       pkg=$(dpkg -S "$(readlink -f "$lib")" 2>/dev/null || dpkg -S "$lib" 2>/dev/null || true)

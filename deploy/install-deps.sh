@@ -3,15 +3,18 @@
 # Idempotent: packages already present are left alone; safe to run again.
 # Used by the README, by .ci/run and by deploy/Dockerfile.
 #
-#   deploy/install-deps.sh            build, test and tool dependencies
+#   deploy/install-deps.sh            what the build and the tools need
+#   deploy/install-deps.sh --tests    that, and what only the tests need
+#                                     (deploy/run-tests.sh)
 #   deploy/install-deps.sh --runtime  only the shared libraries the binaries need
 set -euo pipefail
 
 mode=full
 case "${1:-}" in
   "") ;;
+  --tests) mode=tests ;;
   --runtime) mode=runtime ;;
-  *) echo "install-deps.sh: unknown option '$1' (expected --runtime or nothing)" >&2; exit 2 ;;
+  *) echo "install-deps.sh: unknown option '$1' (expected --tests, --runtime or nothing)" >&2; exit 2 ;;
 esac
 
 if [ "$(id -u)" -eq 0 ]; then
@@ -33,9 +36,15 @@ build_pkgs=(
   gnuplot-nox openssl
   shellcheck yamllint python3-yaml iproute2
 )
+# Only the tests need these.
+test_pkgs=()
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.
 if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi
-if [ "$mode" = runtime ]; then pkgs=("${runtime_pkgs[@]}"); else pkgs=("${runtime_pkgs[@]}" "${build_pkgs[@]}"); fi
+case "$mode" in
+  runtime) pkgs=("${runtime_pkgs[@]}") ;;
+  full) pkgs=("${runtime_pkgs[@]}" "${build_pkgs[@]}") ;;
+  tests) pkgs=("${runtime_pkgs[@]}" "${build_pkgs[@]}" "${test_pkgs[@]}") ;;
+esac
 
 missing=()
 for p in "${pkgs[@]}"; do
@@ -53,7 +62,7 @@ else
   echo "install-deps.sh: Debian packages already installed"
 fi
 
-if [ "$mode" = full ]; then
+if [ "$mode" != runtime ]; then
   # buf lints the protos; it ships as an npm package with its binary inside.
   # The version is pinned by deploy/tools/package-lock.json.
   tools=$(cd "$(dirname "${BASH_SOURCE[0]}")/tools" && pwd)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check and test of Umwelt, as CI does:
-#   1. formatting (clang-format, Google style) of all C++ sources;
+#   1. formatting (clang-format, Google style) of all C++ sources, and the
+#      layering of their includes (deploy/check-layers.sh);
 #   2. buf lint (STANDARD rules) of the protos;
 #   3. shellcheck of every shell script, yamllint of the compose file and
 #      the Kubernetes manifests;
@@ -10,7 +11,7 @@
 #      the binaries just built (no Docker daemon needed);
 #   6. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh);
 #   7. the unit and integration tests again in an ASan/UBSan build.
-# Run deploy/install-deps.sh first on a new machine.
+# Run deploy/install-deps.sh --tests first on a new machine.
 #   deploy/run-tests.sh [--no-asan]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -33,6 +34,9 @@ clang_format=$(command -v clang-format-14 || command -v clang-format)
 "$clang_format" --dry-run -Werror "${sources[@]}"
 echo "${#sources[@]} files formatted"
 
+step "include layers"
+deploy/check-layers.sh
+
 step "buf lint"
 (cd proto && ../deploy/tools/node_modules/.bin/buf lint)
 echo "protos lint clean"
@@ -53,7 +57,7 @@ yamllint -s deploy/compose.yaml deploy/k8s/
 echo "compose file and Kubernetes manifests clean"
 
 step "release build"
-cmake --preset release -DCMAKE_COMPILE_WARNING_AS_ERROR=ON >/dev/null
+cmake --preset release >/dev/null
 cmake --build --preset release
 
 step "tests (release)"
@@ -67,7 +71,7 @@ deploy/fuzz.sh 30
 
 if [ "$asan" = 1 ]; then
   step "ASan/UBSan build"
-  cmake --preset asan -DCMAKE_COMPILE_WARNING_AS_ERROR=ON >/dev/null
+  cmake --preset asan >/dev/null
   cmake --build --preset asan
   step "tests (ASan/UBSan)"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \

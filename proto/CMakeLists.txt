@@ -1,14 +1,17 @@
-# All generated protobuf and gRPC code lives in this one target.
+# All generated protobuf and gRPC code lives in this one target, with the
+# generated umwelt/version.h: the wire (umwelt.v1), the sweep spec
+# (umwelt.sweep.v1, a tool's config schema) and gRPC's health protocol.
 set(UMWELT_PROTOS
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/world.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/session.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/umwelt.proto
-  ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/sweep.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/v1/recording.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/umwelt/sweep/v1/sweep.proto
   ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${gen_dir})
+configure_file(version.h.in ${gen_dir}/umwelt/version.h @ONLY)
 set(gen_srcs)
 foreach(proto ${UMWELT_PROTOS})
   file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${proto})
@@ -42,3 +45,5 @@ add_custom_command(
   DEPENDS ${UMWELT_PROTOS}
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 add_custom_target(umwelt_proto_descriptor ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/umwelt.desc)
+
+umwelt_add_pch_targets()

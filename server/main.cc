@@ -21,6 +21,7 @@
 #include "server/service/server.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "umwelt/version.h"
 
 namespace {
 
@@ -45,7 +46,7 @@ int Run(int argc, char** argv) {
   double drain_s = 0;
 
   CLI::App app{"umwelt-server: the authoritative Umwelt maze server"};
-  app.set_version_flag("--version", umwelt::service::kServerVersion);
+  app.set_version_flag("--version", umwelt::kVersion);
   app.add_option("--listen", config.listen,
                  "HOST:PORT to listen on; port 0 picks a free one")
       ->capture_default_str();
@@ -205,9 +206,8 @@ int Run(int argc, char** argv) {
     return 1;
   }
   std::cout << "listening on " << (*server)->address() << std::endl;
-  spdlog::info("umwelt-server {} listening on {} ({}{})",
-               umwelt::service::kServerVersion, (*server)->address(),
-               (*server)->tls() ? "TLS" : "plaintext",
+  spdlog::info("umwelt-server {} listening on {} ({}{})", umwelt::kVersion,
+               (*server)->address(), (*server)->tls() ? "TLS" : "plaintext",
                tls.client_ca_file.empty() ? "" : ", client certificates");
   if (config.record.dir.empty()) {
     spdlog::info("recording nothing (--no-record)");

@@ -5,7 +5,3 @@ target_link_libraries(umwelt_el
   PUBLIC umwelt_world absl::flat_hash_map absl::span absl::status
          absl::statusor absl::strings
   PRIVATE umwelt_warnings)
-
-# umwelt-el: the EL agent as a gRPC client (see agents/harness/cli.h).
-add_executable(umwelt-el main.cc)
-target_link_libraries(umwelt-el PRIVATE umwelt_harness umwelt_el umwelt_warnings)

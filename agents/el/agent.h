@@ -1,9 +1,9 @@
 // The enactive learning (EL) agent: Georgeon's enactive architecture as used
 // in Hadfi, "Investigating Enactive Learning for Autonomous Intelligent
-// Agents" (shared/seed/000_51dfddc0e3aedf06.txt, §3.B), with no gRPC and no
-// I/O. The server gives one result per experiment per tick; the agent turns
-// results into interactions, learns sequences of them, and intends whole
-// sequences that it then enacts one primitive step per tick.
+// Agents" (§3.B; docs/paper.md), with no gRPC and no I/O. The server gives one
+// result per experiment per tick; the agent turns results into interactions,
+// learns sequences of them, and intends whole sequences that it then enacts one
+// primitive step per tick.
 //
 // The paper's seven phases, and where each is implemented
 // --------------------------------------------------------
@@ -62,8 +62,8 @@
 #include "absl/types/span.h"
 #include "agents/el/memory.h"
 #include "agents/el/valences.h"
-#include "server/world/rng.h"
-#include "server/world/world.h"
+#include "world/rng.h"
+#include "world/world.h"
 
 namespace umwelt::el {
 

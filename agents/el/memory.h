@@ -35,7 +35,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/types/span.h"
 #include "agents/el/valences.h"
-#include "server/world/world.h"
+#include "world/world.h"
 
 namespace umwelt::el {
 

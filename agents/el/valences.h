@@ -22,7 +22,7 @@
 #include <string_view>
 
 #include "absl/status/statusor.h"
-#include "server/world/world.h"
+#include "world/world.h"
 
 namespace umwelt::el {
 

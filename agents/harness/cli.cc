@@ -10,13 +10,14 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
-#include "agents/harness/config_file.h"
 #include "agents/harness/console.h"
 #include "agents/harness/metrics.h"
 #include "agents/harness/run.h"
-#include "server/service/server.h"
+#include "client/config_file.h"
+#include "client/exit_codes.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "umwelt/version.h"
 
 namespace umwelt::harness {
 namespace {
@@ -81,7 +82,7 @@ void SetUpLogging(const std::string& level) {
 absl::StatusOr<v1::SessionConfig> SessionConfigFor(const CommonFlags& f) {
   v1::SessionConfig config;
   if (!f.config.empty()) {
-    auto loaded = LoadSessionConfig(f.config);
+    auto loaded = client::LoadSessionConfig(f.config);
     if (!loaded.ok()) return loaded.status();
     config = *std::move(loaded);
   }
@@ -139,7 +140,8 @@ int Fail(const std::string& program, const absl::Status& status, int code) {
 
 }  // namespace
 
-int Main(int argc, char** argv, AgentCommand& agent) {
+int Main(int argc, char** argv, AgentCommand& agent,
+         const StartEmbeddedServer& embedded) {
   const std::string program = agent.program();
   CLI::App app(agent.description(), program);
   app.footer(kExitCodes);
@@ -206,19 +208,19 @@ int Main(int argc, char** argv, AgentCommand& agent) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
-    return kExitUsageError;
+    return client::kExitUsage;
   }
   f.world_seed_given = app.count("--world-seed") > 0;
   SetUpLogging(f.log_level);
 
   if (absl::Status s = CheckFlags(f, app); !s.ok()) {
-    return Fail(program, s, kExitUsageError);
+    return Fail(program, s, client::kExitUsage);
   }
   auto policy = agent.MakePolicy(f);
-  if (!policy.ok()) return Fail(program, policy.status(), kExitUsageError);
+  if (!policy.ok()) return Fail(program, policy.status(), client::kExitUsage);
 
   RunOptions options;
-  options.link.connect.rpc_timeout = absl::Seconds(f.rpc_timeout_s);
+  options.link.connect.timeout = absl::Seconds(f.rpc_timeout_s);
   options.link.resume.max_attempts = f.max_retries;
   options.link.resume.give_up_after = absl::Seconds(f.resume_deadline_s);
   options.play.name = f.name;
@@ -229,36 +231,34 @@ int Main(int argc, char** argv, AgentCommand& agent) {
     options.session_id = f.session;
   } else {
     auto config = SessionConfigFor(f);
-    if (!config.ok()) return Fail(program, config.status(), kExitUsageError);
+    if (!config.ok()) return Fail(program, config.status(), client::kExitUsage);
     options.create = *std::move(config);
   }
 
   std::unique_ptr<MetricsCsv> csv;
   if (!f.metrics_out.empty()) {
     auto opened = MetricsCsv::Open(f.metrics_out);
-    if (!opened.ok()) return Fail(program, opened.status(), kExitUsageError);
+    if (!opened.ok()) return Fail(program, opened.status(), client::kExitUsage);
     csv = *std::move(opened);
   }
 
-  std::unique_ptr<service::Server> server;
+  std::unique_ptr<EmbeddedServer> server;
   if (f.embedded) {
-    service::ServerConfig config;
-    config.listen = "127.0.0.1:0";
-    auto started = service::Server::Start(config);
+    auto started = embedded();
     if (!started.ok()) {
-      return Fail(program, started.status(), kExitRuntimeError);
+      return Fail(program, started.status(), client::kExitError);
     }
     server = *std::move(started);
     options.link.connect.server = server->address();
     std::cout << program << " --embedded: an in-process umwelt-server "
-              << service::kServerVersion << " on " << server->address() << "\n";
+              << kVersion << " on " << server->address() << "\n";
   } else {
     auto resolved =
         client::ResolveConnection(f.connection, absl::Seconds(f.rpc_timeout_s));
     if (!resolved.ok()) {
-      return Fail(program, resolved.status(), kExitUsageError);
+      return Fail(program, resolved.status(), client::kExitUsage);
     }
-    options.link.connect = FromClientOptions(*resolved);
+    options.link.connect = *std::move(resolved);
   }
 
   Console console(std::cout, (*policy)->value_kind(), (*policy)->memory_name(),
@@ -271,15 +271,15 @@ int Main(int argc, char** argv, AgentCommand& agent) {
   CatchSignals();
   absl::StatusOr<Report> report = Run(**policy, options, &observers);
   if (!report.ok()) {
-    return Fail(
-        program, report.status(),
-        IsUsageError(report.status()) ? kExitUsageError : kExitRuntimeError);
+    return Fail(program, report.status(),
+                IsUsageError(report.status()) ? client::kExitUsage
+                                              : client::kExitError);
   }
   console.PrintSummary(*report);
-  int code = kExitFinished;
+  int code = client::kExitOk;
   if (csv != nullptr) {
     if (absl::Status s = csv->WriteSummary(*report); !s.ok()) {
-      code = Fail(program, s, kExitRuntimeError);
+      code = Fail(program, s, client::kExitError);
     } else {
       std::cout << "metrics written to " << f.metrics_out << "\n";
     }
@@ -287,12 +287,12 @@ int Main(int argc, char** argv, AgentCommand& agent) {
   if (f.embedded) {
     auto keyframe = FetchKeyframe(options.link.connect, report->session_id);
     if (!keyframe.ok()) {
-      code = Fail(program, keyframe.status(), kExitRuntimeError);
+      code = Fail(program, keyframe.status(), client::kExitError);
     } else {
       std::cout << "\nthe maze after " << keyframe->tick() << " ticks:\n"
                 << DrawMaze(*keyframe);
     }
-    server->Shutdown(absl::Seconds(1));
+    server->Shutdown();
   }
   std::cout << std::flush;
   return code;

@@ -8,7 +8,7 @@
 //   umwelt-el --embedded                          # its own in-process server
 //   umwelt-rl --server umwelt.example:50051 --tls-ca ca.pem --session …
 //
-// Exit codes (kExit*):
+// Exit codes (client/exit_codes.h):
 //   0  the episode finished (TRUNCATED at its tick limit, or CLOSED);
 //   1  a runtime or RPC error: the server cannot be reached or speaks an
 //      incompatible protocol, the connection was lost beyond resumption, the
@@ -22,6 +22,7 @@
 #define UMWELT_AGENTS_HARNESS_CLI_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -31,10 +32,6 @@
 #include "client/connection.h"
 
 namespace umwelt::harness {
-
-inline constexpr int kExitFinished = 0;
-inline constexpr int kExitRuntimeError = 1;
-inline constexpr int kExitUsageError = 2;
 
 // The flags every agent has, as parsed.
 struct CommonFlags {
@@ -75,9 +72,23 @@ class AgentCommand {
       const CommonFlags& flags) = 0;
 };
 
+// A server in this process, for --embedded. The agent binaries start one
+// (they link the server; the harness does not).
+class EmbeddedServer {
+ public:
+  virtual ~EmbeddedServer() = default;
+  // HOST:PORT on 127.0.0.1.
+  virtual const std::string& address() const = 0;
+  // Ends its sessions and stops it.
+  virtual void Shutdown() = 0;
+};
+using StartEmbeddedServer =
+    std::function<absl::StatusOr<std::unique_ptr<EmbeddedServer>>()>;
+
 // Parses the command line, runs the agent and prints what happened; returns
-// the exit code.
-int Main(int argc, char** argv, AgentCommand& agent);
+// the exit code. `embedded` starts the server of --embedded.
+int Main(int argc, char** argv, AgentCommand& agent,
+         const StartEmbeddedServer& embedded);
 
 }  // namespace umwelt::harness
 

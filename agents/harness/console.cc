@@ -2,7 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::harness {
 namespace {

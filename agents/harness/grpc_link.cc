@@ -12,8 +12,8 @@
 #include "absl/strings/str_cat.h"
 #include "grpcpp/completion_queue.h"
 #include "grpcpp/support/async_stream.h"
-#include "server/wire/status.h"
 #include "spdlog/spdlog.h"
+#include "wire/status.h"
 
 namespace umwelt::harness {
 namespace {
@@ -45,7 +45,7 @@ class GrpcLink::Stream {
                                              v1::ExperimentStreamResponse>;
 
   Stream(v1::AgentService::Stub& stub, absl::Duration lifetime) {
-    SetDeadline(&ctx_, lifetime);
+    client::SetDeadline(&ctx_, lifetime);
     call_ = stub.PrepareAsyncExperimentStream(&ctx_, &cq_);
     call_->StartCall(Tag(kStart));
     pending_.insert(kStart);
@@ -163,19 +163,26 @@ class GrpcLink::Stream {
   bool finished_ = false;
 };
 
+namespace {
+
+GrpcLinkOptions Isolated(GrpcLinkOptions options) {
+  options.connect.isolated = true;
+  return options;
+}
+
+}  // namespace
+
 GrpcLink::GrpcLink(std::string session_id,
-                   std::shared_ptr<grpc::Channel> channel,
+                   std::unique_ptr<client::Connection> connection,
                    GrpcLinkOptions options)
     : session_id_(std::move(session_id)),
-      options_(std::move(options)),
-      channel_(std::move(channel)),
-      sessions_(v1::SessionService::NewStub(channel_)),
-      agents_(v1::AgentService::NewStub(channel_)) {}
+      options_(Isolated(std::move(options))),
+      conn_(std::move(connection)) {}
 
 GrpcLink::~GrpcLink() {
   if (stream_ != nullptr) {
     grpc::Status status =
-        stream_->Finish(Stream::End::kOrderly, options_.connect.rpc_timeout);
+        stream_->Finish(Stream::End::kOrderly, options_.connect.timeout);
     if (!status.ok() && status.error_code() != grpc::StatusCode::CANCELLED) {
       spdlog::debug("closing the experiment stream: {}",
                     wire::Describe(status));
@@ -185,38 +192,26 @@ GrpcLink::~GrpcLink() {
 
 absl::StatusOr<v1::JoinResponse> GrpcLink::Join(v1::JoinRequest request) {
   request.set_session_id(session_id_);
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options_.connect.rpc_timeout);
-  v1::JoinResponse response;
-  grpc::Status status = agents_->Join(&ctx, request, &response);
-  if (!status.ok()) {
-    return CallError(status, options_.connect.server,
-                     options_.connect.rpc_timeout);
+  auto response = conn_->Join(request);
+  if (response.ok()) {
+    started_ = response->status() != v1::EPISODE_STATUS_WAITING;
   }
-  started_ = response.status() != v1::EPISODE_STATUS_WAITING;
   return response;
 }
 
 absl::StatusOr<v1::SessionInfo> GrpcLink::GetSession() {
-  v1::GetSessionRequest request;
-  request.set_session_id(session_id_);
   absl::Time give_up = absl::InfiniteFuture();
   for (int attempt = 1;; ++attempt) {
-    grpc::ClientContext ctx;
-    SetDeadline(&ctx, options_.connect.rpc_timeout);
-    v1::GetSessionResponse response;
-    grpc::Status status = sessions_->GetSession(&ctx, request, &response);
-    if (status.ok()) {
-      const v1::SessionInfo& info = response.session();
-      if (info.status() != v1::EPISODE_STATUS_WAITING) started_ = true;
-      const v1::Clock& clock = info.config().clock();
+    absl::StatusOr<v1::SessionInfo> info = conn_->GetSession(session_id_);
+    if (info.ok()) {
+      if (info->status() != v1::EPISODE_STATUS_WAITING) started_ = true;
+      const v1::Clock& clock = info->config().clock();
       tick_deadline_ = clock.mode() == v1::CLOCK_MODE_REALTIME
                            ? absl::Milliseconds(clock.period_ms())
                            : absl::Milliseconds(clock.deadline_ms());
       return info;
     }
-    absl::Status error = CallError(status, options_.connect.server,
-                                   options_.connect.rpc_timeout);
+    const absl::Status& error = info.status();
     if (error.code() != absl::StatusCode::kUnavailable) return error;
     if (attempt == 1) give_up = absl::Now() + options_.resume.give_up_after;
     CloseStream();
@@ -226,19 +221,7 @@ absl::StatusOr<v1::SessionInfo> GrpcLink::GetSession() {
 
 absl::Status GrpcLink::Leave(const std::string& agent_id,
                              const std::string& agent_token) {
-  v1::LeaveRequest request;
-  request.set_session_id(session_id_);
-  request.set_agent_id(agent_id);
-  request.set_agent_token(agent_token);
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options_.connect.rpc_timeout);
-  v1::LeaveResponse response;
-  grpc::Status status = agents_->Leave(&ctx, request, &response);
-  if (!status.ok()) {
-    return CallError(status, options_.connect.server,
-                     options_.connect.rpc_timeout);
-  }
-  return absl::OkStatus();
+  return conn_->Leave(session_id_, agent_id, agent_token).status();
 }
 
 absl::StatusOr<v1::Result> GrpcLink::Enact(const v1::Experiment& e) {
@@ -264,12 +247,12 @@ absl::StatusOr<v1::Result> GrpcLink::Enact(const v1::Experiment& e) {
 
 absl::StatusOr<v1::Result> GrpcLink::TryEnact(const v1::Experiment& e,
                                               bool* transient) {
-  const absl::Duration rpc_timeout = options_.connect.rpc_timeout;
+  const absl::Duration rpc_timeout = options_.connect.timeout;
   // A failed stream operation: the call's status says why.
   auto broken = [&](absl::string_view what) -> absl::Status {
     grpc::Status status = stream_->Finish(Stream::End::kFailed, rpc_timeout);
     stream_.reset();
-    absl::Status s = CallError(status, options_.connect.server, rpc_timeout);
+    absl::Status s = conn_->Error(status);
     if (s.ok()) {
       s = absl::UnavailableError(
           absl::StrCat("the server ended the experiment stream ", what));
@@ -282,7 +265,8 @@ absl::StatusOr<v1::Result> GrpcLink::TryEnact(const v1::Experiment& e,
   };
 
   if (stream_ == nullptr) {
-    stream_ = std::make_unique<Stream>(*agents_, options_.stream_lifetime);
+    stream_ =
+        std::make_unique<Stream>(conn_->agents(), options_.stream_lifetime);
     if (!stream_->Started(rpc_timeout)) return broken("at its start");
   }
   const auto fault =
@@ -343,9 +327,7 @@ bool GrpcLink::Reconnect(int attempt, absl::Time give_up,
                absl::FormatDuration(wait), attempt,
                options_.resume.max_attempts);
   absl::SleepFor(wait);
-  channel_ = MakeChannel(options_.connect);
-  sessions_ = v1::SessionService::NewStub(channel_);
-  agents_ = v1::AgentService::NewStub(channel_);
+  conn_ = client::Connection::Unchecked(options_.connect);
   ++reconnects_;
   return true;
 }
@@ -357,7 +339,7 @@ absl::Duration GrpcLink::ResultTimeout() const {
 
 void GrpcLink::CloseStream() {
   if (stream_ == nullptr) return;
-  stream_->Finish(Stream::End::kCancel, options_.connect.rpc_timeout);
+  stream_->Finish(Stream::End::kCancel, options_.connect.timeout);
   stream_.reset();
 }
 

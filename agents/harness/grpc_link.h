@@ -9,7 +9,7 @@
 // it was. Attempts are bounded (ResumeOptions), with exponential backoff,
 // and one experiment's resumption gives up after an overall deadline.
 //
-// Unary calls carry ConnectOptions::rpc_timeout as their deadline. Of them
+// Unary calls carry ConnectOptions::timeout as their deadline. Of them
 // only GetSession, which changes nothing, is retried like the stream; Join
 // and Leave are sent once (a repeated Join would place a second body).
 //
@@ -24,8 +24,8 @@
 #include <string>
 
 #include "absl/time/time.h"
-#include "agents/harness/connection.h"
 #include "agents/harness/session_link.h"
+#include "client/connection.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt::harness {
@@ -43,7 +43,10 @@ struct ResumeOptions {
 };
 
 struct GrpcLinkOptions {
-  ConnectOptions connect;
+  // The server, its TLS and tokens, and the deadline of unary calls. The
+  // link makes its channels isolated (ConnectOptions::isolated) whatever
+  // this says: it reconnects on its own.
+  client::ConnectOptions connect;
   ResumeOptions resume;
   // The longest wait for one Result once the session runs, before the
   // stream is taken for dead. A lockstep session's tick deadline is added
@@ -69,12 +72,13 @@ struct GrpcLinkOptions {
 
 class GrpcLink final : public SessionLink {
  public:
-  // `channel`: the channel to start with (the one the agent connected and
-  // checked the server on); replaced by new ones after a break.
-  GrpcLink(std::string session_id, std::shared_ptr<grpc::Channel> channel,
+  // `connection`: the connection to start with (the one the agent checked
+  // the server on); replaced by new ones after a break.
+  GrpcLink(std::string session_id,
+           std::unique_ptr<client::Connection> connection,
            GrpcLinkOptions options);
   // Ends the stream in order (WritesDone, Finish), cancelling it if the
-  // server does not answer within rpc_timeout.
+  // server does not answer within the connection's timeout.
   ~GrpcLink() override;
   GrpcLink(const GrpcLink&) = delete;
   GrpcLink& operator=(const GrpcLink&) = delete;
@@ -99,9 +103,7 @@ class GrpcLink final : public SessionLink {
 
   const std::string session_id_;
   const GrpcLinkOptions options_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::SessionService::Stub> sessions_;
-  std::unique_ptr<v1::AgentService::Stub> agents_;
+  std::unique_ptr<client::Connection> conn_;
   std::unique_ptr<Stream> stream_;
   bool started_ = false;  // the session has been seen running
   absl::Duration tick_deadline_ = absl::ZeroDuration();

@@ -5,8 +5,8 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
-#include "server/wire/convert.h"
 #include "spdlog/spdlog.h"
+#include "wire/convert.h"
 
 namespace umwelt::harness {
 namespace {

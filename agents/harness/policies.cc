@@ -5,7 +5,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::harness {
 namespace {

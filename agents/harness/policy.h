@@ -24,8 +24,8 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "server/world/world.h"
 #include "umwelt/v1/umwelt.pb.h"
+#include "world/world.h"
 
 namespace umwelt::harness {
 

@@ -4,8 +4,6 @@
 
 #include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
-#include "agents/harness/connection.h"
-#include "server/wire/status.h"
 
 namespace umwelt::harness {
 namespace {
@@ -58,37 +56,30 @@ absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
     return AsUsageError(absl::InvalidArgumentError(
         "give either a session to join or a config to create one from"));
   }
-  const ConnectOptions& connect = options.link.connect;
-  std::shared_ptr<grpc::Channel> channel = MakeChannel(connect);
-  auto info = CheckServer(channel, connect);
-  if (!info.ok()) return info.status();
+  client::ConnectOptions connect = options.link.connect;
+  connect.isolated = true;  // the link reconnects on its own
+  auto conn = client::Connection::Open(connect);
+  if (!conn.ok()) return conn.status();
 
   std::string session_id;
   if (options.create.has_value()) {
-    auto stub = v1::SessionService::NewStub(channel);
-    grpc::ClientContext ctx;
-    SetDeadline(&ctx, connect.rpc_timeout);
-    client::AddAdminToken(&ctx, ClientOptions(connect));
-    v1::CreateSessionRequest request;
-    *request.mutable_config() = *options.create;
-    v1::CreateSessionResponse response;
-    grpc::Status status = stub->CreateSession(&ctx, request, &response);
-    if (!status.ok()) {
-      absl::Status s = CallError(status, connect.server, connect.rpc_timeout);
-      s = absl::Status(s.code(), absl::StrCat("the server refused to create "
-                                              "the session: ",
-                                              s.message()));
+    auto created = (*conn)->CreateSession(*options.create);
+    if (!created.ok()) {
+      const absl::Status& s = created.status();
+      absl::Status refused(s.code(), absl::StrCat("the server refused to "
+                                                  "create the session: ",
+                                                  s.message()));
       const bool config_at_fault =
           s.code() == absl::StatusCode::kInvalidArgument ||
           s.code() == absl::StatusCode::kResourceExhausted;
-      return config_at_fault ? AsUsageError(s) : s;
+      return config_at_fault ? AsUsageError(refused) : refused;
     }
-    session_id = response.session().session_id();
+    session_id = created->session().session_id();
   } else {
     session_id = *options.session_id;
   }
 
-  GrpcLink link(session_id, channel, options.link);
+  GrpcLink link(session_id, *std::move(conn), options.link);
   JoinWatch watch(observer);
   absl::StatusOr<Report> report = Play(policy, link, options.play, &watch);
   if (!report.ok() && !watch.joined() &&
@@ -100,25 +91,24 @@ absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
   return report;
 }
 
-absl::StatusOr<v1::Keyframe> FetchKeyframe(const ConnectOptions& options,
-                                           const std::string& session_id) {
-  auto stub = v1::SessionService::NewStub(MakeChannel(options));
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, options.rpc_timeout);
-  client::AddWatchToken(&ctx, ClientOptions(options));
+absl::StatusOr<v1::Keyframe> FetchKeyframe(
+    const client::ConnectOptions& options, const std::string& session_id) {
+  auto conn = client::Connection::Unchecked(options);
   v1::StreamTicksRequest request;
   request.set_session_id(session_id);
-  auto reader = stub->StreamTicks(&ctx, request);
+  auto reader = conn->StreamTicks(request, absl::Now() + options.timeout);
   v1::StreamTicksResponse first;
-  const bool got = reader->Read(&first);
+  if (!reader->Read(&first)) {
+    absl::Status s = reader->Finish();
+    if (s.ok()) {
+      s = absl::UnknownError(absl::StrCat("the tick stream of session ",
+                                          session_id, " ended at once"));
+    }
+    return s;
+  }
   // The first message is all that is needed; the stream would go on while
   // the session runs.
-  ctx.TryCancel();
-  v1::StreamTicksResponse rest;
-  while (reader->Read(&rest)) {
-  }
-  grpc::Status status = reader->Finish();
-  if (!got) return CallError(status, options.server, options.rpc_timeout);
+  reader->Stop();
   if (!first.has_keyframe()) {
     return absl::InternalError(absl::StrCat("the tick stream of session ",
                                             session_id,

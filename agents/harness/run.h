@@ -24,7 +24,7 @@
 #include "agents/harness/metrics.h"
 #include "agents/harness/play.h"
 #include "agents/harness/policy.h"
-#include "umwelt/v1/umwelt.grpc.pb.h"
+#include "client/connection.h"
 
 namespace umwelt::harness {
 
@@ -39,16 +39,16 @@ struct RunOptions {
 
 // Runs `policy` as one agent. `observer` (may be null) sees the join, every
 // tick and every window. Errors: INVALID_ARGUMENT for options without
-// exactly one of session_id and create; the connect-time check's (see
-// CheckServer); CreateSession's and Join's (usage errors when the config or
-// the session is at fault); Play's.
+// exactly one of session_id and create; the connect-time check's
+// (client::Connection::Open); CreateSession's and Join's (usage errors when
+// the config or the session is at fault); Play's.
 absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
                            PlayObserver* observer = nullptr);
 
 // The state of a session now, as a keyframe (StreamTicks without
 // from_tick; the first message), e.g. to draw the final maze.
-absl::StatusOr<v1::Keyframe> FetchKeyframe(const ConnectOptions& options,
-                                           const std::string& session_id);
+absl::StatusOr<v1::Keyframe> FetchKeyframe(
+    const client::ConnectOptions& options, const std::string& session_id);
 
 // Usage errors: marks `status` (which must not be OK) and tests for the
 // mark. The mark survives copies of the status, not new statuses made from

@@ -72,8 +72,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "server/world/maze.h"
-#include "server/world/world.h"
+#include "world/maze.h"
+#include "world/world.h"
 
 namespace umwelt::rl {
 

@@ -20,8 +20,8 @@
 #include <utility>
 
 #include "absl/container/flat_hash_map.h"
-#include "server/world/maze.h"
-#include "server/world/world.h"
+#include "world/maze.h"
+#include "world/world.h"
 
 namespace umwelt::rl {
 

@@ -17,7 +17,7 @@ if [ $# -lt 1 ]; then
 fi
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=${SLURM_SUBMIT_DIR:-$here/../..}
-umwelt=${UMWELT:-$(command -v umwelt || echo "$root/build/client/umwelt")}
+umwelt=${UMWELT:-$(command -v umwelt || echo "$root/build/bin/umwelt")}
 shards=$1
 out=${2:-sweep-out}
 dirs=()

@@ -7,7 +7,7 @@
 #   sbatch --array=0-3 deploy/slurm/sweep.sbatch [SPEC [OUT]]
 #
 # SPEC defaults to the image's paper-rl spec (or this checkout's), OUT to
-# ./sweep-out. `umwelt` is found on PATH, else in build/client of this
+# ./sweep-out. `umwelt` is found on PATH, else in build/bin of this
 # checkout (set UMWELT to override). A task that is requeued resumes its
 # shard.
 #SBATCH --job-name=umwelt-sweep
@@ -26,7 +26,7 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 # Under sbatch the script runs from a copy; SLURM_SUBMIT_DIR is where it
 # was submitted.
 root=${SLURM_SUBMIT_DIR:-$here/../..}
-umwelt=${UMWELT:-$(command -v umwelt || echo "$root/build/client/umwelt")}
+umwelt=${UMWELT:-$(command -v umwelt || echo "$root/build/bin/umwelt")}
 default_spec=/usr/local/share/umwelt/sweeps/paper-rl.txtpb
 [ -f "$default_spec" ] || default_spec=$root/deploy/sweeps/paper-rl.txtpb
 spec=${1:-$default_spec}

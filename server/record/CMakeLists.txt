@@ -9,3 +9,4 @@ target_link_libraries(umwelt_record
   PUBLIC umwelt_wire umwelt_world umwelt_proto protobuf::libprotobuf
          absl::status absl::statusor absl::strings absl::str_format
   PRIVATE umwelt_warnings)
+umwelt_use_pch(umwelt_record)

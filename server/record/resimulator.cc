@@ -3,8 +3,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "server/wire/config.h"
-#include "server/wire/convert.h"
+#include "wire/config.h"
+#include "wire/convert.h"
 
 namespace umwelt::record {
 namespace {

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "server/world/world.h"
 #include "umwelt/v1/recording.pb.h"
+#include "world/world.h"
 
 namespace umwelt::record {
 

@@ -3,16 +3,14 @@
 #include <sys/random.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "spdlog/spdlog.h"
+#include "wire/token_file.h"
 
 namespace umwelt::service {
 
@@ -50,27 +48,7 @@ std::optional<std::string> BearerToken(const grpc::ServerContextBase& ctx) {
 }
 
 absl::StatusOr<std::string> ReadAdminToken(const std::string& path) {
-  auto error = [&](absl::string_view what) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--admin-token-file ", path, ": ", what));
-  };
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return error(std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string token(absl::StripAsciiWhitespace(text.str()));
-  if (token.size() < kMinAdminTokenLength) {
-    return error(absl::StrCat("the token has ", token.size(),
-                              " characters; at least ", kMinAdminTokenLength,
-                              " are needed (e.g. `openssl rand -hex 32`)"));
-  }
-  for (char c : token) {
-    if (absl::ascii_isspace(static_cast<unsigned char>(c)) ||
-        absl::ascii_iscntrl(static_cast<unsigned char>(c))) {
-      return error("the token holds white space or control characters");
-    }
-  }
-  return token;
+  return wire::ReadTokenFile("--admin-token-file", path, kMinAdminTokenLength);
 }
 
 bool ConnectionRates::Take(const std::string& connection, int n,

@@ -12,8 +12,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "server/record/recording.h"
-#include "server/wire/status.h"
 #include "spdlog/spdlog.h"
+#include "wire/status.h"
 
 namespace umwelt::service {
 namespace {

@@ -105,6 +105,10 @@ absl::StatusOr<std::shared_ptr<Session>> Registry::Fork(
 
 absl::StatusOr<std::shared_ptr<Session>> Registry::Get(
     const std::string& id) const {
+  if (id.empty()) {
+    return absl::InvalidArgumentError(
+        "session_id is empty; pass the id CreateSession returned");
+  }
   absl::ReaderMutexLock lock(&mu_);
   auto it = sessions_.find(id);
   if (it == sessions_.end()) {

@@ -16,7 +16,7 @@
 #include "server/service/recorder.h"
 #include "server/service/session.h"
 #include "server/service/timers.h"
-#include "server/wire/config.h"
+#include "wire/config.h"
 
 namespace umwelt::service {
 
@@ -44,7 +44,8 @@ class Registry {
   // does not fit; RESOURCE_EXHAUSTED at max_sessions.
   absl::StatusOr<std::shared_ptr<Session>> Fork(
       const v1::ForkSessionRequest& request);
-  // NOT_FOUND for an unknown or reaped id.
+  // NOT_FOUND for an unknown or reaped id; INVALID_ARGUMENT for an empty
+  // one.
   absl::StatusOr<std::shared_ptr<Session>> Get(const std::string& id) const;
   // Oldest first.
   std::vector<std::shared_ptr<Session>> List() const;

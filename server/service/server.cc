@@ -14,7 +14,7 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
-#include "server/wire/tls.h"
+#include "wire/tls.h"
 
 namespace umwelt::service {
 namespace {

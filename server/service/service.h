@@ -1,4 +1,7 @@
-// The gRPC services of umwelt.v1 (callback API) over a Registry. Reactions
+// The gRPC services of umwelt.v1 (callback API) over a Registry, one file
+// each (server_service.cc, session_service.cc, agent_service.cc; the
+// recording service is recording_service.h), with the two stream reactors
+// in files of their own. Reactions
 // never block: an experiment's RPC finishes when its tick resolves, from
 // whichever thread resolves it. Every call passes the server's Gate
 // (tokens, rates, drain) first; the registry and the gate must outlive the
@@ -13,9 +16,6 @@
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt::service {
-
-inline constexpr char kServerVersion[] = "0.1.0";
-inline constexpr uint32_t kProtocolRevision = 1;
 
 class ServerServiceImpl final : public v1::ServerService::CallbackService {
  public:

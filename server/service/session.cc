@@ -8,51 +8,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
 #include "server/service/gate.h"
-#include "server/service/service.h"
-#include "server/wire/convert.h"
+#include "wire/convert.h"
 
 namespace umwelt::service {
-
-bool Watcher::Push(TickEvent event) {
-  absl::MutexLock lock(&mu_);
-  if (finished_ || cancelled_) return false;
-  const bool was_empty = queue_.empty();
-  if (std::holds_alternative<std::shared_ptr<const v1::StreamEnd>>(event)) {
-    finished_ = true;
-  } else if (queue_.size() >= capacity_) {
-    queue_.clear();
-    auto end = std::make_shared<v1::StreamEnd>();
-    end->set_reason(v1::StreamEnd::REASON_TOO_SLOW);
-    end->set_message(absl::StrCat(
-        "this watcher fell ", capacity_,
-        " messages behind and was dropped; reconnect with from_tick to catch "
-        "up"));
-    queue_.push_back(std::move(end));
-    finished_ = true;
-    return true;
-  }
-  queue_.push_back(std::move(event));
-  return was_empty;
-}
-
-bool Watcher::Pop(TickEvent* out) {
-  absl::MutexLock lock(&mu_);
-  if (queue_.empty()) return false;
-  *out = std::move(queue_.front());
-  queue_.pop_front();
-  return true;
-}
-
-bool Watcher::finished() const {
-  absl::MutexLock lock(&mu_);
-  return finished_;
-}
-
-void Watcher::Cancel() {
-  absl::MutexLock lock(&mu_);
-  cancelled_ = true;
-  queue_.clear();
-}
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(
     std::string id, wire::ResolvedConfig config, SessionOptions options,
@@ -63,7 +21,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Create(
                                          options, timers, *std::move(world),
                                          std::move(recorder), std::nullopt));
   absl::MutexLock lock(&s->mu_);
-  s->PutKeyframe(s->MakeKeyframe());
+  s->feed_.PutKeyframe(s->MakeKeyframe());
   return s;
 }
 
@@ -140,7 +98,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     s->agent_index_[a.id] = i;
     s->joined_tick_.push_back(state.tick());
   }
-  s->PutKeyframe(s->MakeKeyframe());
+  s->feed_.PutKeyframe(s->MakeKeyframe());
   return s;
 }
 
@@ -161,47 +119,58 @@ Session::Session(std::string id, wire::ResolvedConfig config,
       initial_state_(std::move(initial_state)),
       world_(std::move(world)) {}
 
-v1::RecordedAgent Session::RecordedAgentOf(const Agent& a, uint64_t tick) {
-  v1::RecordedAgent r;
-  r.set_agent_id(a.id);
-  r.set_name(a.name);
-  *r.mutable_body() = a.body;
-  r.set_joined_tick(tick);
-  return r;
-}
-
-void Session::BeginRecording() {
-  if (!recorder_ || recording_begun_) return;
-  recording_begun_ = true;
-  v1::RecordingHeader h;
-  h.set_server_version(kServerVersion);
-  h.set_protocol("umwelt.v1");
-  h.set_protocol_revision(kProtocolRevision);
-  h.set_session_id(id_);
-  *h.mutable_config() = config_.config;
-  for (size_t i = 0; i < agents_.size(); ++i) {
-    *h.add_agents() = RecordedAgentOf(agents_[i], joined_tick_[i]);
-  }
-  h.set_created_unix_s(absl::ToUnixSeconds(created_));
-  if (initial_state_) *h.mutable_initial_state() = *initial_state_;
-  h.set_start_tick(initial_state_ ? initial_state_->tick() : 0);
-  recorder_->Begin(std::move(h));
-}
-
 Session::~Session() = default;
-
-void Session::ScoreToProto(const Agent& agent, const world::Score& score,
-                           v1::AgentScore* out) {
-  out->set_agent_id(agent.id);
-  wire::ToProto(score, out);
-  // The world sums rewards for every body; only scoped bodies receive them.
-  if (agent.body.kind_case() != v1::BodySpec::kScoped) out->set_reward(0);
-}
 
 size_t Session::ActiveAgents() const {
   size_t n = 0;
   for (const auto& a : agents_) n += a.active && a.claimed ? 1 : 0;
   return n;
+}
+
+absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
+  if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
+      status_ == v1::EPISODE_STATUS_CLOSED) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
+        " at tick ", world_->tick(), "); create a new one"));
+  }
+  // A forked session's bodies are taken over first, by spec.
+  std::string waiting;
+  for (auto& other : agents_) {
+    if (other.claimed) continue;
+    if (other.body.SerializeAsString() == body.SerializeAsString()) {
+      return &other;
+    }
+    absl::StrAppend(
+        &waiting, waiting.empty() ? "" : ", ", other.id, " (",
+        other.body.has_scoped()
+            ? absl::StrCat("scoped body, scope ", other.body.scoped().scope())
+            : std::string("enactive body"),
+        ")");
+  }
+  if (!waiting.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("forked session ", id_, " waits for agents to take over ",
+                     waiting, "; join with one of those bodies"));
+  }
+  if (agents_.size() >= config_.max_agents) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "session ", id_, " already had its max_agents=", config_.max_agents,
+        " agents join"));
+  }
+  auto index = world_->AddAgent();
+  if (!index.ok()) return index.status();
+  Agent& a = agents_.emplace_back();
+  a.index = *index;
+  a.id = absl::StrCat("agent-", *index + 1);
+  a.body = body;
+  agent_index_[a.id] = a.index;
+  joined_tick_.push_back(world_->tick());
+  auto entry = std::make_shared<v1::RecordingEntry>();
+  *entry->mutable_joined()->mutable_agent() =
+      RecordedAgentOf(a, world_->tick());
+  Record(std::move(entry));
+  return &a;
 }
 
 absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
@@ -214,82 +183,17 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
   if (body.kind_case() == v1::BodySpec::KIND_NOT_SET) {
     body.mutable_enactive();
   }
-
   Wakes wakes;
   v1::JoinResponse resp;
   {
     absl::MutexLock lock(&mu_);
-    if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
-        status_ == v1::EPISODE_STATUS_CLOSED) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
-          " at tick ", world_->tick(), "); create a new one"));
-    }
-    // A forked session's bodies are taken over first, by spec.
-    Agent* claim = nullptr;
-    std::string waiting;
-    for (auto& other : agents_) {
-      if (other.claimed) continue;
-      if (other.body.SerializeAsString() == body.SerializeAsString()) {
-        claim = &other;
-        break;
-      }
-      absl::StrAppend(
-          &waiting, waiting.empty() ? "" : ", ", other.id, " (",
-          other.body.has_scoped()
-              ? absl::StrCat("scoped body, scope ", other.body.scoped().scope())
-              : std::string("enactive body"),
-          ")");
-    }
-    if (claim == nullptr && !waiting.empty()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "forked session ", id_, " waits for agents to take over ", waiting,
-          "; join with one of those bodies"));
-    }
-    if (claim == nullptr && agents_.size() >= config_.max_agents) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "session ", id_, " already had its max_agents=", config_.max_agents,
-          " agents join"));
-    }
-    Agent* joined = claim;
-    if (claim == nullptr) {
-      auto index = world_->AddAgent();
-      if (!index.ok()) return index.status();
-      joined = &agents_.emplace_back();
-      joined->index = *index;
-      joined->id = absl::StrCat("agent-", *index + 1);
-      joined->body = body;
-      agent_index_[joined->id] = joined->index;
-      joined_tick_.push_back(world_->tick());
-    }
-    Agent& a = *joined;
+    auto placed = PlaceBody(body);
+    if (!placed.ok()) return placed.status();
+    Agent& a = **placed;
     a.token = RandomToken();
     a.name = req.name();
     a.claimed = true;
-    if (claim == nullptr) {
-      auto entry = std::make_shared<v1::RecordingEntry>();
-      *entry->mutable_joined()->mutable_agent() =
-          RecordedAgentOf(a, world_->tick());
-      Record(std::move(entry));
-    }
-
-    resp.set_session_id(id_);
-    resp.set_agent_id(a.id);
-    resp.set_agent_token(a.token);
-    auto* desc = resp.mutable_body();
-    *desc->mutable_spec() = body;
-    desc->add_experiments(v1::EXPERIMENT_TYPE_STEP);
-    desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_LEFT);
-    desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_RIGHT);
-    const bool scoped = body.kind_case() == v1::BodySpec::kScoped;
-    desc->set_has_percept(scoped);
-    desc->set_has_reward(scoped);
-    resp.set_next_tick(world_->tick());
-    resp.set_tick_limit(world_->config().tick_limit);
-    if (scoped) {
-      wire::ToProto(world_->Perceive(a.index, body.scoped().scope()),
-                    resp.mutable_percept());
-    }
+    JoinResponseOf(a, &resp);
     if (status_ == v1::EPISODE_STATUS_WAITING &&
         ActiveAgents() >= config_.agents) {
       Start(wakes);
@@ -427,10 +331,10 @@ void Session::Start(Wakes& wakes) {
   status_ = v1::EPISODE_STATUS_RUNNING;
   start_tick_ = world_->tick();
   auto kf = MakeKeyframe();
-  PutKeyframe(kf);
+  feed_.PutKeyframe(kf);
   BeginRecording();
   Record(kf);
-  Publish(kf, wakes);
+  feed_.Publish(kf, wakes);
   ArmTimer();
 }
 
@@ -472,46 +376,26 @@ void Session::OnTimer() {
   Finish(done, wakes);
 }
 
-void Session::Resolve(Completions& done, Wakes& wakes) {
-  absl::InlinedVector<std::optional<world::Experiment>, 8> intents(
-      agents_.size());
-  for (size_t i = 0; i < agents_.size(); ++i) {
-    const Agent& a = agents_[i];
-    if (a.active && a.pending) {
-      intents[i] = a.pending->experiment;
+void Session::RecordInputs(uint64_t tick) {
+  if (!recorder_) return;
+  auto entry = std::make_shared<v1::RecordingEntry>();
+  auto* inputs = entry->mutable_inputs();
+  inputs->set_tick(tick);
+  for (const Agent& a : agents_) {
+    if (!a.active) continue;
+    auto* in = inputs->add_inputs();
+    in->set_agent_id(a.id);
+    if (a.pending) {
+      in->set_experiment(wire::ToProto(a.pending->experiment));
+      in->set_seq(a.pending->seq);
     }
   }
-  const uint64_t t = world_->tick();
-  if (recorder_) {
-    auto entry = std::make_shared<v1::RecordingEntry>();
-    auto* inputs = entry->mutable_inputs();
-    inputs->set_tick(t);
-    for (size_t i = 0; i < agents_.size(); ++i) {
-      const Agent& a = agents_[i];
-      if (!a.active) continue;
-      auto* in = inputs->add_inputs();
-      in->set_agent_id(a.id);
-      if (a.pending) {
-        in->set_experiment(wire::ToProto(a.pending->experiment));
-        in->set_seq(a.pending->seq);
-      }
-    }
-    Record(std::move(entry));
-  }
-  auto report = world_->Step(intents);
-  if (!report.ok()) {
-    End(v1::EPISODE_STATUS_CLOSED,
-        absl::StrCat("internal error at tick ", t, ": ",
-                     report.status().message()),
-        done, wakes);
-    return;
-  }
-  const bool ended = report->ended;
-  const uint64_t hash = report->state_hash;
-  const v1::EpisodeStatus after =
-      ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
+  Record(std::move(entry));
+}
 
-  TickRecord& record = history_.Push();
+void Session::FillResults(const world::TickReport& report,
+                          v1::EpisodeStatus after, TickRecord& record,
+                          Completions& done) {
   record.active.clear();
   record.scores.clear();
   for (size_t i = 0; i < agents_.size(); ++i) {
@@ -519,7 +403,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     record.active.push_back(a.active);
     record.scores.push_back(world_->bodies()[i].score);
     if (!a.active) continue;
-    const world::Outcome& o = report->outcomes[i];
+    const world::Outcome& o = report.outcomes[i];
     a.lagging = o.idle;
     if (!a.pending) continue;
     // The last result is refilled in place when no completion still holds
@@ -534,7 +418,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     v1::Result& r = *a.last_result;
     r.set_session_id(id_);
     r.set_agent_id(a.id);
-    r.set_tick(t);
+    r.set_tick(report.tick);
     r.set_seq(a.pending->seq);
     r.set_experiment(wire::ToProto(a.pending->experiment));
     r.set_success(o.success);
@@ -550,36 +434,57 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     a.waiters.clear();
   }
   pending_ = 0;
+}
+
+void Session::PublishKeyframe(uint64_t hash, Wakes& wakes) {
+  auto kf = MakeKeyframe(hash);
+  feed_.PutKeyframe(kf);
+  Record(kf);
+  feed_.Publish(kf, wakes);
+}
+
+void Session::Resolve(Completions& done, Wakes& wakes) {
+  absl::InlinedVector<std::optional<world::Experiment>, 8> intents(
+      agents_.size());
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    const Agent& a = agents_[i];
+    if (a.active && a.pending) intents[i] = a.pending->experiment;
+  }
+  const uint64_t t = world_->tick();
+  RecordInputs(t);
+  auto report = world_->Step(intents);
+  if (!report.ok()) {
+    End(v1::EPISODE_STATUS_CLOSED,
+        absl::StrCat("internal error at tick ", t, ": ",
+                     report.status().message()),
+        done, wakes);
+    return;
+  }
+  const bool ended = report->ended;
+  const uint64_t hash = report->state_hash;
+  const v1::EpisodeStatus after =
+      ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
+  TickRecord& record = feed_.NewRecord();
+  FillResults(*report, after, record, done);
   record.report = *std::move(report);
   record.status = after;
-  // A keyframe is useful while every tick after it is held.
-  const uint64_t oldest = history_.front().report.tick;
-  while (!keyframes_.empty() && keyframes_.front()->tick() < oldest) {
-    keyframes_.pop_front();
-  }
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
-  if (!watchers_.empty() || recorder_) {
+  if (feed_.has_watchers() || recorder_) {
     auto tick = TickProto(record);
     Record(tick);
-    Publish(std::move(tick), wakes);
+    feed_.Publish(std::move(tick), wakes);
   }
   if (ended) {
     status_ = after;
-    auto kf = MakeKeyframe(hash);
-    PutKeyframe(kf);
-    Record(kf);
-    Publish(kf, wakes);
+    PublishKeyframe(hash, wakes);
     End(after,
         absl::StrCat("tick limit ", world_->config().tick_limit, " reached"),
         done, wakes);
     return;
   }
   if (world_->tick() % config_.keyframe_interval == 0) {
-    auto kf = MakeKeyframe(hash);
-    PutKeyframe(kf);
-    Record(kf);
-    Publish(kf, wakes);
+    PublishKeyframe(hash, wakes);
   }
   ArmTimer();
 }
@@ -609,15 +514,13 @@ void Session::End(v1::EpisodeStatus status, absl::string_view why,
   end->set_message(absl::StrCat("session ", id_, " ended (",
                                 wire::EpisodeStatusName(status), " at tick ",
                                 world_->tick(), "): ", why));
-  end_ = end;
   BeginRecording();
   auto entry = std::make_shared<v1::RecordingEntry>();
   entry->mutable_end()->set_status(status);
   entry->mutable_end()->set_tick(world_->tick());
   entry->mutable_end()->set_message(std::string(why));
   Record(std::move(entry));
-  Publish(end, wakes);
-  watchers_.clear();
+  feed_.End(std::move(end), wakes);
 }
 
 void Session::Close(absl::string_view why, bool server_stopping) {
@@ -634,175 +537,19 @@ void Session::Close(absl::string_view why, bool server_stopping) {
   Finish(done, wakes);
 }
 
-void Session::Publish(TickEvent event, Wakes& wakes) {
-  auto it = watchers_.begin();
-  while (it != watchers_.end()) {
-    Watcher& w = **it;
-    if (w.Push(event)) wakes.push_back(w.wake_);
-    if (w.finished() || w.cancelled()) {
-      it = watchers_.erase(it);
-    } else {
-      ++it;
-    }
-  }
-}
-
 absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
     std::optional<uint64_t> from_tick, std::function<void()> wake) {
   absl::MutexLock lock(&mu_);
-  watchers_.erase(std::remove_if(watchers_.begin(), watchers_.end(),
-                                 [](const auto& w) { return w->cancelled(); }),
-                  watchers_.end());
-  if (watchers_.size() >= config_.max_watchers) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "session ", id_, " has its max_watchers=", config_.max_watchers,
-        " watchers"));
-  }
-  std::vector<TickEvent> backlog;
-  if (!from_tick) {
-    backlog.push_back(MakeKeyframe());
-  } else {
-    if (*from_tick > world_->tick()) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "from_tick ", *from_tick, " lies in the future; session ", id_,
-          " is at tick ", world_->tick()));
-    }
-    // The current state can always start a stream.
-    if (*from_tick == world_->tick()) PutKeyframe(MakeKeyframe());
-    auto kf = std::upper_bound(
-        keyframes_.begin(), keyframes_.end(), *from_tick,
-        [](uint64_t tick, const auto& k) { return tick < k->tick(); });
-    if (kf == keyframes_.begin()) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "tick ", *from_tick, " is no longer held by session ", id_,
-          "; the oldest tick a stream can start from is ",
-          keyframes_.empty() ? world_->tick() : keyframes_.front()->tick()));
-    }
-    --kf;
-    const uint64_t first = (*kf)->tick();
-    backlog.push_back(*kf);
-    history_.ForEach([&](const TickRecord& record) {
-      if (record.report.tick >= first) backlog.push_back(TickProto(record));
-    });
-    // The keyframes that follow in the stream, as a live watcher sees them.
-    std::vector<TickEvent> merged;
-    auto next = std::next(kf);
-    for (auto& ev : backlog) {
-      merged.push_back(ev);
-      if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-        if (next != keyframes_.end() && (*next)->tick() == (*t)->tick() + 1) {
-          merged.push_back(*next);
-          ++next;
-        }
-      }
-    }
-    backlog = std::move(merged);
-  }
-  if (end_) backlog.push_back(end_);
-  auto w = std::make_shared<Watcher>(
-      options_.watcher_buffer + static_cast<uint32_t>(backlog.size()),
-      std::move(wake));
-  for (auto& ev : backlog) w->Push(std::move(ev));
-  if (!end_) watchers_.push_back(w);
-  return w;
-}
-
-std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
-    std::optional<uint64_t> hash) const {
-  auto kf = std::make_shared<v1::Keyframe>();
-  kf->set_session_id(id_);
-  kf->set_tick(world_->tick());
-  kf->set_maze_text(maze_text_);
-  kf->set_width(static_cast<uint32_t>(world_->maze().width()));
-  kf->set_height(static_cast<uint32_t>(world_->maze().height()));
-  for (const auto& c : world_->Food()) *kf->add_food() = wire::ToProto(c);
-  for (const auto& a : agents_) {
-    const world::Body& b = world_->bodies()[a.index];
-    auto* bs = kf->add_bodies();
-    bs->set_agent_id(a.id);
-    *bs->mutable_position() = wire::ToProto(b.cell);
-    bs->set_heading(wire::ToProto(b.heading));
-    ScoreToProto(a, b.score, bs->mutable_score());
-    bs->set_active(a.active);
-    *bs->mutable_spec() = a.body;
-  }
-  for (uint64_t w : world_->rng().state()) kf->add_rng_state(w);
-  kf->set_state_hash(hash ? *hash : world_->StateHash());
-  kf->set_status(status_);
-  return kf;
-}
-
-void Session::PutKeyframe(std::shared_ptr<const v1::Keyframe> kf) {
-  if (!keyframes_.empty() && keyframes_.back()->tick() == kf->tick()) {
-    keyframes_.back() = std::move(kf);  // the same state
-  } else {
-    keyframes_.push_back(std::move(kf));
-  }
-}
-
-std::shared_ptr<const v1::Tick> Session::TickProto(
-    const TickRecord& record) const {
-  auto tick = std::make_shared<v1::Tick>();
-  tick->set_session_id(id_);
-  tick->set_tick(record.report.tick);
-  for (size_t i = 0; i < record.active.size(); ++i) {
-    if (!record.active[i]) continue;
-    const Agent& a = agents_[i];
-    const world::Outcome& o = record.report.outcomes[i];
-    auto* ev = tick->add_events();
-    ev->set_agent_id(a.id);
-    ev->set_idle(o.idle);
-    if (!o.idle) {
-      ev->set_experiment(wire::ToProto(o.experiment));
-      ev->set_success(o.success);
-      if (a.body.kind_case() == v1::BodySpec::kScoped) ev->set_reward(o.reward);
-    }
-    ev->set_ate_food(o.ate_food);
-    *ev->mutable_position() = wire::ToProto(o.cell);
-    ev->set_heading(wire::ToProto(o.heading));
-    ev->set_order(o.order);
-    auto* score = tick->add_scores();
-    ScoreToProto(a, record.scores[i], score);
-  }
-  for (const auto& c : record.report.food_eaten) {
-    *tick->add_food_eaten() = wire::ToProto(c);
-  }
-  for (const auto& c : record.report.food_added) {
-    *tick->add_food_added() = wire::ToProto(c);
-  }
-  tick->set_state_hash(record.report.state_hash);
-  tick->set_status(record.status);
-  return tick;
-}
-
-v1::SessionInfo Session::Info() const {
-  absl::MutexLock lock(&mu_);
-  v1::SessionInfo info;
-  info.set_session_id(id_);
-  *info.mutable_config() = config_.config;
-  info.set_status(status_);
-  info.set_tick(world_->tick());
-  for (const auto& a : agents_) {
-    auto* ai = info.add_agents();
-    ai->set_agent_id(a.id);
-    ai->set_name(a.name);
-    *ai->mutable_body() = a.body;
-    ScoreToProto(a, world_->bodies()[a.index].score, ai->mutable_score());
-    ai->set_active(a.active);
-    ai->set_lagging(a.lagging);
-  }
-  uint32_t watchers = 0;
-  for (const auto& w : watchers_) watchers += w->cancelled() ? 0 : 1;
-  info.set_watchers(watchers);
-  info.set_width(static_cast<uint32_t>(world_->maze().width()));
-  info.set_height(static_cast<uint32_t>(world_->maze().height()));
-  info.set_created_unix_s(absl::ToUnixSeconds(created_));
-  if (recorder_) {
-    *info.mutable_recording() = recorder_->Status();
-  } else {
-    info.mutable_recording()->set_state(v1::RecordingStatus::STATE_OFF);
-  }
-  return info;
+  TickFeed::Source source;
+  source.session_id = id_;
+  source.tick = world_->tick();
+  source.max_watchers = config_.max_watchers;
+  source.keyframe = [this]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
+    return MakeKeyframe();
+  };
+  source.tick_of = [this](const TickRecord& r)
+                       ABSL_NO_THREAD_SAFETY_ANALYSIS { return TickProto(r); };
+  return feed_.Watch(from_tick, source, std::move(wake));
 }
 
 bool Session::ended() const {

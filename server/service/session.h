@@ -1,4 +1,7 @@
 // A session: one world, the agents in it, its clock, and the tick stream.
+// session.cc holds the tick state machine (join, submit, resolve, end),
+// session_proto.cc the messages it makes (keyframes, ticks, its info, the
+// recording header), tick_feed.h the watchers and what late ones get.
 //
 // Sessions are created and owned (through shared_ptr) by the Registry. All
 // methods are thread-safe; a session serialises its work with its own
@@ -9,14 +12,11 @@
 #ifndef UMWELT_SERVER_SERVICE_SESSION_H_
 #define UMWELT_SERVER_SERVICE_SESSION_H_
 
-#include <algorithm>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <optional>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -26,58 +26,14 @@
 #include "absl/strings/string_view.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "server/service/tick_feed.h"
 #include "server/service/timers.h"
-#include "server/wire/config.h"
-#include "server/world/world.h"
 #include "umwelt/v1/recording.pb.h"
 #include "umwelt/v1/umwelt.pb.h"
+#include "wire/config.h"
+#include "world/world.h"
 
 namespace umwelt::service {
-
-// Tuning that is not part of a session's config.
-struct SessionOptions {
-  // Ticks kept for late watchers.
-  uint32_t tick_history = 4096;
-  // Messages a watcher may fall behind before it is dropped.
-  uint32_t watcher_buffer = 1024;
-};
-
-// One message of a tick stream, shared between watchers without copies.
-using TickEvent = std::variant<std::shared_ptr<const v1::Keyframe>,
-                               std::shared_ptr<const v1::Tick>,
-                               std::shared_ptr<const v1::StreamEnd>>;
-
-// A watcher's queue. The session pushes into it; the stream reactor pops.
-// Thread-safe.
-class Watcher {
- public:
-  explicit Watcher(uint32_t capacity, std::function<void()> wake)
-      : capacity_(capacity), wake_(std::move(wake)) {}
-  // Pops the next event; false when the queue is empty.
-  bool Pop(TickEvent* out);
-  // True once the last event (a StreamEnd) was queued.
-  bool finished() const;
-  // Cancels: the session forgets the watcher at its next publish.
-  void Cancel();
-  bool cancelled() const {
-    absl::MutexLock lock(&mu_);
-    return cancelled_;
-  }
-
- private:
-  friend class Session;
-  // Queues an event (a StreamEnd finishes the watcher). Past the capacity
-  // the queue is replaced by a TOO_SLOW end. Returns true when the watcher
-  // should be woken.
-  bool Push(TickEvent event);
-
-  mutable absl::Mutex mu_;
-  std::deque<TickEvent> queue_ ABSL_GUARDED_BY(mu_);
-  bool finished_ ABSL_GUARDED_BY(mu_) = false;
-  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
-  const uint32_t capacity_;
-  const std::function<void()> wake_;
-};
 
 // What a session hands its recorder: tick stream messages (shared with
 // watchers) and the other recording entries.
@@ -180,62 +136,11 @@ class Session : public std::enable_shared_from_this<Session> {
     uint64_t last_seq = 0;
     std::shared_ptr<v1::Result> last_result;
   };
-  // One resolved tick, kept compact; TickProto() makes its message.
-  struct TickRecord {
-    world::TickReport report;
-    absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
-    absl::InlinedVector<bool, 8> active;          // by agent index, at
-    v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
-  };
-  // The last ticks, oldest first, in a ring whose slots (and their
-  // storage) are reused once it is full. Slots live in blocks that never
-  // move, allocated as the ring first fills.
-  class History {
-   public:
-    explicit History(size_t capacity) : capacity_(capacity) {}
-    // The slot of a new newest record: the oldest one's once full.
-    TickRecord& Push() {
-      if (size_ < capacity_) {
-        if (size_ % kBlock == 0) {
-          blocks_.push_back(std::make_unique<TickRecord[]>(
-              std::min(kBlock, capacity_ - size_)));
-        }
-        return Slot(size_++);
-      }
-      TickRecord& slot = Slot(start_);
-      start_ = (start_ + 1) % size_;
-      // The next Push writes the slot after this one, which a full ring
-      // last touched `capacity_` ticks ago: fetching it now keeps that
-      // cache miss off the next tick's path.
-      const char* next = reinterpret_cast<const char*>(&Slot(start_));
-      for (size_t line = 0; line < sizeof(TickRecord); line += 64) {
-        __builtin_prefetch(next + line, 1);
-      }
-      return slot;
-    }
-    // Not empty: after a Push.
-    const TickRecord& front() const { return Slot(start_); }
-    template <typename F>
-    void ForEach(F&& f) const {
-      for (size_t i = 0; i < size_; ++i) f(Slot((start_ + i) % size_));
-    }
-
-   private:
-    static constexpr size_t kBlock = 256;
-    TickRecord& Slot(size_t i) const { return blocks_[i / kBlock][i % kBlock]; }
-
-    const size_t capacity_;
-    std::vector<std::unique_ptr<TickRecord[]>> blocks_;
-    size_t size_ = 0;
-    size_t start_ = 0;  // the oldest slot once full
-  };
   using Completion =
       std::pair<ResultCallback,
                 absl::StatusOr<std::shared_ptr<const v1::Result>>>;
-  using Wake = std::function<void()>;
   // What a locked section leaves to do once the lock is released.
   using Completions = absl::InlinedVector<Completion, 2>;
-  using Wakes = absl::InlinedVector<Wake, 2>;
 
   Session(std::string id, wire::ResolvedConfig config, SessionOptions options,
           Timers* timers, std::unique_ptr<world::World> world,
@@ -259,7 +164,14 @@ class Session : public std::enable_shared_from_this<Session> {
   void End(v1::EpisodeStatus status, absl::string_view why, Completions& done,
            Wakes& wakes, bool server_stopping = false)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void Publish(TickEvent event, Wakes& wakes)
+  // Resolve's steps: the input log entry of the open tick; each agent's
+  // result into `done`; the tick's message and keyframes to the recorder
+  // and the watchers.
+  void RecordInputs(uint64_t tick) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void FillResults(const world::TickReport& report, v1::EpisodeStatus after,
+                   TickRecord& record, Completions& done)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void PublishKeyframe(uint64_t hash, Wakes& wakes)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Sets the open tick's deadline (lockstep) or end (realtime) from now;
   // one timer per session is outstanding at most.
@@ -269,15 +181,15 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<const v1::Keyframe> MakeKeyframe(
       std::optional<uint64_t> hash = std::nullopt) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  // Holds `kf` (of the current state) for late watchers, in place of one
-  // of the same tick.
-  void PutKeyframe(std::shared_ptr<const v1::Keyframe> kf)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   std::shared_ptr<const v1::Tick> TickProto(const TickRecord& record) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void FillResultBody(const Agent& agent, v1::Result* result) const
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   size_t ActiveAgents() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Join's steps: the body a joining agent gets (a forked session's
+  // unclaimed one with the same spec, or a new one), and the answer.
+  absl::StatusOr<Agent*> PlaceBody(const v1::BodySpec& body)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void JoinResponseOf(const Agent& agent, v1::JoinResponse* resp) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::StatusOr<Agent*> Authenticate(const std::string& agent_id,
                                       const std::string& token)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -306,19 +218,14 @@ class Session : public std::enable_shared_from_this<Session> {
   size_t pending_ ABSL_GUARDED_BY(mu_) = 0;  // active agents with pending
   absl::Time deadline_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
   bool timer_armed_ ABSL_GUARDED_BY(mu_) = false;
-  // Held for late watchers: the last ticks, and keyframes at multiples of
-  // keyframe_interval (plus S_0) not older than the oldest held tick.
-  History history_ ABSL_GUARDED_BY(mu_){options_.tick_history};
-  // By tick, ascending: a new keyframe is never older than the newest.
-  std::deque<std::shared_ptr<const v1::Keyframe>> keyframes_
-      ABSL_GUARDED_BY(mu_);
-  std::shared_ptr<const v1::StreamEnd> end_ ABSL_GUARDED_BY(mu_);
+  // The tick stream: watchers, and the last ticks and keyframes (at
+  // multiples of keyframe_interval, plus S_0) for late ones.
+  TickFeed feed_ ABSL_GUARDED_BY(mu_){options_};
   bool recording_begun_ ABSL_GUARDED_BY(mu_) = false;
   // The open tick when the first tick opened.
   uint64_t start_tick_ ABSL_GUARDED_BY(mu_) = 0;
   // Per agent, the tick it joined at.
   std::vector<uint64_t> joined_tick_ ABSL_GUARDED_BY(mu_);
-  std::vector<std::shared_ptr<Watcher>> watchers_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace umwelt::service

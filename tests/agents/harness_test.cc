@@ -6,16 +6,14 @@
 #include <sstream>
 
 #include "absl/strings/str_split.h"
-#include "agents/harness/config_file.h"
-#include "agents/harness/connection.h"
 #include "agents/harness/console.h"
-#include "agents/harness/in_process.h"
 #include "agents/harness/metrics.h"
 #include "agents/harness/play.h"
 #include "gtest/gtest.h"
 #include "server/service/timers.h"
-#include "server/wire/config.h"
+#include "tests/agents/in_process.h"
 #include "tests/agents/test_support.h"
+#include "wire/config.h"
 
 namespace umwelt::harness::testing {
 namespace {
@@ -25,51 +23,6 @@ std::string TempPath(const std::string& name) {
   return absl::StrCat(dir != nullptr ? dir : "/tmp", "/umwelt_agents_",
                       ::testing::UnitTest::GetInstance()->random_seed(), "_",
                       name);
-}
-
-TEST(ConfigFileTest, ReadsTextFormatAndJson) {
-  auto text = ParseSessionConfig(
-      "# a comment\nmaze { builtin: \"open-8x10\" }\nseed: 7\ntick_limit: "
-      "250\nagents: 2\n",
-      "a.txtpb");
-  ASSERT_TRUE(text.ok()) << text.status();
-  EXPECT_EQ(text->maze().builtin(), "open-8x10");
-  EXPECT_EQ(text->seed(), 7u);
-  EXPECT_EQ(text->tick_limit(), 250u);
-  EXPECT_EQ(text->agents(), 2u);
-
-  auto json = ParseSessionConfig(
-      "  {\"seed\": \"7\", \"tickLimit\": \"250\", \"clock\": {\"mode\": "
-      "\"CLOCK_MODE_REALTIME\"}}",
-      "a.json");
-  ASSERT_TRUE(json.ok()) << json.status();
-  EXPECT_EQ(json->seed(), 7u);
-  EXPECT_EQ(json->tick_limit(), 250u);
-  EXPECT_EQ(json->clock().mode(), v1::CLOCK_MODE_REALTIME);
-
-  auto empty = ParseSessionConfig("", "empty.txtpb");
-  ASSERT_TRUE(empty.ok());
-  EXPECT_FALSE(empty->has_seed());
-}
-
-TEST(ConfigFileTest, ErrorsNameTheFileAndPlace) {
-  auto text = ParseSessionConfig("seed: 7\ntick_limt: 5\n", "bad.txtpb");
-  ASSERT_FALSE(text.ok());
-  EXPECT_EQ(text.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(text.status().message().find("bad.txtpb:2:"), std::string::npos)
-      << text.status();
-  EXPECT_NE(text.status().message().find("tick_limt"), std::string::npos);
-
-  auto json = ParseSessionConfig("{\"sead\": 1}", "bad.json");
-  ASSERT_FALSE(json.ok());
-  EXPECT_NE(json.status().message().find("bad.json: "), std::string::npos)
-      << json.status();
-
-  auto missing = LoadSessionConfig("/nonexistent/umwelt.txtpb");
-  ASSERT_FALSE(missing.ok());
-  EXPECT_NE(missing.status().message().find("/nonexistent/umwelt.txtpb"),
-            std::string::npos);
-  EXPECT_FALSE(LoadSessionConfig("/tmp").ok());
 }
 
 TickRecord ElRecord() {
@@ -146,25 +99,6 @@ TEST(MetricsCsvTest, WritesAFileAndReportsUnwritablePaths) {
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("/nonexistent-dir/metrics.csv"),
             std::string::npos);
-}
-
-TEST(ConnectionTest, CompatibilityCheckNamesServerAndProtocol) {
-  v1::GetServerInfoResponse info;
-  info.set_protocol("umwelt.v1");
-  info.set_protocol_revision(kMinProtocolRevision);
-  EXPECT_TRUE(CheckCompatible(info, "h:1").ok());
-  info.set_protocol_revision(kMinProtocolRevision + 3);
-  EXPECT_TRUE(CheckCompatible(info, "h:1").ok());
-  info.set_protocol_revision(0);
-  absl::Status old = CheckCompatible(info, "h:1");
-  EXPECT_EQ(old.code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_NE(old.message().find("h:1"), std::string::npos) << old;
-  EXPECT_NE(old.message().find("upgrade the server"), std::string::npos);
-  info.set_protocol("other.v3");
-  info.set_protocol_revision(1);
-  absl::Status other = CheckCompatible(info, "h:1");
-  EXPECT_EQ(other.code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_NE(other.message().find("other.v3"), std::string::npos) << other;
 }
 
 TEST(ConsoleTest, DrawsWallsFoodAndBodiesByHeading) {

@@ -8,13 +8,13 @@
 #include <thread>
 
 #include "absl/synchronization/notification.h"
-#include "agents/harness/in_process.h"
 #include "agents/harness/run.h"
 #include "grpcpp/server_builder.h"
 #include "gtest/gtest.h"
 #include "server/service/timers.h"
-#include "server/wire/config.h"
+#include "tests/agents/in_process.h"
 #include "tests/agents/test_support.h"
+#include "wire/config.h"
 
 namespace umwelt::harness::testing {
 namespace {
@@ -351,7 +351,7 @@ class FakeServerInfo final : public v1::ServerService::CallbackService {
 TEST(IncompatibleServerTest, IsRefusedWithAClearMessage) {
   for (auto [protocol, revision, expected] :
        {std::tuple{"umwelt.v2", 1u, "speaks protocol 'umwelt.v2'"},
-        std::tuple{"umwelt.v1", 0u, "has revision 0 of umwelt.v1"}}) {
+        std::tuple{"umwelt.v1", 0u, "has protocol revision 0 of umwelt.v1"}}) {
     FakeServerInfo service(protocol, revision);
     grpc::ServerBuilder builder;
     int port = 0;
@@ -393,7 +393,7 @@ TEST_F(PlayTest, UserErrorsAreUsageErrorsAndOthersAreNot) {
 
   // Nothing listens on port 1.
   RunOptions nowhere = JoinOptions("127.0.0.1:1", "s-x");
-  nowhere.link.connect.rpc_timeout = absl::Seconds(2);
+  nowhere.link.connect.timeout = absl::Seconds(2);
   auto unreachable = harness::Run(*el, nowhere);
   ASSERT_FALSE(unreachable.ok());
   EXPECT_EQ(unreachable.status().code(), absl::StatusCode::kUnavailable)

@@ -142,7 +142,7 @@ RunOptions JoinOptions(const std::string& address,
                        const std::string& session_id) {
   RunOptions options;
   options.link.connect.server = address;
-  options.link.connect.rpc_timeout = absl::Seconds(10);
+  options.link.connect.timeout = absl::Seconds(10);
   options.link.resume.initial_backoff = absl::Milliseconds(10);
   options.link.resume.max_backoff = absl::Milliseconds(200);
   options.link.resume.give_up_after = absl::Seconds(20);

@@ -14,7 +14,7 @@
 #include "CLI/CLI.hpp"
 #include "agents/el/agent.h"
 #include "agents/rl/agent.h"
-#include "server/world/world.h"
+#include "world/world.h"
 
 namespace {
 

@@ -32,9 +32,9 @@
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
 #include "server/service/server.h"
-#include "server/world/world.h"
 #include "spdlog/spdlog.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
+#include "world/world.h"
 
 namespace {
 

@@ -54,14 +54,10 @@ TEST(Connection, OpensToARealServer) {
   EXPECT_EQ((*conn)->server_info().protocol(), "umwelt.v1");
   EXPECT_EQ((*conn)->server_info().limits().max_sessions(), 7u);
 
-  // The stubs work with a deadline.
-  grpc::ClientContext ctx;
-  SetDeadline(&ctx, absl::Seconds(5));
-  v1::ListSessionsResponse list;
-  EXPECT_TRUE((*conn)
-                  ->sessions()
-                  .ListSessions(&ctx, v1::ListSessionsRequest(), &list)
-                  .ok());
+  // The typed calls work.
+  auto list = (*conn)->ListSessions();
+  ASSERT_TRUE(list.ok()) << list.status();
+  EXPECT_EQ(list->sessions_size(), 0);
 }
 
 TEST(Connection, UnreachableServerFailsFastNamingIt) {

@@ -4,8 +4,8 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "server/wire/convert.h"
 #include "tests/client/test_support.h"
+#include "wire/convert.h"
 
 namespace umwelt::client {
 namespace {
@@ -71,7 +71,10 @@ TEST(Render, FrameWithoutLegendOrLimit) {
 
 TEST(Render, LargeMazeIsDrawnThroughAWindowAroundTheFirstBody) {
   std::string maze;
-  for (int y = 0; y < 20; ++y) maze += std::string(30, '.') + "\n";
+  for (int y = 0; y < 20; ++y) {
+    maze.append(30, '.');
+    maze.push_back('\n');
+  }
   v1::Keyframe kf = MakeKeyframe(maze, 0, {{26, 15}});
   AddBody(&kf, "agent-1", 25, 15, v1::HEADING_SOUTH);
   WorldView view;

@@ -14,8 +14,8 @@
 #include "agents/el/memory.h"
 #include "agents/el/valences.h"
 #include "gtest/gtest.h"
-#include "server/world/rng.h"
-#include "server/world/world.h"
+#include "world/rng.h"
+#include "world/world.h"
 
 namespace umwelt::el {
 namespace {

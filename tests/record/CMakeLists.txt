@@ -10,6 +10,7 @@ add_executable(record_test
 target_link_libraries(record_test
   PRIVATE umwelt_record umwelt_service umwelt_client GTest::gtest_main
           umwelt_warnings)
+umwelt_use_pch(record_test TEST)
 target_compile_definitions(record_test PRIVATE
   UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>"
   UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>"

@@ -29,9 +29,9 @@
 #include "gtest/gtest.h"
 #include "server/record/resimulator.h"
 #include "server/service/recorder.h"
-#include "server/world/rng.h"
 #include "tests/client/test_support.h"
 #include "umwelt/v1/recording.grpc.pb.h"
+#include "world/rng.h"
 
 namespace umwelt::record {
 namespace {

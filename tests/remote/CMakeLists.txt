@@ -8,6 +8,7 @@ add_executable(remote_test support.cc tls_test.cc access_test.cc limits_test.cc
 target_link_libraries(remote_test
   PRIVATE umwelt_harness umwelt_client umwelt_service
           GTest::gtest_main GTest::gmock umwelt_warnings)
+umwelt_use_pch(remote_test TEST)
 target_compile_definitions(remote_test PRIVATE
   UMWELT_MAKE_PKI="${CMAKE_CURRENT_SOURCE_DIR}/make_pki.sh"
   UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>"

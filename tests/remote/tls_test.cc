@@ -117,20 +117,18 @@ void PlayBothAgents(bool mutual) {
   ASSERT_TRUE(connect.ok()) << connect.status();
   auto conn = client::Connection::Open(*connect);
   ASSERT_TRUE(conn.ok()) << conn.status();
-  grpc::ClientContext ctx;
-  client::SetDeadline(&ctx, absl::Seconds(10));
-  v1::CreateSessionRequest create;
-  create.mutable_config()->set_agents(2);
-  create.mutable_config()->set_tick_limit(300);
-  create.mutable_config()->set_seed(5);
-  v1::CreateSessionResponse created;
-  ASSERT_TRUE((*conn)->sessions().CreateSession(&ctx, create, &created).ok());
-  const std::string id = created.session().session_id();
+  v1::SessionConfig config;
+  config.set_agents(2);
+  config.set_tick_limit(300);
+  config.set_seed(5);
+  auto created = (*conn)->CreateSession(config);
+  ASSERT_TRUE(created.ok()) << created.status();
+  const std::string id = created->session().session_id();
 
   auto play = [&](harness::Policy* policy) {
     harness::RunOptions options =
         harness::testing::JoinOptions(server->address(), id);
-    options.link.connect = harness::FromClientOptions(*connect);
+    options.link.connect = *connect;
     return harness::Run(*policy, options);
   };
   auto el = harness::testing::MakeEl(3);

@@ -17,9 +17,9 @@
 #include "agents/rl/planner.h"
 #include "agents/rl/q_learning.h"
 #include "gtest/gtest.h"
-#include "server/world/maze.h"
-#include "server/world/rng.h"
-#include "server/world/world.h"
+#include "world/maze.h"
+#include "world/rng.h"
+#include "world/world.h"
 
 namespace umwelt::rl {
 namespace {

@@ -1,4 +1,4 @@
-#include "server/wire/config.h"
+#include "wire/config.h"
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"

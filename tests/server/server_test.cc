@@ -16,6 +16,7 @@
 #include "gtest/gtest.h"
 #include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
+#include "umwelt/version.h"
 
 namespace umwelt::service {
 namespace {
@@ -112,7 +113,7 @@ TEST_F(ServerTest, ServerInfoNamesProtocolAndCapabilities) {
   v1::GetServerInfoResponse resp;
   ASSERT_TRUE(info_->GetServerInfo(Ctx().get(), {}, &resp).ok());
   EXPECT_EQ(resp.protocol(), "umwelt.v1");
-  EXPECT_EQ(resp.server_version(), kServerVersion);
+  EXPECT_EQ(resp.server_version(), umwelt::kVersion);
   EXPECT_GE(resp.protocol_revision(), 1u);
   EXPECT_EQ(resp.builtin_mazes(0), "paper-8x10");
   EXPECT_EQ(resp.limits().max_message_bytes(), 64u << 10);

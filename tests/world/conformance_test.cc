@@ -12,9 +12,9 @@
 
 #include "absl/status/status.h"
 #include "gtest/gtest.h"
-#include "server/world/maze.h"
-#include "server/world/rng.h"
-#include "server/world/world.h"
+#include "world/maze.h"
+#include "world/rng.h"
+#include "world/world.h"
 
 namespace umwelt::world {
 namespace {

@@ -1,4 +1,4 @@
-#include "server/world/maze.h"
+#include "world/maze.h"
 
 #include <cmath>
 #include <cstdint>

@@ -2,7 +2,7 @@
 // tests/world/rng_golden.py, an independent big-integer implementation of
 // docs/determinism.md (it checks itself against the published SplitMix64
 // and xoshiro256** outputs) — not by printing what the C++ code produces.
-#include "server/world/rng.h"
+#include "world/rng.h"
 
 #include <cmath>
 #include <cstdint>

@@ -1,0 +1,21 @@
+# Experiments: sweep specs, the trial runner (trials as sessions on an
+# embedded or remote server, agents as gRPC clients or external programs),
+# the CSV files, merging shards, and `umwelt reproduce`'s report.
+add_library(umwelt_experiments STATIC
+  agent_command.cc
+  progress.cc
+  report.cc
+  results.cc
+  runner.cc
+  spec.cc
+  subprocess.cc
+  tick_meter.cc
+  trial_policy.cc)
+target_include_directories(umwelt_experiments PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(umwelt_experiments
+  PUBLIC umwelt_client umwelt_harness umwelt_service umwelt_wire umwelt_world
+         umwelt_proto CLI11::CLI11 absl::status absl::statusor absl::strings
+         absl::str_format absl::synchronization absl::time
+         absl::flat_hash_set spdlog::spdlog Threads::Threads
+  PRIVATE umwelt_warnings)
+umwelt_use_pch(umwelt_experiments)

@@ -1,0 +1,399 @@
+#include "experiments/results.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "client/config_file.h"
+#include "wire/convert.h"
+
+namespace umwelt::experiments {
+namespace {
+
+std::string Path(const std::string& dir, absl::string_view name) {
+  return absl::StrCat(dir, "/", name);
+}
+
+absl::Status MakeDirs(const std::string& dir) {
+  std::string prefix;
+  for (absl::string_view part : absl::StrSplit(dir, '/')) {
+    absl::StrAppend(&prefix, part, "/");
+    if (part.empty() || part == ".") continue;
+    if (mkdir(prefix.c_str(), 0755) != 0 && errno != EEXIST) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "cannot create the directory ", prefix, ": ", std::strerror(errno)));
+    }
+  }
+  struct stat st;
+  if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    return absl::InvalidArgumentError(absl::StrCat(dir, " is not a directory"));
+  }
+  return absl::OkStatus();
+}
+
+bool Exists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0;
+}
+
+std::string Optional(const std::optional<double>& v) {
+  return v ? FormatNumber(*v) : std::string();
+}
+
+// Sums of valences such as -0.3 carry rounding noise in their last bits;
+// ten significant digits drop it.
+std::string CountFields(const Counts& c) {
+  return absl::StrCat(c.food, ",", c.bumps, ",", c.negative_valence, ",",
+                      absl::StrFormat("%.10g", c.valence));
+}
+
+// The row without its wall_s field, to compare two runs of one trial.
+std::string WithoutColumn(const std::vector<std::string>& row, int column) {
+  std::vector<std::string> rest;
+  for (int i = 0; i < static_cast<int>(row.size()); ++i) {
+    if (i != column) rest.push_back(row[i]);
+  }
+  return absl::StrJoin(rest, ",");
+}
+
+uint64_t TrialOf(const std::vector<std::string>& row) {
+  uint64_t trial = 0;
+  (void)absl::SimpleAtoi(row[0], &trial);
+  return trial;
+}
+
+absl::Status CheckTrialNumbers(const Table& table, const std::string& path) {
+  for (size_t i = 0; i < table.rows.size(); ++i) {
+    uint64_t trial = 0;
+    if (!absl::SimpleAtoi(table.rows[i][0], &trial)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, " line ", i + 2, ": trial '", table.rows[i][0],
+                       "' is not a number"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+Meter::Meter(const sweep::v1::Valences& v, uint32_t window)
+    : valences_{v.step_ok(), v.step_fail(), v.turn_left(), v.turn_right()},
+      window_(window) {}
+
+void Meter::Add(uint64_t tick, const v1::AgentEvent& event) {
+  const size_t w = tick / window_;
+  if (result_.windows.size() <= w) result_.windows.resize(w + 1);
+  Counts* counts[] = {&result_.total, &result_.windows[w]};
+  if (event.idle()) {
+    for (Counts* c : counts) ++c->idles;
+    return;
+  }
+  auto experiment = wire::FromProto(event.experiment());
+  if (!experiment.ok()) return;  // the server sends only known experiments
+  const bool step = *experiment == world::Experiment::kStep;
+  const double valence = valences_.Of(*experiment, event.success());
+  for (Counts* c : counts) {
+    ++c->ticks;
+    c->food += event.ate_food() ? 1 : 0;
+    c->bumps += step && !event.success() ? 1 : 0;
+    c->steps += step && event.success() ? 1 : 0;
+    c->turns += step ? 0 : 1;
+    c->negative_valence += valence < 0 ? 1 : 0;
+    c->valence += valence;
+  }
+}
+
+std::string TrialRow(const Sweep& sweep, const Trial& trial,
+                     const TrialResult& r) {
+  const auto& t = r.total;
+  return absl::StrCat(trial.number, ",", sweep.spec.arms(trial.arm).label(),
+                      ",", FormatNumber(trial.alpha), ",",
+                      trial.depth ? absl::StrCat(*trial.depth) : std::string(),
+                      ",", Optional(trial.scope), ",", trial.rep, ",",
+                      trial.seed, ",", t.ticks, ",", CountFields(t), ",",
+                      r.memory ? absl::StrCat(*r.memory) : std::string(), ",",
+                      absl::StrFormat("%.3f", r.wall_s), ",", t.steps, ",",
+                      t.turns, ",", t.idles, "\n");
+}
+
+std::string WindowRows(const Sweep& sweep, const Trial& trial,
+                       const TrialResult& r) {
+  const uint64_t ticks = sweep.spec.ticks();
+  const uint64_t window = sweep.spec.window();
+  std::string out;
+  for (uint64_t k = 0; k * window < ticks; ++k) {
+    const Counts c = k < r.windows.size() ? r.windows[k] : Counts();
+    absl::StrAppend(&out, trial.number, ",", k, ",", k * window, ",",
+                    std::min(ticks, (k + 1) * window), ",", CountFields(c), ",",
+                    c.steps, ",", c.turns, "\n");
+  }
+  return out;
+}
+
+int Table::Column(absl::string_view name) const {
+  for (size_t i = 0; i < columns.size(); ++i) {
+    if (columns[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+absl::StatusOr<Table> ReadTable(const std::string& path,
+                                absl::string_view expected_header) {
+  auto text = client::ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  Table table;
+  std::vector<absl::string_view> lines = absl::StrSplit(*text, '\n');
+  // The element after the last '\n' is empty, or a torn line.
+  lines.pop_back();
+  if (lines.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": no header line"));
+  }
+  if (!expected_header.empty() && lines[0] != expected_header) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, " line 1: the header is '", lines[0],
+                     "'; expected '", expected_header, "'"));
+  }
+  table.columns = absl::StrSplit(lines[0], ',');
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    if (fields.size() != table.columns.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, " line ", i + 1, ": ", fields.size(),
+                       " fields; the header has ", table.columns.size()));
+    }
+    table.rows.push_back(std::move(fields));
+  }
+  return table;
+}
+
+absl::Status WriteFileAtomically(const std::string& path,
+                                 absl::string_view text) {
+  const std::string temp = absl::StrCat(path, ".tmp");
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.close();
+    if (!out) {
+      return absl::InternalError(absl::StrCat("cannot write ", temp));
+    }
+  }
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    return absl::InternalError(absl::StrCat("cannot rename ", temp, " to ",
+                                            path, ": ", std::strerror(errno)));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<ResultsDir>> ResultsDir::Open(
+    const std::string& dir, const Sweep& sweep, const std::string& spec_text,
+    Mode mode) {
+  if (absl::Status s = MakeDirs(dir); !s.ok()) return s;
+  std::unique_ptr<ResultsDir> results(new ResultsDir(dir, sweep));
+  const std::string spec_path = Path(dir, "spec.txtpb");
+  const std::string trials_path = Path(dir, "trials.csv");
+  const std::string windows_path = Path(dir, "windows.csv");
+
+  std::string trials_text = absl::StrCat(kTrialsHeader, "\n");
+  std::string windows_text = absl::StrCat(kWindowsHeader, "\n");
+  if (Exists(trials_path) && mode != Mode::kOverwrite) {
+    auto trials = ReadTable(trials_path, kTrialsHeader);
+    if (!trials.ok()) return trials.status();
+    if (mode == Mode::kNew && !trials->rows.empty()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          dir, " already holds ", trials->rows.size(),
+          " trials of a sweep; add --resume to continue it, or choose "
+          "another --out"));
+    }
+    if (mode == Mode::kResume) {
+      auto old_spec = client::ReadTextFile(spec_path);
+      if (!old_spec.ok() || *old_spec != spec_text) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            dir, " holds a sweep of another spec (", spec_path,
+            " differs); resume with the same spec and --agent-cmd, or choose "
+            "another --out"));
+      }
+      if (absl::Status s = CheckTrialNumbers(*trials, trials_path); !s.ok()) {
+        return s;
+      }
+      for (const auto& row : trials->rows) {
+        if (!results->done_.insert(TrialOf(row)).second) {
+          return absl::InvalidArgumentError(
+              absl::StrCat(trials_path, ": trial ", row[0], " appears twice"));
+        }
+        absl::StrAppend(&trials_text, absl::StrJoin(row, ","), "\n");
+      }
+      if (Exists(windows_path)) {
+        auto windows = ReadTable(windows_path, kWindowsHeader);
+        if (!windows.ok()) return windows.status();
+        if (absl::Status s = CheckTrialNumbers(*windows, windows_path);
+            !s.ok()) {
+          return s;
+        }
+        for (const auto& row : windows->rows) {
+          if (results->done_.contains(TrialOf(row))) {
+            absl::StrAppend(&windows_text, absl::StrJoin(row, ","), "\n");
+          }
+        }
+      }
+    }
+  }
+  // Rewritten whole: what is kept of an earlier run, without torn lines or
+  // the rows of unfinished trials.
+  for (auto [path, text] :
+       {std::pair{spec_path, spec_text}, std::pair{trials_path, trials_text},
+        std::pair{windows_path, windows_text}}) {
+    if (absl::Status s = WriteFileAtomically(path, text); !s.ok()) return s;
+  }
+  results->trials_ = std::fopen(trials_path.c_str(), "a");
+  results->windows_ = std::fopen(windows_path.c_str(), "a");
+  if (results->trials_ == nullptr || results->windows_ == nullptr) {
+    return absl::InternalError(
+        absl::StrCat("cannot open the CSV files in ", dir,
+                     " for appending: ", std::strerror(errno)));
+  }
+  return results;
+}
+
+ResultsDir::~ResultsDir() {
+  absl::MutexLock lock(&mu_);
+  if (trials_ != nullptr) std::fclose(trials_);
+  if (windows_ != nullptr) std::fclose(windows_);
+}
+
+bool ResultsDir::Done(uint64_t trial) const {
+  absl::MutexLock lock(&mu_);
+  return done_.contains(trial);
+}
+
+uint64_t ResultsDir::done_count() const {
+  absl::MutexLock lock(&mu_);
+  return done_.size();
+}
+
+absl::Status ResultsDir::Append(const Trial& trial, const TrialResult& result) {
+  const std::string windows = WindowRows(sweep_, trial, result);
+  const std::string row = TrialRow(sweep_, trial, result);
+  absl::MutexLock lock(&mu_);
+  for (auto [file, text, name] : {std::tuple{windows_, &windows, "windows.csv"},
+                                  std::tuple{trials_, &row, "trials.csv"}}) {
+    if (std::fwrite(text->data(), 1, text->size(), file) != text->size() ||
+        std::fflush(file) != 0) {
+      return absl::InternalError(absl::StrCat("cannot write ", Path(dir_, name),
+                                              ": ", std::strerror(errno)));
+    }
+  }
+  done_.insert(trial.number);
+  return absl::OkStatus();
+}
+
+uint64_t TrialCount(const sweep::v1::SweepSpec& spec) {
+  uint64_t total = 0;
+  for (const auto& arm : spec.arms()) {
+    total += static_cast<uint64_t>(arm.alpha().values_size()) *
+             std::max(1, arm.depth().values_size()) *
+             std::max(1, arm.scope().values_size()) * spec.repetitions();
+  }
+  return total;
+}
+
+absl::Status Merge(const std::vector<std::string>& dirs, const std::string& out,
+                   std::vector<uint64_t>* missing) {
+  if (dirs.empty()) {
+    return absl::InvalidArgumentError("merge needs at least one directory");
+  }
+  std::string spec_text;
+  // trial -> its row; (trial, window) -> its row.
+  std::map<uint64_t, std::vector<std::string>> trials;
+  std::map<std::pair<uint64_t, uint64_t>, std::vector<std::string>> windows;
+  int wall_column = -1;
+  for (const std::string& dir : dirs) {
+    auto text = client::ReadTextFile(Path(dir, "spec.txtpb"));
+    if (!text.ok()) return text.status();
+    if (&dir == &dirs.front()) {
+      spec_text = *text;
+    } else if (*text != spec_text) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(Path(dir, "spec.txtpb"), " differs from ",
+                       Path(dirs.front(), "spec.txtpb"),
+                       ": only runs of one spec can be merged"));
+    }
+    auto t = ReadTable(Path(dir, "trials.csv"), kTrialsHeader);
+    if (!t.ok()) return t.status();
+    auto w = ReadTable(Path(dir, "windows.csv"), kWindowsHeader);
+    if (!w.ok()) return w.status();
+    for (const auto* table : {&*t, &*w}) {
+      if (absl::Status s = CheckTrialNumbers(
+              *table, Path(dir, table == &*t ? "trials.csv" : "windows.csv"));
+          !s.ok()) {
+        return s;
+      }
+    }
+    wall_column = t->Column("wall_s");
+    absl::flat_hash_set<uint64_t> done;
+    for (auto& row : t->rows) {
+      const uint64_t trial = TrialOf(row);
+      done.insert(trial);
+      auto [it, inserted] = trials.emplace(trial, row);
+      if (!inserted && WithoutColumn(it->second, wall_column) !=
+                           WithoutColumn(row, wall_column)) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("trial ", trial, " has different results in ", dir,
+                         " than in an earlier directory"));
+      }
+    }
+    for (auto& row : w->rows) {
+      const uint64_t trial = TrialOf(row);
+      if (!done.contains(trial)) continue;  // unfinished there
+      uint64_t window = 0;
+      (void)absl::SimpleAtoi(row[1], &window);
+      auto [it, inserted] = windows.emplace(std::pair{trial, window}, row);
+      if (!inserted && it->second != row) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "trial ", trial, " window ", window, " has different results in ",
+            dir, " than in an earlier directory"));
+      }
+    }
+  }
+  sweep::v1::SweepSpec spec;
+  auto parsed = ParseSweepSpec(spec_text, Path(dirs.front(), "spec.txtpb"));
+  if (!parsed.ok()) return parsed.status();
+  missing->clear();
+  const uint64_t total = TrialCount(*parsed);
+  for (uint64_t k = 0; k < total; ++k) {
+    if (!trials.contains(k)) missing->push_back(k);
+  }
+  for (const auto& [trial, row] : trials) {
+    if (trial >= total) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "trial ", trial, " is not a trial of the spec (it has ", total, ")"));
+    }
+  }
+
+  if (absl::Status s = MakeDirs(out); !s.ok()) return s;
+  std::string trials_text = absl::StrCat(kTrialsHeader, "\n");
+  for (const auto& [trial, row] : trials) {
+    absl::StrAppend(&trials_text, absl::StrJoin(row, ","), "\n");
+  }
+  std::string windows_text = absl::StrCat(kWindowsHeader, "\n");
+  for (const auto& [key, row] : windows) {
+    absl::StrAppend(&windows_text, absl::StrJoin(row, ","), "\n");
+  }
+  for (auto [name, text] : {std::pair{"spec.txtpb", &spec_text},
+                            std::pair{"trials.csv", &trials_text},
+                            std::pair{"windows.csv", &windows_text}}) {
+    if (absl::Status s = WriteFileAtomically(Path(out, name), *text); !s.ok()) {
+      return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace umwelt::experiments

@@ -1,0 +1,85 @@
+// Running a sweep's trials: each trial is a session of its own on an
+// umwelt server (embedded in this process on a loopback port, or at
+// --server), with one agent — the built-in EL or RL agent as a gRPC client
+// in this process, or an external program — and a watcher on the session's
+// tick stream that measures what the agent did. Every kind of agent is thus
+// measured the same way, by the server's own account of each tick.
+//
+//   auto sweep = ResolveSweep(*LoadSweepSpec(path));
+//   RunOptions options{.out_dir = "out/rl"};
+//   auto summary = RunSweep(*sweep, options);
+//
+// Trials run `concurrency` at a time; rows are appended as each trial ends
+// (results.h). When `interrupted` turns true, the trials in flight are
+// stopped (their sessions closed), nothing more starts, and RunSweep
+// returns with what is done: the directory can be resumed.
+#ifndef UMWELT_EXPERIMENTS_RUNNER_H_
+#define UMWELT_EXPERIMENTS_RUNNER_H_
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "client/connection.h"
+#include "experiments/results.h"
+#include "experiments/spec.h"
+
+namespace umwelt::experiments {
+
+struct RunOptions {
+  std::string out_dir = "sweep-out";
+  // HOST:PORT of a server to run on; empty: an embedded one on 127.0.0.1.
+  std::string server;
+  // How to reach `server`: its TLS and tokens (the command line's
+  // client::ResolveConnection); `remote.server` is ignored.
+  client::ConnectOptions remote;
+  // The command of every trial's agent instead of the built-in agents (see
+  // SweepArm.command); empty: the arms' own.
+  std::string agent_cmd;
+  Shard shard;
+  ResultsDir::Mode mode = ResultsDir::Mode::kNew;
+  // Records every trial of the embedded server into
+  // OUT/recordings/trial-K.umwrec (docs/recordings.md). A server given
+  // with `server` records as its own --record-dir says.
+  bool record = false;
+  // Where progress goes (stderr by default); a terminal gets a bar redrawn
+  // in place, anything else a line every 10 % or 10 seconds.
+  FILE* progress = stderr;
+  bool progress_is_terminal = false;
+  // Not owned; may be null.
+  const std::atomic<bool>* interrupted = nullptr;
+};
+
+struct Failure {
+  uint64_t trial = 0;
+  std::string why;
+};
+
+struct RunSummary {
+  uint64_t total = 0;        // trials of this shard
+  uint64_t done_before = 0;  // already in the directory (--resume)
+  uint64_t done = 0;         // run now
+  std::vector<Failure> failures;
+  bool interrupted = false;
+  absl::Duration wall;
+  std::string server;  // where the trials ran
+};
+
+// Runs the trials of `options.shard` that are not done yet. Errors before
+// any trial runs: the directory's (ResultsDir::Open), the server's
+// (unreachable, incompatible); INVALID_ARGUMENT for `record` with `server`. A
+// trial that fails is reported in RunSummary::failures and not written; the
+// others go on.
+absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
+                                    const RunOptions& options);
+
+// The text of spec.txtpb for `sweep` run with `agent_cmd`.
+std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd);
+
+}  // namespace umwelt::experiments
+
+#endif  // UMWELT_EXPERIMENTS_RUNNER_H_

@@ -1,0 +1,313 @@
+#include "server/service/experiment_stream_reactor.h"
+
+#include <algorithm>
+#include <atomic>
+#include <deque>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/container/flat_hash_map.h"
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
+#include "google/protobuf/arena.h"
+
+namespace umwelt::service {
+namespace {
+
+// Reads batches, submits each experiment, and writes one response per
+// request in request order. The reactor is deleted in OnDone, which gRPC
+// calls only after Finish; Finish is called only when no submitted
+// experiment is still waiting for its tick, so no callback outlives it.
+//
+// Each batch lives on its own protobuf arena (request, response and all the
+// results copied into it), so that a batch of many experiments costs a few
+// allocations rather than a few per experiment; written batches are reset
+// and reused, their arena's first block grown to what a batch of this
+// stream needs, so that a steady stream allocates nothing per batch.
+class ExperimentStreamReactor final
+    : public grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
+                                     v1::ExperimentStreamResponse> {
+ public:
+  ExperimentStreamReactor(Registry* registry, Gate* gate,
+                          std::string connection, uint32_t max_batch)
+      : registry_(registry),
+        gate_(gate),
+        connection_(std::move(connection)),
+        max_batch_(max_batch) {
+    next_ = std::make_shared<Batch>(this, kFirstBlock);
+    StartRead(next_->request);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) {
+      absl::MutexLock lock(&mu_);
+      reads_done_ = true;
+      MaybeFinishLocked();
+      return;
+    }
+    std::shared_ptr<Batch> batch = std::move(next_);
+    const int n = batch->request->experiments_size();
+    const bool refused = n == 0 || static_cast<uint32_t>(n) > max_batch_;
+    {
+      absl::MutexLock lock(&mu_);
+      batches_.push_back(batch);
+      auto* outcomes = batch->response->mutable_outcomes();
+      outcomes->Reserve(std::max(n, 1));
+      for (int i = 0; i < std::max(n, 1); ++i) outcomes->Add();
+      if (refused) {
+        const std::string msg =
+            n == 0
+                ? std::string("an ExperimentStream request holds no experiment")
+                : absl::StrCat("a request holds ", n,
+                               " experiments, over the server limit max_batch=",
+                               max_batch_);
+        for (auto& o : *outcomes) {
+          auto* err = o.mutable_error();
+          err->set_code(
+              static_cast<int>(n == 0 ? absl::StatusCode::kInvalidArgument
+                                      : absl::StatusCode::kResourceExhausted));
+          err->set_message(msg);
+        }
+        WriteReadyLocked();
+      } else {
+        batch->remaining = n;
+        outstanding_ += n;
+      }
+    }
+    if (!refused) {
+      for (int i = 0; i < n; ++i) Submit(batch.get(), i);
+    }
+    absl::MutexLock lock(&mu_);
+    // Pipelining is bounded: stop reading while too much is in flight.
+    if (broken_ || finished_) {
+      MaybeFinishLocked();
+    } else if (batches_.size() < kMaxInflight) {
+      StartNextReadLocked();
+    } else {
+      read_paused_ = true;
+    }
+  }
+
+  void OnWriteDone(bool ok) override {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+    Recycle(std::move(batches_.front()));
+    batches_.pop_front();
+    if (!ok) broken_ = true;
+    if (read_paused_ && !broken_ && batches_.size() < kMaxInflight) {
+      read_paused_ = false;
+      StartNextReadLocked();
+    }
+    WriteReadyLocked();
+    MaybeFinishLocked();
+  }
+
+  void OnCancel() override {
+    absl::MutexLock lock(&mu_);
+    broken_ = true;
+    MaybeFinishLocked();
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  static constexpr size_t kMaxInflight = 256;
+  static constexpr size_t kMaxCachedSessions = 4096;
+  // A batch arena's first block: at first, and at most.
+  static constexpr size_t kFirstBlock = 8 << 10;
+  static constexpr size_t kMaxFirstBlock = 1 << 20;
+  // Written batches kept for reuse.
+  static constexpr size_t kMaxSpare = 4;
+
+  struct Batch {
+    Batch(ExperimentStreamReactor* r, size_t first_block)
+        : reactor(r),
+          block_size(first_block),
+          block(new char[first_block]),
+          arena(ArenaOptions(block.get(), first_block)) {
+      Reset();
+    }
+    static google::protobuf::ArenaOptions ArenaOptions(char* block,
+                                                       size_t size) {
+      google::protobuf::ArenaOptions o;
+      o.initial_block = block;
+      o.initial_block_size = size;
+      o.start_block_size = 8 << 10;
+      o.max_block_size = 256 << 10;
+      return o;
+    }
+    // Empties the arena (keeping its first block) for the next request.
+    void Reset() {
+      arena.Reset();
+      request =
+          google::protobuf::Arena::CreateMessage<v1::ExperimentStreamRequest>(
+              &arena);
+      response =
+          google::protobuf::Arena::CreateMessage<v1::ExperimentStreamResponse>(
+              &arena);
+      remaining = 0;
+    }
+    ExperimentStreamReactor* const reactor;
+    const size_t block_size;
+    const std::unique_ptr<char[]> block;  // the arena's first block
+    google::protobuf::Arena arena;
+    v1::ExperimentStreamRequest* request = nullptr;    // on `arena`
+    v1::ExperimentStreamResponse* response = nullptr;  // on `arena`
+    int remaining = 0;  // guarded by reactor->mu_
+  };
+
+  void StartNextReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (spare_.empty()) {
+      next_ = std::make_shared<Batch>(this, first_block_);
+    } else {
+      next_ = std::move(spare_.back());
+      spare_.pop_back();
+    }
+    StartRead(next_->request);
+  }
+
+  // Keeps a written batch for reuse when nothing else holds it and its
+  // first block held it whole; otherwise lets it go, and sizes the next
+  // batches' first block to what this one needed.
+  void Recycle(std::shared_ptr<Batch> batch)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const size_t used = batch->arena.SpaceAllocated();
+    if (used > batch->block_size) {
+      first_block_ = std::min(kMaxFirstBlock, std::max(first_block_, used));
+      return;
+    }
+    // OnReadDone may still hold it for a moment after its last Submit; the
+    // acquire fence orders the end of that use before the reset.
+    if (batch.use_count() != 1 || spare_.size() >= kMaxSpare) return;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    batch->Reset();
+    spare_.push_back(std::move(batch));
+  }
+
+  // The session of an experiment: streams usually drive the same sessions
+  // tick after tick, so lookups are cached for the stream's lifetime.
+  absl::StatusOr<std::shared_ptr<Session>> Lookup(const std::string& id) {
+    auto it = sessions_.find(id);
+    if (it != sessions_.end()) {
+      if (auto s = it->second.lock()) return s;
+    }
+    auto s = registry_->Get(id);
+    if (s.ok()) {
+      if (sessions_.size() >= kMaxCachedSessions) sessions_.clear();
+      sessions_[id] = *s;
+    }
+    return s;
+  }
+
+  // Called from OnReadDone only, so the session cache needs no lock. The
+  // batch stays alive in batches_ until its response is written, which is
+  // after every callback of it has run.
+  void Submit(Batch* batch, int i) {
+    const v1::Experiment& e = batch->request->experiments(i);
+    // Small enough to be stored inside the std::function.
+    auto done = [batch, i](absl::StatusOr<const v1::Result*> r) {
+      batch->reactor->Complete(batch, i, r);
+    };
+    if (auto s = gate_->AdmitExperiments(connection_, 1); !s.ok()) {
+      done(s);
+      return;
+    }
+    auto session = Lookup(e.session_id());
+    if (!session.ok()) {
+      done(session.status());
+      return;
+    }
+    (*session)->Submit(e, std::move(done));
+  }
+
+  void Complete(Batch* batch, int i, absl::StatusOr<const v1::Result*> r) {
+    bool finish = false;
+    grpc::Status status;
+    {
+      absl::MutexLock lock(&mu_);
+      auto* o = batch->response->mutable_outcomes(i);
+      if (r.ok()) {
+        o->mutable_result()->CopyFrom(**r);
+      } else {
+        const v1::Experiment& failed = batch->request->experiments(i);
+        auto* err = o->mutable_error();
+        err->set_code(r.status().raw_code());
+        err->set_message(std::string(r.status().message()));
+        err->set_session_id(failed.session_id());
+        err->set_agent_id(failed.agent_id());
+      }
+      --batch->remaining;
+      --outstanding_;
+      WriteReadyLocked();
+      finish = MaybeFinishLocked(&status);
+    }
+    if (finish) Finish(status);
+  }
+
+  // Starts writing the oldest batch if it is complete.
+  void WriteReadyLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (writing_ || broken_ || batches_.empty() ||
+        batches_.front()->remaining > 0) {
+      return;
+    }
+    writing_ = true;
+    StartWrite(batches_.front()->response);
+  }
+
+  // Whether the stream should finish now: nothing outstanding, nothing
+  // being written, and the client done or gone. Sets *status.
+  bool MaybeFinishLocked(grpc::Status* status)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (finished_ || outstanding_ > 0 || writing_) return false;
+    if (broken_) {
+      finished_ = true;
+      *status = grpc::Status(grpc::StatusCode::CANCELLED, "stream cancelled");
+      return true;
+    }
+    if (reads_done_ && batches_.empty()) {
+      finished_ = true;
+      *status = grpc::Status::OK;
+      return true;
+    }
+    return false;
+  }
+  // From reactions only (gRPC runs OnDone after the reaction returns, so
+  // finishing with our lock held is safe there).
+  void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    grpc::Status status;
+    if (MaybeFinishLocked(&status)) Finish(status);
+  }
+
+  Registry* const registry_;
+  Gate* const gate_;
+  const std::string connection_;  // the peer, for the rate limit
+  const uint32_t max_batch_;
+  absl::flat_hash_map<std::string, std::weak_ptr<Session>> sessions_;
+  absl::Mutex mu_;
+  // The batch the read in progress fills.
+  std::shared_ptr<Batch> next_;
+  std::vector<std::shared_ptr<Batch>> spare_ ABSL_GUARDED_BY(mu_);
+  size_t first_block_ ABSL_GUARDED_BY(mu_) = kFirstBlock;
+  std::deque<std::shared_ptr<Batch>> batches_ ABSL_GUARDED_BY(mu_);
+  int64_t outstanding_ ABSL_GUARDED_BY(mu_) = 0;
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool reads_done_ ABSL_GUARDED_BY(mu_) = false;
+  bool read_paused_ ABSL_GUARDED_BY(mu_) = false;
+  bool broken_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace
+
+grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
+                        v1::ExperimentStreamResponse>*
+NewExperimentStreamReactor(Registry* registry, Gate* gate,
+                           std::string connection, uint32_t max_batch) {
+  return new ExperimentStreamReactor(registry, gate, std::move(connection),
+                                     max_batch);
+}
+
+}  // namespace umwelt::service

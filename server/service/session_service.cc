@@ -1,0 +1,82 @@
+#include <optional>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "server/service/service.h"
+#include "server/service/tick_stream_reactor.h"
+#include "spdlog/spdlog.h"
+#include "wire/status.h"
+
+namespace umwelt::service {
+
+grpc::ServerUnaryReactor* SessionServiceImpl::CreateSession(
+    grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
+    v1::CreateSessionResponse* resp) {
+  if (auto s = gate_->AdmitNewSession(*ctx, "CreateSession", "create");
+      !s.ok()) {
+    return wire::FinishNow(ctx, s);
+  }
+  auto session = registry_->Create(req->config());
+  if (!session.ok()) {
+    spdlog::info("CreateSession refused: {}", session.status().ToString());
+    return wire::FinishNow(ctx, session.status());
+  }
+  *resp->mutable_session() = (*session)->Info();
+  resp->set_watch_token((*session)->watch_token());
+  spdlog::info("session {} created: maze {}x{}, seed {}, {} ticks, {} agent(s)",
+               (*session)->id(), resp->session().width(),
+               resp->session().height(), resp->session().config().seed(),
+               resp->session().config().tick_limit(),
+               resp->session().config().agents());
+  return wire::FinishNow(ctx, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* SessionServiceImpl::GetSession(
+    grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
+    v1::GetSessionResponse* resp) {
+  auto session = registry_->Get(req->session_id());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
+  *resp->mutable_session() = (*session)->Info();
+  return wire::FinishNow(ctx, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* SessionServiceImpl::ListSessions(
+    grpc::CallbackServerContext* ctx, const v1::ListSessionsRequest*,
+    v1::ListSessionsResponse* resp) {
+  for (const auto& s : registry_->List()) *resp->add_sessions() = s->Info();
+  return wire::FinishNow(ctx, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* SessionServiceImpl::CloseSession(
+    grpc::CallbackServerContext* ctx, const v1::CloseSessionRequest* req,
+    v1::CloseSessionResponse* resp) {
+  if (auto s = gate_->CheckAdmin(*ctx, "CloseSession"); !s.ok()) {
+    spdlog::info("CloseSession from {} refused: {}", ctx->peer(),
+                 std::string(s.message()));
+    return wire::FinishNow(ctx, s);
+  }
+  auto session = registry_->Get(req->session_id());
+  if (!session.ok()) return wire::FinishNow(ctx, session.status());
+  (*session)->Close("closed by CloseSession");
+  *resp->mutable_session() = (*session)->Info();
+  spdlog::info("session {} closed", req->session_id());
+  return wire::FinishNow(ctx, absl::OkStatus());
+}
+
+grpc::ServerWriteReactor<v1::StreamTicksResponse>*
+SessionServiceImpl::StreamTicks(grpc::CallbackServerContext* ctx,
+                                const v1::StreamTicksRequest* req) {
+  std::optional<uint64_t> from;
+  if (req->has_from_tick()) from = req->from_tick();
+  auto session = registry_->Get(req->session_id());
+  if (session.ok()) {
+    if (auto s = gate_->CheckWatch(*ctx, req->session_id(),
+                                   (*session)->watch_token());
+        !s.ok()) {
+      session = s;
+    }
+  }
+  return NewTickStreamReactor(std::move(session), from);
+}
+
+}  // namespace umwelt::service

@@ -1,0 +1,272 @@
+#include "tools/umwelt/sweep_commands.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "client/exit_codes.h"
+#include "experiments/report.h"
+#include "experiments/runner.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
+#include "spdlog/spdlog.h"
+
+namespace umwelt::experiments {
+namespace {
+
+using client::kExitError;
+using client::kExitOk;
+using client::kExitUsage;
+
+std::atomic<bool> interrupted{false};
+
+void OnSignal(int sig) {
+  interrupted.store(true);
+  // A second Ctrl-C ends the process at once.
+  signal(sig, SIG_DFL);
+}
+
+void CatchSignals() {
+  struct sigaction action = {};
+  action.sa_handler = OnSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+// The embedded server logs to stderr, away from the results on stdout.
+void SetLogLevel(const std::string& level) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt"));
+  spdlog::set_level(spdlog::level::from_str(level));
+}
+
+// Runs the sweep and prints the outcome; the exit code.
+int RunAndReport(const Sweep& sweep, RunOptions options, absl::Duration* wall) {
+  options.interrupted = &interrupted;
+  CatchSignals();
+  auto summary = RunSweep(sweep, options);
+  if (!summary.ok()) {
+    std::cerr << "umwelt sweep: " << summary.status().message() << "\n";
+    return absl::IsFailedPrecondition(summary.status()) ||
+                   absl::IsInvalidArgument(summary.status())
+               ? kExitUsage
+               : kExitError;
+  }
+  if (wall != nullptr) *wall = summary->wall;
+  std::cerr << absl::StrFormat(
+      "sweep: %d trials run in %.1f s on %s%s; %d of %d done in %s\n",
+      summary->done, absl::ToDoubleSeconds(summary->wall),
+      options.server.empty() ? "an embedded server at " : "", summary->server,
+      summary->done + summary->done_before, summary->total, options.out_dir);
+  for (const Failure& f : summary->failures) {
+    std::cerr << "sweep: trial " << f.trial << " failed: " << f.why << "\n";
+  }
+  if (summary->interrupted) {
+    std::cerr << "sweep: interrupted; run the same command with --resume to "
+                 "finish\n";
+    return kExitError;
+  }
+  if (!summary->failures.empty()) {
+    std::cerr << "sweep: " << summary->failures.size()
+              << " trials failed; run the same command with --resume to "
+                 "retry them\n";
+    return kExitError;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+ExperimentCommands::ExperimentCommands(CLI::App& app) {
+  sweep_ = app.add_subcommand(
+      "sweep",
+      "run a grid of agent settings x repetitions (a SweepSpec in text "
+      "format or JSON, see proto/umwelt/sweep/v1/sweep.proto) and write "
+      "trials.csv and windows.csv");
+  sweep_->add_option("spec", spec_path_, "the sweep spec file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sweep_->add_option("--out", out_, "the output directory (default sweep-out)")
+      ->default_str("sweep-out");
+  sweep_->add_flag("--resume", resume_,
+                   "continue a sweep in --out: skip the trials already done");
+  sweep_
+      ->add_option("--shard", shard_,
+                   "run shard I of N (trials whose number is I mod N), "
+                   "e.g. $JOB_COMPLETION_INDEX/8")
+      ->capture_default_str();
+  sweep_->add_option(
+      "--agent-cmd", agent_cmd_,
+      "run every trial's agent with this program instead of the built-in "
+      "agents, e.g. 'python3 agents/python/umwelt_agent.py --server {server} "
+      "--session {session} --seed {agent_seed} --alpha {alpha}'");
+  sweep_->add_flag("--record", record_,
+                   "record every trial into OUT/recordings/trial-K.umwrec "
+                   "(umwelt replay, verify and fork read them)");
+  sweep_->add_flag("--quiet", quiet_, "no progress output");
+  sweep_
+      ->add_option("--log-level", log_level_, "the embedded server's log level")
+      ->capture_default_str()
+      ->check(CLI::IsMember(
+          {"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  sweep_->footer(
+      "Trials run on an embedded server on 127.0.0.1 unless --server is "
+      "given. Exit status: 0 every trial done, 1 trials failed or "
+      "interrupted (resume with --resume), 2 a bad spec or directory.");
+
+  merge_ = app.add_subcommand(
+      "merge",
+      "join the output directories of a sharded sweep into one, as an "
+      "unsharded run would have written it (rows sorted by trial)");
+  merge_->add_option("dirs", merge_dirs_, "the shards' output directories")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  merge_->add_option("--out", out_, "where to write the merged sweep")
+      ->required();
+
+  reproduce_ = app.add_subcommand(
+      "reproduce",
+      "run the paper's experiments and write DIR/REPORT.md with figures and "
+      "the table of the paper's claims");
+  reproduce_
+      ->add_option("--out", out_, "the output directory (default reproduce)")
+      ->default_str("reproduce");
+  reproduce_
+      ->add_option("--reps", reps_,
+                   "runs per setting (the paper's: 15); fewer make a quicker, "
+                   "rougher run")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1000u));
+  reproduce_
+      ->add_option("--concurrency", concurrency_,
+                   "trials at once (default: twice the cores)")
+      ->check(CLI::Range(1u, 256u));
+  reproduce_->add_option("--base-seed", base_seed_, "the sweep's base seed")
+      ->capture_default_str();
+  reproduce_->add_flag("--resume", resume_,
+                       "continue an interrupted reproduction in --out "
+                       "(without it, what --out holds is replaced)");
+  reproduce_->add_flag("--quiet", quiet_, "no progress output");
+}
+
+std::optional<int> ExperimentCommands::Run(
+    const client::ConnectOptions& connect, bool server_given) {
+  if (sweep_->parsed()) return Sweep(connect, server_given);
+  if (merge_->parsed()) return Merge();
+  if (reproduce_->parsed()) return Reproduce(connect, server_given);
+  return std::nullopt;
+}
+
+int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
+                              bool server_given) {
+  SetLogLevel(log_level_);
+  auto spec = LoadSweepSpec(spec_path_);
+  if (!spec.ok()) {
+    std::cerr << "umwelt sweep: " << spec.status().message() << "\n";
+    return kExitUsage;
+  }
+  auto sweep = ResolveSweep(*spec, agent_cmd_);
+  if (!sweep.ok()) {
+    std::cerr << "umwelt sweep: " << spec_path_ << ": "
+              << sweep.status().message() << "\n";
+    return kExitUsage;
+  }
+  auto shard = ParseShard(shard_);
+  if (!shard.ok()) {
+    std::cerr << "umwelt sweep: " << shard.status().message() << "\n";
+    return kExitUsage;
+  }
+  RunOptions options;
+  options.out_dir = out_.empty() ? "sweep-out" : out_;
+  options.server = server_given ? connect.server : "";
+  options.remote = connect;
+  options.agent_cmd = agent_cmd_;
+  options.shard = *shard;
+  options.mode = resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kNew;
+  options.record = record_;
+  options.progress = quiet_ ? nullptr : stderr;
+  options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+  return RunAndReport(*sweep, options, nullptr);
+}
+
+int ExperimentCommands::Merge() {
+  std::vector<uint64_t> missing;
+  absl::Status status = experiments::Merge(merge_dirs_, out_, &missing);
+  if (!status.ok()) {
+    std::cerr << "umwelt merge: " << status.message() << "\n";
+    return absl::IsInternal(status) ? kExitError : kExitUsage;
+  }
+  if (!missing.empty()) {
+    std::vector<uint64_t> some(
+        missing.begin(),
+        missing.begin() + std::min<size_t>(10, missing.size()));
+    std::cerr << "umwelt merge: wrote " << out_ << ", but " << missing.size()
+              << " trials are in none of the directories (trials "
+              << absl::StrJoin(some, ", ")
+              << (missing.size() > some.size() ? ", …" : "")
+              << "); run the missing shards, or resume them, and merge "
+                 "again\n";
+    return kExitError;
+  }
+  std::cerr << "umwelt merge: wrote " << out_ << " from " << merge_dirs_.size()
+            << " directories\n";
+  return kExitOk;
+}
+
+int ExperimentCommands::Reproduce(const client::ConnectOptions& connect,
+                                  bool server_given) {
+  SetLogLevel(log_level_);
+  sweep::v1::SweepSpec spec = PaperSpec(reps_, base_seed_);
+  if (concurrency_ > 0) spec.set_concurrency(concurrency_);
+  auto sweep = ResolveSweep(spec);
+  if (!sweep.ok()) {
+    std::cerr << "umwelt reproduce: " << sweep.status().message() << "\n";
+    return kExitUsage;
+  }
+  const std::string dir = out_.empty() ? "reproduce" : out_;
+  std::cerr << "reproduce: " << sweep->trials.size()
+            << " trials of 1000 ticks (" << reps_ << " runs per setting) into "
+            << dir << "\n";
+  RunOptions options;
+  options.out_dir = dir;
+  options.server = server_given ? connect.server : "";
+  options.remote = connect;
+  // A reproduction replaces an earlier one in the same place, unless told
+  // to finish it.
+  options.mode =
+      resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kOverwrite;
+  options.progress = quiet_ ? nullptr : stderr;
+  options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+  absl::Duration wall;
+  const int code = RunAndReport(*sweep, options, &wall);
+  if (code != kExitOk) return code;
+
+  ReportOptions report;
+  report.dir = dir;
+  report.wall_s = absl::ToDoubleSeconds(wall);
+  report.command_line = absl::StrCat("umwelt reproduce --reps ", reps_,
+                                     " --base-seed ", base_seed_);
+  auto outcome = WriteReport(*sweep, report);
+  if (!outcome.ok()) {
+    std::cerr << "umwelt reproduce: " << outcome.status().message() << "\n";
+    return kExitError;
+  }
+  int held = 0;
+  for (const Claim& c : outcome->claims) held += c.held ? 1 : 0;
+  std::cout << "The paper's claims (" << held << " of "
+            << outcome->claims.size() << " held):\n";
+  for (size_t i = 0; i < outcome->claims.size(); ++i) {
+    const Claim& c = outcome->claims[i];
+    std::cout << absl::StrFormat("  %d. %-8s %s\n     %s\n", i + 1,
+                                 c.held ? "held" : "NOT HELD", c.claim,
+                                 c.measured);
+  }
+  std::cout << "Report: " << outcome->report_path << "\n";
+  return kExitOk;
+}
+
+}  // namespace umwelt::experiments

@@ -1,0 +1,148 @@
+#include "wire/convert.h"
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+
+namespace umwelt::wire {
+
+v1::Heading ToProto(world::Heading h) {
+  switch (h) {
+    case world::Heading::kNorth:
+      return v1::HEADING_NORTH;
+    case world::Heading::kEast:
+      return v1::HEADING_EAST;
+    case world::Heading::kSouth:
+      return v1::HEADING_SOUTH;
+    case world::Heading::kWest:
+      return v1::HEADING_WEST;
+  }
+  return v1::HEADING_UNSPECIFIED;
+}
+
+absl::StatusOr<world::Heading> FromProto(v1::Heading h) {
+  switch (h) {
+    case v1::HEADING_NORTH:
+      return world::Heading::kNorth;
+    case v1::HEADING_EAST:
+      return world::Heading::kEast;
+    case v1::HEADING_SOUTH:
+      return world::Heading::kSouth;
+    case v1::HEADING_WEST:
+      return world::Heading::kWest;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("heading ", static_cast<int>(h),
+                       " is not one of NORTH, EAST, SOUTH, WEST"));
+  }
+}
+
+v1::ExperimentType ToProto(world::Experiment e) {
+  switch (e) {
+    case world::Experiment::kStep:
+      return v1::EXPERIMENT_TYPE_STEP;
+    case world::Experiment::kTurnLeft:
+      return v1::EXPERIMENT_TYPE_TURN_LEFT;
+    case world::Experiment::kTurnRight:
+      return v1::EXPERIMENT_TYPE_TURN_RIGHT;
+  }
+  return v1::EXPERIMENT_TYPE_UNSPECIFIED;
+}
+
+absl::StatusOr<world::Experiment> FromProto(v1::ExperimentType e) {
+  switch (e) {
+    case v1::EXPERIMENT_TYPE_STEP:
+      return world::Experiment::kStep;
+    case v1::EXPERIMENT_TYPE_TURN_LEFT:
+      return world::Experiment::kTurnLeft;
+    case v1::EXPERIMENT_TYPE_TURN_RIGHT:
+      return world::Experiment::kTurnRight;
+    case v1::EXPERIMENT_TYPE_UNSPECIFIED:
+      return absl::InvalidArgumentError(
+          "experiment is EXPERIMENT_TYPE_UNSPECIFIED; send STEP, TURN_LEFT "
+          "or TURN_RIGHT");
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("experiment type ", static_cast<int>(e),
+                       " is unknown; send STEP, TURN_LEFT or TURN_RIGHT"));
+  }
+}
+
+v1::Position ToProto(world::Cell c) {
+  v1::Position p;
+  p.set_x(c.x);
+  p.set_y(c.y);
+  return p;
+}
+
+world::Cell FromProto(const v1::Position& p) { return {p.x(), p.y()}; }
+
+v1::CellKind ToProto(world::CellKind k) {
+  switch (k) {
+    case world::CellKind::kFree:
+      return v1::CELL_KIND_FREE;
+    case world::CellKind::kWall:
+      return v1::CELL_KIND_WALL;
+    case world::CellKind::kFood:
+      return v1::CELL_KIND_FOOD;
+    case world::CellKind::kBody:
+      return v1::CELL_KIND_BODY;
+  }
+  return v1::CELL_KIND_UNSPECIFIED;
+}
+
+world::CellKind FromProto(v1::CellKind k) {
+  switch (k) {
+    case v1::CELL_KIND_WALL:
+      return world::CellKind::kWall;
+    case v1::CELL_KIND_FOOD:
+      return world::CellKind::kFood;
+    case v1::CELL_KIND_BODY:
+      return world::CellKind::kBody;
+    default:
+      return world::CellKind::kFree;
+  }
+}
+
+void ToProto(const world::Percept& p, v1::Percept* out) {
+  out->Clear();
+  out->set_scope(p.scope);
+  *out->mutable_position() = ToProto(p.cell);
+  out->set_heading(ToProto(p.heading));
+  out->mutable_cells()->Reserve(static_cast<int>(p.cells.size()));
+  for (const auto& c : p.cells) {
+    auto* pc = out->add_cells();
+    *pc->mutable_position() = ToProto(c.cell);
+    pc->set_kind(ToProto(c.kind));
+  }
+}
+
+world::Percept FromProto(const v1::Percept& p) {
+  world::Percept out;
+  out.scope = p.scope();
+  out.cell = FromProto(p.position());
+  out.heading = FromProto(p.heading()).value_or(world::Heading::kEast);
+  out.cells.reserve(p.cells_size());
+  for (const auto& c : p.cells()) {
+    out.cells.push_back({FromProto(c.position()), FromProto(c.kind())});
+  }
+  return out;
+}
+
+void ToProto(const world::Score& s, v1::AgentScore* out) {
+  out->set_food(s.food);
+  out->set_bumps(s.bumps);
+  out->set_steps(s.steps);
+  out->set_idles(s.idles);
+  out->set_reward(s.reward);
+}
+
+std::string EpisodeStatusName(v1::EpisodeStatus status) {
+  absl::string_view name = v1::EpisodeStatus_Name(status);
+  if (!absl::ConsumePrefix(&name, "EPISODE_STATUS_")) {
+    return absl::StrCat("status ", static_cast<int>(status));
+  }
+  return std::string(name);
+}
+
+}  // namespace umwelt::wire
