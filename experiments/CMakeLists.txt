@@ -3,6 +3,8 @@
 # the CSV files, merging shards, and `umwelt reproduce`'s report.
 add_library(umwelt_experiments STATIC
   agent_command.cc
+  batch_driver.cc
+  in_process_trial.cc
   progress.cc
   report.cc
   results.cc

@@ -88,27 +88,43 @@ Meter::Meter(const sweep::v1::Valences& v, uint32_t window)
     : valences_{v.step_ok(), v.step_fail(), v.turn_left(), v.turn_right()},
       window_(window) {}
 
-void Meter::Add(uint64_t tick, const v1::AgentEvent& event) {
+std::array<Counts*, 2> Meter::CountsAt(uint64_t tick) {
   const size_t w = tick / window_;
   if (result_.windows.size() <= w) result_.windows.resize(w + 1);
-  Counts* counts[] = {&result_.total, &result_.windows[w]};
+  return {&result_.total, &result_.windows[w]};
+}
+
+void Meter::Add(uint64_t tick, const v1::AgentEvent& event) {
   if (event.idle()) {
-    for (Counts* c : counts) ++c->idles;
+    Idled(tick);
     return;
   }
   auto experiment = wire::FromProto(event.experiment());
   if (!experiment.ok()) return;  // the server sends only known experiments
-  const bool step = *experiment == world::Experiment::kStep;
-  const double valence = valences_.Of(*experiment, event.success());
-  for (Counts* c : counts) {
+  Enacted(tick, *experiment, event.success(), event.ate_food());
+}
+
+void Meter::Enacted(uint64_t tick, world::Experiment experiment, bool success,
+                    bool ate_food) {
+  const bool step = experiment == world::Experiment::kStep;
+  const double valence = valences_.Of(experiment, success);
+  for (Counts* c : CountsAt(tick)) {
     ++c->ticks;
-    c->food += event.ate_food() ? 1 : 0;
-    c->bumps += step && !event.success() ? 1 : 0;
-    c->steps += step && event.success() ? 1 : 0;
+    c->food += ate_food ? 1 : 0;
+    c->bumps += step && !success ? 1 : 0;
+    c->steps += step && success ? 1 : 0;
     c->turns += step ? 0 : 1;
     c->negative_valence += valence < 0 ? 1 : 0;
     c->valence += valence;
   }
+}
+
+void Meter::Idled(uint64_t tick) {
+  for (Counts* c : CountsAt(tick)) ++c->idles;
+}
+
+void Meter::AddFood(uint64_t tick, uint64_t food) {
+  for (Counts* c : CountsAt(tick)) c->food += food;
 }
 
 std::string TrialRow(const Sweep& sweep, const Trial& trial,

@@ -31,6 +31,7 @@
 #ifndef UMWELT_EXPERIMENTS_RESULTS_H_
 #define UMWELT_EXPERIMENTS_RESULTS_H_
 
+#include <array>
 #include <cstdint>
 #include <cstdio>
 #include <map>
@@ -68,15 +69,31 @@ struct TrialResult {
   double wall_s = 0;
 };
 
-// Accumulates a TrialResult from the agent's events, tick by tick.
+// Accumulates a TrialResult tick by tick: from the agent's events in the
+// session's tick stream (Add(tick, event)), or from what the agent's own
+// Results say (Enacted) with the food counted by the server added per
+// window (AddFood), which gives the same counts.
 class Meter {
  public:
   Meter(const sweep::v1::Valences& valences, uint32_t window);
+  // One tick of the tick stream.
   void Add(uint64_t tick, const v1::AgentEvent& event);
+  // The agent tried `experiment` at `tick` (it succeeded or not), and ate
+  // food or not.
+  void Enacted(uint64_t tick, world::Experiment experiment, bool success,
+               bool ate_food);
+  void Idled(uint64_t tick);
+  // `food` units eaten in the window that holds `tick`.
+  void AddFood(uint64_t tick, uint64_t food);
+
+  uint32_t window() const { return window_; }
   const TrialResult& result() const { return result_; }
   TrialResult& result() { return result_; }
 
  private:
+  // The total and the window of `tick`.
+  std::array<Counts*, 2> CountsAt(uint64_t tick);
+
   el::Valences valences_;
   uint32_t window_;
   TrialResult result_;

@@ -15,6 +15,8 @@
 #include "agents/harness/run.h"
 #include "client/connection.h"
 #include "experiments/agent_command.h"
+#include "experiments/batch_driver.h"
+#include "experiments/in_process_trial.h"
 #include "experiments/progress.h"
 #include "experiments/tick_meter.h"
 #include "experiments/trial_policy.h"
@@ -45,50 +47,117 @@ class InFlight {
   absl::flat_hash_set<std::string> sessions_ ABSL_GUARDED_BY(mu_);
 };
 
-class Runner {
+// Where every trial ends, whatever ran it: its rows, its recording, the
+// progress and the summary. Thread-safe.
+class TrialSink {
  public:
-  Runner(const Sweep& sweep, const RunOptions& options,
-         std::unique_ptr<client::Connection> conn, ResultsDir* results)
-      : sweep_(sweep),
-        options_(options),
-        conn_(std::move(conn)),
-        results_(results) {}
-
-  const client::Connection& conn() const { return *conn_; }
-  InFlight& in_flight() { return in_flight_; }
+  TrialSink(const RunOptions& options, ResultsDir* results, Progress* progress,
+            RunSummary* summary)
+      : options_(options),
+        results_(results),
+        progress_(progress),
+        summary_(summary) {}
 
   bool Stopping() const {
     return options_.interrupted != nullptr && options_.interrupted->load();
   }
 
-  // Runs one trial and writes its rows; the reason when it failed.
-  absl::Status RunTrial(const Trial& trial) {
+  // `session` is the trial's session (empty in process).
+  void Done(const Trial& trial, const std::string& session,
+            absl::StatusOr<TrialResult> result) {
+    // An interrupted trial is neither done nor failed: resume runs it.
+    if (!result.ok() && absl::IsCancelled(result.status()) && Stopping()) {
+      return;
+    }
+    absl::Status status = result.status();
+    if (result.ok()) status = results_->Append(trial, *result);
+    if (status.ok() && options_.record && !session.empty()) {
+      KeepRecording(session, trial);
+    }
+    absl::MutexLock lock(&mu_);
+    if (status.ok()) {
+      ++summary_->done;
+    } else {
+      summary_->failures.push_back(
+          {trial.number, std::string(status.message())});
+    }
+    progress_->TrialEnded(status.ok());
+  }
+
+ private:
+  // Names the recording by trial rather than by session (the recorder may
+  // still be writing its last records: the open file is renamed, not
+  // copied).
+  void KeepRecording(const std::string& session, const Trial& trial) const {
+    const std::string dir = absl::StrCat(results_->dir(), "/recordings/");
+    std::rename(absl::StrCat(dir, session, ".umwrec").c_str(),
+                absl::StrCat(dir, "trial-", trial.number, ".umwrec").c_str());
+  }
+
+  const RunOptions& options_;
+  ResultsDir* const results_;
+  Progress* const progress_;
+  absl::Mutex mu_;
+  RunSummary* const summary_ ABSL_GUARDED_BY(mu_);
+};
+
+// The trials of a sweep, handed out once each to whichever thread asks.
+class TrialQueue {
+ public:
+  explicit TrialQueue(std::vector<const Trial*> trials)
+      : trials_(std::move(trials)) {}
+  const Trial* Next() {
+    const size_t i = next_.fetch_add(1);
+    return i < trials_.size() ? trials_[i] : nullptr;
+  }
+  size_t size() const { return trials_.size(); }
+
+ private:
+  const std::vector<const Trial*> trials_;
+  std::atomic<size_t> next_{0};
+};
+
+// A trial with a thread of its own: an agent command, or a built-in agent
+// making one round trip per tick; measured by a watcher on its tick stream.
+class PerTrialRunner {
+ public:
+  PerTrialRunner(const Sweep& sweep, const RunOptions& options,
+                 const client::Connection& conn, const std::string& logs)
+      : sweep_(sweep), options_(options), conn_(conn), logs_(logs) {}
+
+  InFlight& in_flight() { return in_flight_; }
+  const client::Connection& conn() const { return conn_; }
+
+  // Runs one trial; its result, or why it failed. `session` is set once
+  // the trial has one.
+  absl::StatusOr<TrialResult> RunTrial(const Trial& trial,
+                                       std::string* session) {
     const absl::Time start = absl::Now();
     const absl::Time deadline =
         start + absl::Seconds(sweep_.spec.trial_timeout_s());
-    auto created = conn_->CreateSession(TrialSession(sweep_.spec, trial));
+    auto created = conn_.CreateSession(TrialSession(sweep_.spec, trial));
     if (!created.ok()) return created.status();
-    const std::string session = created->session().session_id();
-    in_flight_.Add(session);
+    *session = created->session().session_id();
+    in_flight_.Add(*session);
     // Interrupted between the check in the worker and the Add: close now.
-    if (Stopping()) (void)conn_->CloseSession(session);
+    if (Stopping()) (void)conn_.CloseSession(*session);
 
     const auto& arm = sweep_.spec.arms(trial.arm);
     Meter meter(arm.valences(), sweep_.spec.window());
     Watched watched;
     std::atomic<bool> session_over{false};
     std::thread watcher([&] {
-      watched = WatchSession(*conn_, session, deadline, &meter);
+      watched = WatchSession(conn_, *session, deadline, &meter);
       // The agent must not outlive a watcher that gave up (time out).
-      if (!watched.status.ok()) (void)conn_->CloseSession(session);
+      if (!watched.status.ok()) (void)conn_.CloseSession(*session);
       session_over = true;
     });
     std::optional<uint64_t> memory;
     absl::Status agent_status =
-        RunAgent(arm, trial, session, deadline, session_over, &memory);
-    if (!agent_status.ok()) (void)conn_->CloseSession(session);
+        RunAgent(arm, trial, *session, deadline, session_over, &memory);
+    if (!agent_status.ok()) (void)conn_.CloseSession(*session);
     watcher.join();
-    in_flight_.Remove(session);
+    in_flight_.Remove(*session);
 
     if (Stopping()) return absl::CancelledError("interrupted");
     if (!agent_status.ok()) return agent_status;
@@ -96,9 +165,11 @@ class Runner {
     TrialResult result = std::move(meter.result());
     result.memory = memory;
     result.wall_s = absl::ToDoubleSeconds(absl::Now() - start);
-    if (absl::Status s = results_->Append(trial, result); !s.ok()) return s;
-    if (options_.record) KeepRecording(session, trial);
-    return absl::OkStatus();
+    return result;
+  }
+
+  bool Stopping() const {
+    return options_.interrupted != nullptr && options_.interrupted->load();
   }
 
  private:
@@ -117,13 +188,12 @@ class Runner {
       return absl::OkStatus();
     }
     auto expanded = ExpandCommand(command, trial, sweep_.spec,
-                                  conn_->options().server, session);
+                                  conn_.options().server, session);
     if (!expanded.ok()) return expanded.status();
-    const std::string logs = absl::StrCat(results_->dir(), "/logs");
-    mkdir(logs.c_str(), 0755);
+    mkdir(logs_.c_str(), 0755);
     return RunAgentCommand(
         {.command = *expanded,
-         .log = absl::StrCat(logs, "/trial-", trial.number, ".log"),
+         .log = absl::StrCat(logs_, "/trial-", trial.number, ".log"),
          .deadline = deadline,
          .stopping = [this] { return Stopping(); },
          .session_over = &session_over});
@@ -135,7 +205,7 @@ class Runner {
     auto policy = MakeTrialPolicy(arm, trial);
     if (!policy.ok()) return policy.status();
     harness::RunOptions run;
-    run.link.connect = conn_->options();
+    run.link.connect = conn_.options();
     run.link.interrupted = options_.interrupted;
     run.session_id = session;
     run.play.window = sweep_.spec.window();
@@ -162,38 +232,94 @@ class Runner {
     return absl::OkStatus();
   }
 
-  // Names the recording by trial rather than by session (the recorder may
-  // still be writing its last records: the open file is renamed, not
-  // copied).
-  void KeepRecording(const std::string& session, const Trial& trial) const {
-    const std::string dir = absl::StrCat(results_->dir(), "/recordings/");
-    std::rename(absl::StrCat(dir, session, ".umwrec").c_str(),
-                absl::StrCat(dir, "trial-", trial.number, ".umwrec").c_str());
-  }
-
   const Sweep& sweep_;
   const RunOptions& options_;
-  std::unique_ptr<client::Connection> conn_;
-  ResultsDir* results_;
+  const client::Connection& conn_;
+  const std::string logs_;
   InFlight in_flight_;
 };
 
-}  // namespace
-
-std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd) {
-  std::string text = SpecText(sweep.spec);
-  if (!agent_cmd.empty()) {
-    absl::StrAppend(&text, "# --agent-cmd ", agent_cmd, "\n");
+// Runs the queue's trials on `concurrency` threads, each with a thread of
+// its own, closing the sessions in flight once the sweep is interrupted.
+void RunPerTrial(PerTrialRunner& runner, TrialQueue& queue, size_t concurrency,
+                 TrialSink& sink) {
+  std::atomic<bool> workers_done{false};
+  std::thread stopper([&] {
+    while (!workers_done.load()) {
+      if (runner.Stopping()) {
+        for (const auto& session : runner.in_flight().List()) {
+          (void)runner.conn().CloseSession(session);
+        }
+      }
+      absl::SleepFor(absl::Milliseconds(50));
+    }
+  });
+  std::vector<std::thread> threads;
+  for (size_t w = 0; w < std::min(concurrency, queue.size()); ++w) {
+    threads.emplace_back([&] {
+      while (!runner.Stopping()) {
+        const Trial* trial = queue.Next();
+        if (trial == nullptr) return;
+        std::string session;
+        auto result = runner.RunTrial(*trial, &session);
+        sink.Done(*trial, session, std::move(result));
+      }
+    });
   }
-  return text;
+  for (auto& t : threads) t.join();
+  workers_done = true;
+  stopper.join();
 }
 
-namespace {
+// Runs the queue's trials on `streams` batched streams sharing
+// `concurrency` lanes.
+void RunBatched(const Sweep& sweep, const client::ConnectOptions& connect,
+                const RunOptions& options, TrialQueue& queue,
+                size_t concurrency, size_t streams, TrialSink& sink) {
+  streams = std::max<size_t>(1, std::min({streams, queue.size(), concurrency}));
+  std::vector<std::thread> threads;
+  for (size_t s = 0; s < streams; ++s) {
+    // The lanes shared out: `concurrency` in flight in all.
+    const size_t lanes = concurrency / streams + (s < concurrency % streams);
+    threads.emplace_back([&, lanes] {
+      BatchDriver driver(sweep, connect,
+                         {.lanes = lanes, .interrupted = options.interrupted},
+                         [&](const Trial& trial, const std::string& session,
+                             absl::StatusOr<TrialResult> result) {
+                           sink.Done(trial, session, std::move(result));
+                         });
+      driver.Run([&] { return queue.Next(); });
+    });
+  }
+  for (auto& t : threads) t.join();
+}
+
+// Runs the queue's trials in this process on `workers` threads.
+void RunInProcess(const Sweep& sweep, TrialQueue& queue, size_t workers,
+                  TrialSink& sink) {
+  std::vector<std::thread> threads;
+  for (size_t w = 0; w < std::max<size_t>(1, std::min(workers, queue.size()));
+       ++w) {
+    threads.emplace_back([&] {
+      while (!sink.Stopping()) {
+        const Trial* trial = queue.Next();
+        if (trial == nullptr) return;
+        const absl::Time start = absl::Now();
+        auto result = RunTrialInProcess(sweep, *trial);
+        if (result.ok()) {
+          result->wall_s = absl::ToDoubleSeconds(absl::Now() - start);
+        }
+        sink.Done(*trial, "", std::move(result));
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+}
 
 // The server the trials run on: an embedded one on 127.0.0.1 (returned in
 // `embedded`), or the one options.server names.
 absl::StatusOr<client::ConnectOptions> TrialServer(
-    const Sweep& sweep, const RunOptions& options,
+    const RunOptions& options, size_t in_flight, bool watched,
     std::unique_ptr<service::Server>* embedded) {
   if (!options.server.empty()) {
     client::ConnectOptions connect = options.remote;
@@ -206,8 +332,13 @@ absl::StatusOr<client::ConnectOptions> TrialServer(
     config.record.dir = absl::StrCat(options.out_dir, "/recordings");
   }
   config.registry.session_ttl = absl::Seconds(5);
+  // A trial's watcher may start well after its agent (a busy machine), and
+  // then needs the ticks from 0; batched trials have no watcher, and a
+  // short history spares each of their many sessions the memory of
+  // thousands of ticks.
+  if (!watched) config.registry.session.tick_history = 64;
   config.registry.limits.max_sessions = std::max<uint32_t>(
-      config.registry.limits.max_sessions, 2 * sweep.spec.concurrency() + 8);
+      config.registry.limits.max_sessions, 2 * in_flight + 8);
   auto server = service::Server::Start(config);
   if (!server.ok()) return server.status();
   *embedded = *std::move(server);
@@ -216,97 +347,128 @@ absl::StatusOr<client::ConnectOptions> TrialServer(
   return connect;
 }
 
-// Runs `pending` on `concurrency` worker threads, closing the sessions in
-// flight once the sweep is interrupted.
-void RunTrials(Runner& runner, const std::vector<const Trial*>& pending,
-               size_t concurrency, Progress& progress, RunSummary& summary) {
-  std::atomic<size_t> next{0};
-  absl::Mutex mu;
-  std::atomic<bool> workers_done{false};
-  std::thread stopper([&] {
-    while (!workers_done.load()) {
-      if (runner.Stopping()) {
-        for (const auto& session : runner.in_flight().List()) {
-          (void)runner.conn().CloseSession(session);
-        }
-      }
-      absl::SleepFor(absl::Milliseconds(50));
-    }
-  });
-  const size_t workers =
-      std::min<size_t>(concurrency, std::max<size_t>(1, pending.size()));
-  std::vector<std::thread> threads;
-  for (size_t w = 0; w < workers; ++w) {
-    threads.emplace_back([&] {
-      for (;;) {
-        if (runner.Stopping()) return;
-        const size_t i = next.fetch_add(1);
-        if (i >= pending.size()) return;
-        absl::Status status = runner.RunTrial(*pending[i]);
-        if (absl::IsCancelled(status) && runner.Stopping()) return;
-        absl::MutexLock lock(&mu);
-        if (status.ok()) {
-          ++summary.done;
-        } else {
-          summary.failures.push_back(
-              {pending[i]->number, std::string(status.message())});
-        }
-        progress.TrialEnded(status.ok());
-      }
-    });
-  }
-  for (auto& t : threads) t.join();
-  workers_done = true;
-  stopper.join();
-}
-
-}  // namespace
-
-absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
-                                    const RunOptions& options) {
+absl::Status CheckOptions(const RunOptions& options) {
   if (options.record && !options.server.empty()) {
     return absl::InvalidArgumentError(
         "--record records the trials of the embedded server; a server given "
         "with --server records them as its own --record-dir says");
   }
+  if (options.transport == Transport::kInProcess &&
+      (options.record || !options.server.empty())) {
+    return absl::InvalidArgumentError(
+        "--transport in-process runs the built-in agents without a server: "
+        "it cannot record them or run them on --server");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Transport> ParseTransport(absl::string_view name) {
+  if (name == "batched") return Transport::kBatched;
+  if (name == "per-trial") return Transport::kPerTrial;
+  if (name == "in-process") return Transport::kInProcess;
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown transport '", name,
+                   "' (expected batched, per-trial or in-process)"));
+}
+
+std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd) {
+  std::string text = SpecText(sweep.spec);
+  if (!agent_cmd.empty()) {
+    absl::StrAppend(&text, "# --agent-cmd ", agent_cmd, "\n");
+  }
+  return text;
+}
+
+absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
+                                    const RunOptions& options) {
+  if (absl::Status s = CheckOptions(options); !s.ok()) return s;
   auto results =
       ResultsDir::Open(options.out_dir, sweep,
                        SpecFileText(sweep, options.agent_cmd), options.mode);
   if (!results.ok()) return results.status();
 
-  std::vector<const Trial*> pending;
+  // The trials to run now: those of built-in agents, and those of commands.
+  std::vector<const Trial*> built_in, commands;
   RunSummary summary;
   for (const Trial& trial : sweep.trials) {
     if (!options.shard.Has(trial.number)) continue;
     ++summary.total;
     if ((*results)->Done(trial.number)) {
       ++summary.done_before;
+    } else if (options.agent_cmd.empty() &&
+               BuiltIn(sweep.spec.arms(trial.arm))) {
+      built_in.push_back(&trial);
     } else {
-      pending.push_back(&trial);
+      commands.push_back(&trial);
     }
   }
+  // The per-trial transport spends a thread per trial, as commands do.
+  const size_t built_in_flight = std::min<size_t>(
+      built_in.size(),
+      TrialsInFlight(sweep.spec, options.transport != Transport::kPerTrial));
+  const size_t commands_flight = std::min<size_t>(
+      commands.size(), TrialsInFlight(sweep.spec, /*built_in=*/false));
+  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t streams = options.streams > 0 ? options.streams : cores;
 
+  // A server, unless every trial runs in process.
   std::unique_ptr<service::Server> embedded;
-  auto connect = TrialServer(sweep, options, &embedded);
-  if (!connect.ok()) return connect.status();
-  summary.server = connect->server;
-  auto conn = client::Connection::Open(*connect);
-  if (!conn.ok()) return conn.status();
+  std::unique_ptr<client::Connection> conn;
+  client::ConnectOptions connect;
+  if (!commands.empty() || options.transport != Transport::kInProcess) {
+    const bool watched =
+        !commands.empty() || options.transport == Transport::kPerTrial;
+    auto server = TrialServer(options, built_in_flight + commands_flight,
+                              watched, &embedded);
+    if (!server.ok()) return server.status();
+    connect = *server;
+    auto opened = client::Connection::Open(connect);
+    if (!opened.ok()) return opened.status();
+    conn = *std::move(opened);
+  }
+  summary.server = options.transport == Transport::kInProcess && !conn
+                       ? "in process"
+                       : connect.server;
 
   const absl::Time start = absl::Now();
   Progress progress(options.progress, options.progress_is_terminal,
                     summary.total, summary.done_before);
-  Runner runner(sweep, options, *std::move(conn), results->get());
-  RunTrials(runner, pending, sweep.spec.concurrency(), progress, summary);
+  TrialSink sink(options, results->get(), &progress, &summary);
+  const std::string logs = absl::StrCat(options.out_dir, "/logs");
+  std::optional<PerTrialRunner> per_trial;
+  if (conn) per_trial.emplace(sweep, options, *conn, logs);
+  TrialQueue built_in_queue(std::move(built_in)), command_queue(commands);
+
+  std::thread command_thread([&] {
+    if (command_queue.size() > 0) {
+      RunPerTrial(*per_trial, command_queue, commands_flight, sink);
+    }
+  });
+  switch (options.transport) {
+    case Transport::kBatched:
+      RunBatched(sweep, connect, options, built_in_queue, built_in_flight,
+                 streams, sink);
+      break;
+    case Transport::kPerTrial:
+      RunPerTrial(*per_trial, built_in_queue, built_in_flight, sink);
+      break;
+    case Transport::kInProcess:
+      RunInProcess(sweep, built_in_queue, streams, sink);
+      break;
+  }
+  command_thread.join();
+
   progress.Finish();
-  summary.interrupted = runner.Stopping();
+  summary.interrupted = sink.Stopping();
   summary.wall = absl::Now() - start;
   std::sort(
       summary.failures.begin(), summary.failures.end(),
       [](const Failure& a, const Failure& b) { return a.trial < b.trial; });
   if (embedded) embedded->Shutdown(absl::Seconds(1));
   // The external agents' logs of failed trials stay; an empty folder goes.
-  rmdir(absl::StrCat(options.out_dir, "/logs").c_str());
+  rmdir(logs.c_str());
   return summary;
 }
 

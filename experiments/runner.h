@@ -1,9 +1,18 @@
 // Running a sweep's trials: each trial is a session of its own on an
 // umwelt server (embedded in this process on a loopback port, or at
-// --server), with one agent — the built-in EL or RL agent as a gRPC client
-// in this process, or an external program — and a watcher on the session's
-// tick stream that measures what the agent did. Every kind of agent is thus
-// measured the same way, by the server's own account of each tick.
+// --server), with one agent.
+//
+// The built-in EL and RL agents run in this process and share a few
+// batched ExperimentStreams (batch_driver.h): one request per round carries
+// one experiment of every trial in flight. They are measured from their
+// Results and the server's count of their food. An external program (an
+// agent command) is one process per trial, measured by a watcher on the
+// session's tick stream (tick_meter.h). Both ways give the same counts.
+//
+// Two more transports exist for the built-in agents, for benchmarks and
+// checks: one thread and one round trip per tick per trial, with a
+// watcher (the runner's first design), and in process with no server at
+// all (in_process_trial.h). All three write the same rows.
 //
 //   auto sweep = ResolveSweep(*LoadSweepSpec(path));
 //   RunOptions options{.out_dir = "out/rl"};
@@ -23,6 +32,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "client/connection.h"
 #include "experiments/results.h"
@@ -30,8 +40,22 @@
 
 namespace umwelt::experiments {
 
+// How the built-in agents reach their trials (agent commands always run as
+// processes against the server).
+enum class Transport {
+  kBatched,   // a few batched streams (the default)
+  kPerTrial,  // a thread, a stream and a watcher per trial
+  kInProcess  // no server: the world and the agents called directly
+};
+// "batched", "per-trial", "in-process"; INVALID_ARGUMENT otherwise.
+absl::StatusOr<Transport> ParseTransport(absl::string_view name);
+
 struct RunOptions {
   std::string out_dir = "sweep-out";
+  Transport transport = Transport::kBatched;
+  // Batched streams (kBatched) or worker threads (kInProcess); 0: one per
+  // core of this machine.
+  uint32_t streams = 0;
   // HOST:PORT of a server to run on; empty: an embedded one on 127.0.0.1.
   std::string server;
   // How to reach `server`: its TLS and tokens (the command line's

@@ -372,13 +372,13 @@ absl::StatusOr<Sweep> ResolveSweep(sweep::v1::SweepSpec spec,
     return Invalid("window", absl::StrCat(spec.window(), " is not in 1 … ",
                                           spec.ticks(), " (ticks)"));
   }
-  if (!spec.has_concurrency()) {
-    spec.set_concurrency(
-        std::max(2u, 2 * std::max(1u, std::thread::hardware_concurrency())));
-  }
-  if (spec.concurrency() < 1 || spec.concurrency() > 256) {
-    return Invalid("concurrency",
-                   absl::StrCat(spec.concurrency(), " is not in 1 … 256"));
+  // Unset stays unset: how many trials run at once depends on the agents
+  // (TrialsInFlight) and changes no result.
+  if (spec.has_concurrency() &&
+      (spec.concurrency() < 1 || spec.concurrency() > kMaxConcurrency)) {
+    return Invalid(
+        "concurrency",
+        absl::StrCat(spec.concurrency(), " is not in 1 … ", kMaxConcurrency));
   }
   if (!spec.has_trial_timeout_s()) spec.set_trial_timeout_s(600);
   if (!(spec.trial_timeout_s() >= 1 && spec.trial_timeout_s() <= 86400)) {
@@ -457,10 +457,23 @@ v1::SessionConfig TrialSession(const sweep::v1::SweepSpec& spec,
 }
 
 std::string SpecText(const sweep::v1::SweepSpec& spec) {
+  // Without concurrency, which changes no result: shards run on machines of
+  // other sizes and resumed runs with another --concurrency hold the same
+  // spec.
+  sweep::v1::SweepSpec written = spec;
+  written.clear_concurrency();
   std::string text;
   google::protobuf::TextFormat::Printer printer;
-  printer.PrintToString(spec, &text);
+  printer.PrintToString(written, &text);
   return text;
+}
+
+uint32_t TrialsInFlight(const sweep::v1::SweepSpec& spec, bool built_in) {
+  if (spec.has_concurrency()) return spec.concurrency();
+  return built_in
+             ? kBuiltInConcurrency
+             : std::max(2u,
+                        2 * std::max(1u, std::thread::hardware_concurrency()));
 }
 
 absl::StatusOr<std::string> ExpandCommand(absl::string_view command_template,

@@ -23,6 +23,10 @@
 namespace umwelt::experiments {
 
 inline constexpr uint64_t kMaxTrials = 1'000'000;
+inline constexpr uint32_t kMaxConcurrency = 4096;
+// Trials of built-in agents in flight when the spec does not say: they
+// share a few batched streams, so many cost little.
+inline constexpr uint32_t kBuiltInConcurrency = 512;
 
 // One trial: a grid point of one arm and a repetition.
 struct Trial {
@@ -64,8 +68,14 @@ absl::StatusOr<Sweep> ResolveSweep(sweep::v1::SweepSpec spec,
 v1::SessionConfig TrialSession(const sweep::v1::SweepSpec& spec,
                                const Trial& trial);
 
-// The resolved spec in text format, as written to OUT/spec.txtpb.
+// The resolved spec in text format, as written to OUT/spec.txtpb (without
+// `concurrency`, which changes no result).
 std::string SpecText(const sweep::v1::SweepSpec& spec);
+
+// Trials to run at once: the spec's concurrency, else kBuiltInConcurrency
+// for built-in agents (`built_in`) and twice the machine's cores for agent
+// commands.
+uint32_t TrialsInFlight(const sweep::v1::SweepSpec& spec, bool built_in);
 
 // A number as the CSV files and command templates write it: the shortest
 // decimal that reads back as the same double ("0.5", "2048", "1e-05").

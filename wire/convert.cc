@@ -105,14 +105,23 @@ world::CellKind FromProto(v1::CellKind k) {
 }
 
 void ToProto(const world::Percept& p, v1::Percept* out) {
-  out->Clear();
+  // Every field is overwritten rather than cleared first: clearing would
+  // free each cell's position, and a session refills one percept per agent
+  // per tick.
   out->set_scope(p.scope);
-  *out->mutable_position() = ToProto(p.cell);
+  out->mutable_position()->set_x(p.cell.x);
+  out->mutable_position()->set_y(p.cell.y);
   out->set_heading(ToProto(p.heading));
-  out->mutable_cells()->Reserve(static_cast<int>(p.cells.size()));
-  for (const auto& c : p.cells) {
-    auto* pc = out->add_cells();
-    *pc->mutable_position() = ToProto(c.cell);
+  auto* cells = out->mutable_cells();
+  const int n = static_cast<int>(p.cells.size());
+  while (cells->size() > n) cells->RemoveLast();
+  cells->Reserve(n);
+  for (int i = 0; i < n; ++i) {
+    v1::PerceivedCell* pc =
+        i < cells->size() ? cells->Mutable(i) : cells->Add();
+    const world::PerceivedCell& c = p.cells[static_cast<size_t>(i)];
+    pc->mutable_position()->set_x(c.cell.x);
+    pc->mutable_position()->set_y(c.cell.y);
     pc->set_kind(ToProto(c.kind));
   }
 }

@@ -7,6 +7,7 @@
 add_library(umwelt_harness STATIC
   cli.cc
   console.cc
+  experiment_stream.cc
   grpc_link.cc
   metrics.cc
   play.cc

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "absl/time/time.h"
+#include "agents/harness/experiment_stream.h"
 #include "agents/harness/session_link.h"
 #include "client/connection.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
@@ -92,7 +93,6 @@ class GrpcLink final : public SessionLink {
   uint64_t reconnects() const override { return reconnects_; }
 
  private:
-  class Stream;
   // One attempt: the outcome, or a transient failure (`transient` set).
   absl::StatusOr<v1::Result> TryEnact(const v1::Experiment& e, bool* transient);
   // Waits before attempt `attempt` (1-based) and makes a new channel.
@@ -104,7 +104,7 @@ class GrpcLink final : public SessionLink {
   const std::string session_id_;
   const GrpcLinkOptions options_;
   std::unique_ptr<client::Connection> conn_;
-  std::unique_ptr<Stream> stream_;
+  std::unique_ptr<ExperimentStream> stream_;
   bool started_ = false;  // the session has been seen running
   absl::Duration tick_deadline_ = absl::ZeroDuration();
   uint64_t reconnects_ = 0;

@@ -118,7 +118,7 @@ class ExperimentStreamReactor final
   static constexpr size_t kMaxCachedSessions = 4096;
   // A batch arena's first block: at first, and at most.
   static constexpr size_t kFirstBlock = 8 << 10;
-  static constexpr size_t kMaxFirstBlock = 1 << 20;
+  static constexpr size_t kMaxFirstBlock = 8 << 20;
   // Written batches kept for reuse.
   static constexpr size_t kMaxSpare = 4;
 

@@ -408,10 +408,11 @@ void Session::FillResults(const world::TickReport& report,
     if (!a.pending) continue;
     // The last result is refilled in place when no completion still holds
     // it (the acquire fence orders the holder's reads before our writes),
-    // so a steady stream of ticks allocates nothing here.
+    // so a steady stream of ticks allocates nothing here. Every field below
+    // is overwritten (an agent's body never changes kind), so it is not
+    // cleared first: that would free its percept.
     if (a.last_result && a.last_result.use_count() == 1) {
       std::atomic_thread_fence(std::memory_order_acquire);
-      a.last_result->Clear();
     } else {
       a.last_result = std::make_shared<v1::Result>();
     }

@@ -16,6 +16,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "client/config_file.h"
+#include "experiments/report.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/record/recording.h"
@@ -210,6 +211,62 @@ TEST(RunnerTest, ShardsMergedEqualTheUnshardedRun) {
   // Two of the three shards: the third's trials are missing.
   ASSERT_TRUE(Merge({shards[0], shards[1]}, merged, &missing).ok());
   EXPECT_EQ(missing.size(), 4u);
+}
+
+// The three transports of the built-in agents write the same rows, wall_s
+// aside: batched streams (measured from the Results and the server's food
+// counts), a round trip per tick with a watcher per trial (measured from
+// the tick stream), and no server at all. The paper's experiments cover
+// every kind of trial of the paper (EL at d = 2 … 20, RL at δ = 2 … 2048,
+// α = 0 and 0.5).
+void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
+                                       const std::string& name) {
+  std::vector<std::string> dirs;
+  for (Transport t :
+       {Transport::kBatched, Transport::kPerTrial, Transport::kInProcess}) {
+    dirs.push_back(TempDir(absl::StrCat(name, static_cast<int>(t))));
+    RunOptions options = Options(dirs.back());
+    options.transport = t;
+    const RunSummary summary = RunOk(sweep, options);
+    EXPECT_EQ(summary.done, sweep.trials.size());
+  }
+  for (size_t i = 1; i < dirs.size(); ++i) {
+    EXPECT_EQ(Rows(dirs[i], "trials.csv"), Rows(dirs[0], "trials.csv"))
+        << "transport " << i;
+    EXPECT_EQ(Rows(dirs[i], "windows.csv"), Rows(dirs[0], "windows.csv"))
+        << "transport " << i;
+  }
+}
+
+TEST(RunnerTest, EveryTransportWritesTheSameRowsForThePapersExperiments) {
+  auto sweep = ResolveSweep(PaperSpec(/*reps=*/2, /*base_seed=*/1));
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  ExpectTheSameRowsOnEveryTransport(*sweep, "paper");
+}
+
+TEST(RunnerTest, EveryTransportWritesTheSameRowsWithExploration) {
+  ExpectTheSameRowsOnEveryTransport(MakeSweep(R"(
+    repetitions: 3
+    ticks: 300
+    window: 50
+    arms { agent: AGENT_KIND_EL alpha { values: 0.5 } depth { values: [3, 7] } }
+    arms { agent: AGENT_KIND_RL alpha { values: 0.5 } scope { values: [3, 40] } }
+    arms { agent: AGENT_KIND_RL label: "q" rl_algorithm: RL_ALGORITHM_Q
+           alpha { values: 0.5 } scope { values: 3 } }
+  )"),
+                                    "alpha");
+}
+
+TEST(RunnerTest, ParsesTransports) {
+  EXPECT_EQ(*ParseTransport("batched"), Transport::kBatched);
+  EXPECT_EQ(*ParseTransport("per-trial"), Transport::kPerTrial);
+  EXPECT_EQ(*ParseTransport("in-process"), Transport::kInProcess);
+  EXPECT_THAT(std::string(ParseTransport("fast").status().message()),
+              HasSubstr("unknown transport 'fast'"));
+  RunOptions options = Options(TempDir("refused"));
+  options.transport = Transport::kInProcess;
+  options.server = "127.0.0.1:1";
+  EXPECT_TRUE(absl::IsInvalidArgument(RunSweep(MakeSweep(), options).status()));
 }
 
 TEST(RunnerTest, RunsOnAGivenServer) {

@@ -162,7 +162,7 @@ TEST(SweepSpecTest, EveryRuleIsCheckedWithFieldAndReason) {
            {el + " repetitions: 0", "repetitions: 0 is not in 1 … 100000"},
            {el + " ticks: 0", "ticks: 0 is not in 1 … 10000000"},
            {el + " ticks: 10 window: 11", "window: 11 is not in 1 … 10"},
-           {el + " concurrency: 0", "concurrency: 0 is not in 1 … 256"},
+           {el + " concurrency: 0", "concurrency: 0 is not in 1 … 4096"},
            {el + " trial_timeout_s: 0", "trial_timeout_s: 0 is not in"},
            {el + " session { seed: 3 }", "session.seed: each trial's seed"},
            {el + " session { tick_limit: 3 }", "session.tick_limit"},
@@ -206,7 +206,11 @@ TEST(SweepSpecTest, DefaultsAreFilledIn) {
   EXPECT_EQ(s.base_seed(), 1u);
   EXPECT_EQ(s.ticks(), 1000u);
   EXPECT_EQ(s.window(), 100u);
-  EXPECT_GE(s.concurrency(), 2u);
+  // Unset stays unset (it changes no result); the runner's default depends
+  // on the agents.
+  EXPECT_FALSE(s.has_concurrency());
+  EXPECT_EQ(TrialsInFlight(s, /*built_in=*/true), kBuiltInConcurrency);
+  EXPECT_GE(TrialsInFlight(s, /*built_in=*/false), 2u);
   EXPECT_EQ(s.trial_timeout_s(), 600);
   EXPECT_EQ(s.maze().builtin(), "paper-8x10");
   EXPECT_EQ(s.session().clock().mode(), v1::CLOCK_MODE_LOCKSTEP);

@@ -82,6 +82,29 @@ int RunAndReport(const Sweep& sweep, RunOptions options, absl::Duration* wall) {
 }  // namespace
 
 ExperimentCommands::ExperimentCommands(CLI::App& app) {
+  AddSweep(app);
+  AddMerge(app);
+  AddReproduce(app);
+}
+
+void ExperimentCommands::AddTransport(CLI::App& command) {
+  command
+      .add_option("--transport", transport_,
+                  "how the built-in agents reach their trials: batched (a "
+                  "few batched streams, one request per round for every "
+                  "trial in flight), per-trial (a thread, a stream and a "
+                  "watcher per trial: slow, for comparison), in-process (no "
+                  "server at all: the world and the agents called directly)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"batched", "per-trial", "in-process"}));
+  command
+      .add_option("--streams", streams_,
+                  "batched streams (or in-process threads); default: one "
+                  "per core")
+      ->check(CLI::Range(1u, 64u));
+}
+
+void ExperimentCommands::AddSweep(CLI::App& app) {
   sweep_ = app.add_subcommand(
       "sweep",
       "run a grid of agent settings x repetitions (a SweepSpec in text "
@@ -117,7 +140,10 @@ ExperimentCommands::ExperimentCommands(CLI::App& app) {
       "Trials run on an embedded server on 127.0.0.1 unless --server is "
       "given. Exit status: 0 every trial done, 1 trials failed or "
       "interrupted (resume with --resume), 2 a bad spec or directory.");
+  AddTransport(*sweep_);
+}
 
+void ExperimentCommands::AddMerge(CLI::App& app) {
   merge_ = app.add_subcommand(
       "merge",
       "join the output directories of a sharded sweep into one, as an "
@@ -127,7 +153,9 @@ ExperimentCommands::ExperimentCommands(CLI::App& app) {
       ->check(CLI::ExistingDirectory);
   merge_->add_option("--out", out_, "where to write the merged sweep")
       ->required();
+}
 
+void ExperimentCommands::AddReproduce(CLI::App& app) {
   reproduce_ = app.add_subcommand(
       "reproduce",
       "run the paper's experiments and write DIR/REPORT.md with figures and "
@@ -143,14 +171,16 @@ ExperimentCommands::ExperimentCommands(CLI::App& app) {
       ->check(CLI::Range(1u, 1000u));
   reproduce_
       ->add_option("--concurrency", concurrency_,
-                   "trials at once (default: twice the cores)")
-      ->check(CLI::Range(1u, 256u));
+                   "trials at once (default: 512, sharing the batched "
+                   "streams)")
+      ->check(CLI::Range(1u, 4096u));
   reproduce_->add_option("--base-seed", base_seed_, "the sweep's base seed")
       ->capture_default_str();
   reproduce_->add_flag("--resume", resume_,
                        "continue an interrupted reproduction in --out "
                        "(without it, what --out holds is replaced)");
   reproduce_->add_flag("--quiet", quiet_, "no progress output");
+  AddTransport(*reproduce_);
 }
 
 std::optional<int> ExperimentCommands::Run(
@@ -190,6 +220,8 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
   options.record = record_;
   options.progress = quiet_ ? nullptr : stderr;
   options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+  options.transport = *ParseTransport(transport_);
+  options.streams = streams_;
   return RunAndReport(*sweep, options, nullptr);
 }
 
@@ -241,6 +273,8 @@ int ExperimentCommands::Reproduce(const client::ConnectOptions& connect,
       resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kOverwrite;
   options.progress = quiet_ ? nullptr : stderr;
   options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+  options.transport = *ParseTransport(transport_);
+  options.streams = streams_;
   absl::Duration wall;
   const int code = RunAndReport(*sweep, options, &wall);
   if (code != kExitOk) return code;

@@ -34,6 +34,11 @@ class ExperimentCommands {
                          bool server_given);
 
  private:
+  void AddSweep(CLI::App& app);
+  void AddMerge(CLI::App& app);
+  void AddReproduce(CLI::App& app);
+  // --transport and --streams.
+  void AddTransport(CLI::App& command);
   int Sweep(const client::ConnectOptions& connect, bool server_given);
   int Merge();
   int Reproduce(const client::ConnectOptions& connect, bool server_given);
@@ -54,6 +59,8 @@ class ExperimentCommands {
   uint32_t reps_ = 15;
   uint32_t concurrency_ = 0;
   uint64_t base_seed_ = 1;
+  std::string transport_ = "batched";
+  uint32_t streams_ = 0;
 };
 
 }  // namespace umwelt::experiments

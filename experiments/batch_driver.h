@@ -1,0 +1,109 @@
+// Trials of the built-in agents over one batched ExperimentStream: the
+// protocol's batching, used by the runner for the paper's sweeps. A driver
+// keeps `lanes` trials in flight, each a session of its own with one agent;
+// every request carries one experiment of every trial in flight, and every
+// response one Result of each, in order; then each agent decides for its
+// trial and the next request goes out. A trial that ends makes room for
+// the next one in its lane.
+//
+// A trial is measured from its agent's own Results (experiment, success,
+// tick) and, at the end of each window and of the trial, the server's
+// count of the food its body ate (GetSession): the same counts as the
+// session's tick stream gives, without a watcher per trial.
+//
+// The stream survives a broken connection: the driver reconnects and
+// resends the same request, whose experiments the server applies once.
+//
+//   BatchDriver driver(sweep, connect, {.lanes = 256}, done);
+//   driver.Run(next_trial);   // until next_trial() returns null
+//
+// One thread runs a driver; several drivers may share a ResultsDir and a
+// server.
+#ifndef UMWELT_EXPERIMENTS_BATCH_DRIVER_H_
+#define UMWELT_EXPERIMENTS_BATCH_DRIVER_H_
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "client/connection.h"
+#include "experiments/results.h"
+#include "experiments/spec.h"
+#include "google/protobuf/arena.h"
+
+namespace umwelt::experiments {
+
+struct BatchOptions {
+  // Trials in flight on the stream.
+  size_t lanes = 256;
+  // When it points to true, the trials in flight are abandoned (their
+  // sessions closed) and Run returns. Not owned; may be null.
+  const std::atomic<bool>* interrupted = nullptr;
+};
+
+class BatchDriver {
+ public:
+  // Called on the driver's thread as each trial ends, with its session
+  // (empty if it never had one): its result (wall_s set), or why it failed
+  // (CANCELLED when interrupted).
+  using TrialDone =
+      std::function<void(const Trial& trial, const std::string& session,
+                         absl::StatusOr<TrialResult>)>;
+  // Hands out the next trial to run, or null when there is none; called on
+  // the driver's thread, so it must be thread-safe when drivers share it.
+  using NextTrial = std::function<const Trial*()>;
+
+  BatchDriver(const Sweep& sweep, const client::ConnectOptions& connect,
+              const BatchOptions& options, TrialDone done);
+  ~BatchDriver();
+  BatchDriver(const BatchDriver&) = delete;
+  BatchDriver& operator=(const BatchDriver&) = delete;
+
+  // Runs trials from `next` until it returns null and every trial has
+  // ended, or until interrupted.
+  void Run(const NextTrial& next);
+
+ private:
+  struct Lane;
+  class Stream;
+
+  // Fills empty lanes with new trials; false when no lane holds one.
+  bool FillLanes(const NextTrial& next);
+  // Creates the trial's session and joins its agent.
+  absl::Status StartTrial(const Trial& trial, Lane& lane);
+  // One round: a request with the experiment of every lane in flight, and
+  // its response; the lanes that could not be served end with the error.
+  absl::Status Round();
+  // The lane's Result: learn, count, and decide (or end the trial).
+  absl::Status TakeResult(const v1::Result& result, Lane& lane);
+  // The food the agent ate since the last window end, from the server.
+  absl::Status CountFood(Lane& lane, uint64_t last_tick);
+  // Ends the lane's trial: with its result, or with `status` (the session
+  // is closed).
+  void EndTrial(Lane& lane, absl::Status status);
+  bool Interrupted() const;
+
+  const Sweep& sweep_;
+  const client::ConnectOptions connect_;
+  const BatchOptions options_;
+  const TrialDone done_;
+  std::unique_ptr<client::Connection> conn_;
+  std::unique_ptr<Stream> stream_;
+  std::vector<Lane> lanes_;
+  // Round's, kept between rounds: the request is cleared and refilled
+  // (its parts stay allocated), the response is read onto an arena that is
+  // reset each round.
+  v1::ExperimentStreamRequest request_;
+  std::unique_ptr<char[]> arena_block_;  // the arena's first block, kept
+  google::protobuf::Arena arena_;
+  std::vector<Lane*> order_;
+};
+
+}  // namespace umwelt::experiments
+
+#endif  // UMWELT_EXPERIMENTS_BATCH_DRIVER_H_
