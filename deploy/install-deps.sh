@@ -26,18 +26,19 @@ else
   exit 1
 fi
 
-runtime_pkgs=(libgrpc++1.51 libprotobuf32 libspdlog1.10 ca-certificates)
+runtime_pkgs=(libgrpc++1.51 libprotobuf32 libspdlog1.10 libcpp-httplib0.11 ca-certificates)
 build_pkgs=(
   build-essential cmake ninja-build ccache pkg-config git
   libgrpc++-dev libgrpc-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libabsl-dev libspdlog-dev libcli11-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libcpp-httplib-dev
   clang-14 clang-format-14 libclang-rt-14-dev
   python3 python3-grpcio python3-protobuf
   gnuplot-nox openssl
   shellcheck yamllint python3-yaml iproute2
 )
-# Only the tests need these.
-test_pkgs=()
+# Only the tests need these: the web viewer's tests drive Debian's chromium.
+test_pkgs=(chromium)
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.
 if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi
 case "$mode" in
@@ -75,6 +76,22 @@ if [ "$mode" != runtime ]; then
   if [ ! -d "$node_agent/node_modules/@grpc/grpc-js" ] || [ ! -d "$node_agent/node_modules/@grpc/proto-loader" ]; then
     echo "install-deps.sh: installing the Node agent's packages into $node_agent/node_modules"
     (cd "$node_agent" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
+  # The web viewer's chart library (uPlot), embedded into `umwelt` at build
+  # time; pinned by tools/web/package-lock.json.
+  web_page=$(cd "$(dirname "${BASH_SOURCE[0]}")/../tools/web" && pwd)
+  if [ ! -f "$web_page/node_modules/uplot/dist/uPlot.iife.min.js" ]; then
+    echo "install-deps.sh: installing the web viewer's chart library into $web_page/node_modules"
+    (cd "$web_page" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
+fi
+if [ "$mode" = tests ]; then
+  # The browser tests' playwright-core and gRPC client, pinned by
+  # tests/web/package-lock.json (Chromium itself is Debian's).
+  web_tests=$(cd "$(dirname "${BASH_SOURCE[0]}")/../tests/web" && pwd)
+  if [ ! -d "$web_tests/node_modules/playwright-core" ] || [ ! -d "$web_tests/node_modules/@grpc/grpc-js" ]; then
+    echo "install-deps.sh: installing the browser tests' packages into $web_tests/node_modules"
+    (cd "$web_tests" && npm ci --no-audit --no-fund --loglevel=error)
   fi
 fi
 echo "install-deps.sh: done"

@@ -6,12 +6,15 @@ target_link_libraries(umwelt_embedded
   PUBLIC umwelt_harness PRIVATE umwelt_service umwelt_warnings)
 umwelt_use_pch(umwelt_embedded)
 
+# `umwelt web`: the web viewer's gateway and its page.
+add_subdirectory(web)
+
 add_executable(umwelt
   umwelt/main.cc umwelt/commands.cc umwelt/recording_commands.cc
   umwelt/sweep_commands.cc)
 target_link_libraries(umwelt
-  PRIVATE umwelt_client umwelt_experiments umwelt_record umwelt_wire
-          CLI11::CLI11 umwelt_warnings)
+  PRIVATE umwelt_client umwelt_experiments umwelt_record umwelt_web
+          umwelt_wire CLI11::CLI11 umwelt_warnings)
 umwelt_use_pch(umwelt)
 
 add_executable(umwelt-el umwelt-el/main.cc)

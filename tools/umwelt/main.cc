@@ -22,6 +22,9 @@
 //     verify FILE
 //     fork FILE --at-tick T [--name TEXT] [--json]
 //     recordings [--json]
+//     web [--listen HOST:PORT] [--insecure-listen] [--recordings DIR]
+//         [--window N] [--valences FILE] [--max-viewers N]
+//         (tools/web/web_commands.h)
 //
 // Exit codes: 0 success, 1 a call failed (the message names the status
 // code and the server's sentence), 2 a usage error (the command line, or
@@ -35,6 +38,7 @@
 #include "tools/umwelt/commands.h"
 #include "tools/umwelt/recording_commands.h"
 #include "tools/umwelt/sweep_commands.h"
+#include "tools/web/web_commands.h"
 
 namespace {
 
@@ -64,6 +68,7 @@ int Run(int argc, char** argv) {
   umwelt::client::SessionCommands sessions(app);
   umwelt::experiments::ExperimentCommands experiments(app);
   umwelt::client::RecordingCommands recordings(app);
+  umwelt::web::WebCommands web(app);
 
   try {
     app.parse(argc, argv);
@@ -85,6 +90,10 @@ int Run(int argc, char** argv) {
   }
   if (auto code = sessions.Run(connect, std::cout, std::cerr)) return *code;
   if (auto code = recordings.Run(connect, std::cout, std::cerr)) return *code;
+  if (auto code = web.Run(connect, app.count("--server") > 0, std::cout,
+                          std::cerr)) {
+    return *code;
+  }
   std::cerr << app.help();
   return kExitUsage;
 }
