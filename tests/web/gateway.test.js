@@ -50,6 +50,9 @@ function rawGet(url, host) {
   });
 }
 
+// A uint64 of protobuf's JSON mapping (a string; absent when 0).
+const n = (v) => Number(v || 0);
+
 // The events of an SSE response, parsed.
 function parseEvents(text) {
   return text.split('\n\n').filter((b) => b.startsWith('event: ')).map((b) => {
@@ -117,9 +120,9 @@ test('a recording chunk is a keyframe, its ticks and meters, then the next tick'
   assert.match(r.type, /text\/event-stream/);
   const events = parseEvents(r.text);
   assert.equal(events[0].name, 'keyframe');
-  assert.equal(events[0].data.keyframe.tick, '0');  // the default keyframe interval is 100
+  assert.equal(n(events[0].data.keyframe.tick), 0);  // the default keyframe interval is 100
   assert.equal(events[1].name, 'meter');
-  const ticks = events.filter((e) => e.name === 'tick').map((e) => Number(e.data.tick.tick));
+  const ticks = events.filter((e) => e.name === 'tick').map((e) => n(e.data.tick.tick));
   assert.deepEqual(ticks, Array.from({length: 17}, (_, i) => i));
   assert.deepEqual(events.at(-1), {name: 'chunk', data: {next: '17'}});
   const more = parseEvents((await get(`${offline.url}/api/recordings/${id}.umwrec/stream?next=17&count=100`)).text);
@@ -161,7 +164,7 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {timeout
   });
   s.startAgent('umwelt-el', ['--server', server.address, '--session', id]);
   await done;
-  const keyframes = events.filter((e) => e.name === 'keyframe').map((e) => Number(e.data.keyframe.tick));
+  const keyframes = events.filter((e) => e.name === 'keyframe').map((e) => n(e.data.keyframe.tick));
   // The session's own keyframes come every 100 ticks; a resync is one at
   // another tick.
   const resyncs = keyframes.filter((t) => t % 100 !== 0);
@@ -169,9 +172,9 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {timeout
   // After every keyframe the ticks go on from its tick, without a gap.
   let next = null;
   for (const e of events) {
-    if (e.name === 'keyframe') next = Number(e.data.keyframe.tick);
+    if (e.name === 'keyframe') next = n(e.data.keyframe.tick);
     if (e.name === 'tick') {
-      assert.equal(Number(e.data.tick.tick), next, 'ticks follow their keyframe');
+      assert.equal(n(e.data.tick.tick), next, 'ticks follow their keyframe');
       next++;
     }
   }

@@ -90,8 +90,8 @@ int Run(int argc, char** argv) {
   }
   if (auto code = sessions.Run(connect, std::cout, std::cerr)) return *code;
   if (auto code = recordings.Run(connect, std::cout, std::cerr)) return *code;
-  if (auto code = web.Run(connect, app.count("--server") > 0, std::cout,
-                          std::cerr)) {
+  if (auto code =
+          web.Run(connect, app.count("--server") > 0, std::cout, std::cerr)) {
     return *code;
   }
   std::cerr << app.help();

@@ -285,6 +285,13 @@ bool Gateway::Admit(const httplib::Request& req, httplib::Response& res) {
       return false;
     }
   }
+  if (absl::EndsWith(req.path, "/stream")) {
+    // cpp-httplib 0.11 compresses every text/* response the browser
+    // accepts compressed, streams too, and a compressor holds events back
+    // until its buffer fills. The request is httplib's own non-const
+    // object, handed to this handler as const.
+    const_cast<httplib::Request&>(req).headers.erase("Accept-Encoding");
+  }
   if (req.path.size() > 512) {
     SendJson(res, 414, ErrorJson("INVALID_ARGUMENT", "the path is too long"));
     return false;
@@ -464,7 +471,7 @@ void Gateway::SessionStream(const httplib::Request& req,
   std::shared_ptr<Viewer> shared = *std::move(viewer);
   SseHeaders(res);
   res.set_chunked_content_provider(
-      "text/event-stream; charset=utf-8",
+      "text/event-stream",
       [shared, slot](size_t, httplib::DataSink& sink) {
         std::vector<Event> events;
         if (!shared->Next(absl::Seconds(15), &events)) {
@@ -551,7 +558,7 @@ void Gateway::RecordingStream(const httplib::Request& req,
   SseHeaders(res);
   auto sent = std::make_shared<size_t>(0);
   res.set_chunked_content_provider(
-      "text/event-stream; charset=utf-8",
+      "text/event-stream",
       [events, sent, slot](size_t, httplib::DataSink& sink) {
         // About 256 KiB per write.
         std::string batch;
