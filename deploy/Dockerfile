@@ -16,6 +16,7 @@ WORKDIR /src
 COPY deploy/install-deps.sh deploy/install-deps.sh
 COPY deploy/tools/package.json deploy/tools/package-lock.json deploy/tools/
 COPY agents/node/package.json agents/node/package-lock.json agents/node/
+COPY tools/web/package.json tools/web/package-lock.json tools/web/
 RUN deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN rm -rf build \

@@ -99,7 +99,11 @@ keyframe_interval: ${KEYFRAMES}
     await s.waitFor('the tick counter to pass 50',
         async () => Number(await page.textContent('#tick')) > 50, 30000);
     const shot = await s.screenshot(page, 'live.png');
-    if (process.env.UMWELT_WEB_SCREENSHOT) fs.copyFileSync(shot, process.env.UMWELT_WEB_SCREENSHOT);
+    // UMWELT_WEB_SCREENSHOT=docs/web-live.png (from the top of the repository)
+    // keeps it for the README.
+    if (process.env.UMWELT_WEB_SCREENSHOT) {
+      fs.copyFileSync(shot, path.resolve(__dirname, '../..', process.env.UMWELT_WEB_SCREENSHOT));
+    }
 
     // The page's state and pixels at one tick T, against S_T from StreamTicks.
     const snap = await snapshot(page);

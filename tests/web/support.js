@@ -58,7 +58,8 @@ function start(program, args, pattern, ms = 20000) {
 
 async function startServer(recordDir, extra = []) {
   const {child, match} = await start(path.join(bin, 'umwelt-server'),
-      ['--listen', '127.0.0.1:0', '--record-dir', recordDir, '--log-level', 'warn'].concat(extra),
+      ['--listen', '127.0.0.1:0', '--log-level', 'warn']
+          .concat(recordDir ? ['--record-dir', recordDir] : ['--no-record'], extra),
       /^listening on (\S+)/);
   return {child, address: match[1]};
 }

@@ -471,8 +471,7 @@ void Gateway::SessionStream(const httplib::Request& req,
   std::shared_ptr<Viewer> shared = *std::move(viewer);
   SseHeaders(res);
   res.set_chunked_content_provider(
-      "text/event-stream",
-      [shared, slot](size_t, httplib::DataSink& sink) {
+      "text/event-stream", [shared, slot](size_t, httplib::DataSink& sink) {
         std::vector<Event> events;
         if (!shared->Next(absl::Seconds(15), &events)) {
           sink.done();

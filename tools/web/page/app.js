@@ -483,6 +483,8 @@
   function frame(now) {
     requestAnimationFrame(frame);
     if (current && current.onFrame) current.onFrame(now);
+    // At most 30 frames a second: on a 60 Hz display, every other
+    // animation frame (2 ms of slack for a late one).
     if (!dirty || now - lastDraw < FRAME_MS - 2) return;
     lastDraw = now;
     dirty = false;
