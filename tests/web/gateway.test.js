@@ -113,6 +113,18 @@ test('bad requests get a 4xx naming what is wrong, and nothing else changes', {t
   assert.deepEqual(list.body.recordings.map((r) => r.name), [rec]);
 });
 
+test('umwelt web refuses an address off loopback without --insecure-listen', () => {
+  const {spawnSync} = require('node:child_process');
+  const r = spawnSync(path.join(s.bin, 'umwelt'), ['web', '--recordings', '.', '--listen', '0.0.0.0:0'],
+                      {encoding: 'utf8', timeout: 10000});
+  assert.equal(r.status, 2);
+  assert.match(r.stderr, /not a loopback address.*--insecure-listen/);
+  const bad = spawnSync(path.join(s.bin, 'umwelt'), ['web', '--recordings', '.', '--listen', 'nonsense'],
+                        {encoding: 'utf8', timeout: 10000});
+  assert.equal(bad.status, 2);
+  assert.match(bad.stderr, /expected HOST:PORT/);
+});
+
 test('a recording chunk is a keyframe, its ticks and meters, then the next tick', {timeout: 60000}, async () => {
   const {offline, id} = await setUp();
   const r = await get(`${offline.url}/api/recordings/${id}.umwrec/stream?from=12&count=5`);

@@ -164,6 +164,16 @@ keyframe_interval: ${KEYFRAMES}
 
     for (const p of pages) assert.deepEqual(p.consoleErrors, [], 'no console errors');
 
+    // The list: the session, its state and scores, and its recording.
+    const list = await s.openPage(context, `${gateway.url}/#/`);
+    pages.push(list);
+    const row = await list.waitForSelector(`#sessions tr:has(a[href="#/session/${id}"])`);
+    assert.match(await row.textContent(), /TRUNCATED/);
+    assert.match(await row.textContent(), new RegExp(`${TICKS} / ${TICKS}`));
+    await list.waitForSelector(`#recordings a[href="#/recording/${id}.umwrec"]`);
+    await list.click(`a[href="#/session/${id}"]`);
+    await s.waitFor('the session from the list', () => list.evaluate(() => umwelt.state().tick === 160));
+
     // The recording, from the server through the gateway: seek to 33.
     const recording = `${id}.umwrec`;
     await s.waitFor('the recording to be complete', async () =>
