@@ -93,7 +93,9 @@ clock { mode: CLOCK_MODE_REALTIME period_ms: 16 }
       const lag = Math.max(...lags);
       const line = `web perf: ${AGENTS} agents on ${SIDE}x${SIDE} (${after.geometry.cell}px cells, ` +
           `canvas ${after.geometry.width}x${after.geometry.height}): ${fps.toFixed(1)} frames/s (cap 30), ` +
-          `${after.stats.drawMs.toFixed(2)} ms per frame, ${tps.toFixed(1)} ticks/s shown, ` +
+          `${after.stats.drawMs.toFixed(2)} ms per frame (table ${after.stats.tableMs.toFixed(2)} ms, ` +
+          `charts ${after.stats.chartMs.toFixed(2)} ms), ${after.stats.animationFrames} animation frames ` +
+          `in the last second, ${tps.toFixed(1)} ticks/s shown, ` +
           `lag behind the server at most ${lag} ticks, ${after.stats.keyframes} keyframes received`;
       console.log(line);
       fs.mkdirSync(s.artifacts, {recursive: true});

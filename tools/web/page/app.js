@@ -404,10 +404,17 @@
   const charts = new Charts();
   let current = null;      // the active LiveView or ReplayView
   let dirty = false;
-  let lastDraw = 0;
+  let credit = 1;
+  let lastFrame = null;
   let lastTable = 0;
   let gateway = {};
-  const stats = {events: 0, keyframes: 0, ticks: 0, errors: 0};
+  const stats = {events: 0, keyframes: 0, ticks: 0, errors: 0, tableMs: 0, chartMs: 0};
+  // Averages of how long the page's periodic work takes, for tests/web.
+  const timed = (key, fn) => {
+    const t0 = performance.now();
+    fn();
+    stats[key] = 0.9 * stats[key] + 0.1 * (performance.now() - t0);
+  };
 
   function banner(text, isError) {
     const b = $('banner');
@@ -480,19 +487,27 @@
   }
 
   let lastCharts = 0;
+  const animationFrames = [];
   function frame(now) {
     requestAnimationFrame(frame);
+    animationFrames.push(now);
+    while (animationFrames[0] < now - 1000) animationFrames.shift();
     if (current && current.onFrame) current.onFrame(now);
-    // At most 30 frames a second: on a 60 Hz display, every other
-    // animation frame (2 ms of slack for a late one).
-    if (!dirty || now - lastDraw < FRAME_MS - 2) return;
-    lastDraw = now;
+    // At most 30 frames a second, whatever rate the browser gives animation
+    // frames at (60 Hz: every other one; fewer on a busy machine: as many
+    // as fit): a frame's worth of credit accrues every 1/30 s, at most one
+    // frame's worth is saved up, and a frame drawn spends it.
+    if (lastFrame !== null) credit = Math.min(1, credit + (now - lastFrame) / FRAME_MS);
+    lastFrame = now;
+    if (!dirty || credit < 0.98) return;
+    credit -= 1;
     dirty = false;
     renderer.draw(world);
-    updateTable(false);
-    if (now - lastCharts > 500) {
+    timed('tableMs', () => updateTable(false));
+    // Charts of many agents cost more to redraw: less often.
+    if (now - lastCharts > (meter.agents.length > 16 ? 1000 : 500)) {
       lastCharts = now;
-      charts.update(meter, false);
+      timed('chartMs', () => charts.update(meter, false));
     }
   }
   requestAnimationFrame(frame);
@@ -920,7 +935,7 @@
     colorOf,
     stats() {
       return Object.assign({fps: renderer.fps(), drawMs: renderer.drawMs, frames: renderer.count,
-                            gaps: world.gaps}, stats);
+                            gaps: world.gaps, animationFrames: animationFrames.length}, stats);
     },
     drawNow,
     player() { return current instanceof ReplayView ? current : null; },
