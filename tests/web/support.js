@@ -21,9 +21,13 @@ const chromiumPath = process.env.UMWELT_CHROMIUM || '/usr/bin/chromium';
 
 const children = [];
 const cleanups = [];
+const dirs = [];
 
+// A temporary directory, removed by stopAll.
 function tempDir(name) {
-  return fs.mkdtempSync(path.join(os.tmpdir(), `umwelt-web-${name}-`));
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), `umwelt-web-${name}-`));
+  dirs.push(dir);
+  return dir;
 }
 
 // Starts `program args…`, resolves with the child and its first stdout line
@@ -85,7 +89,7 @@ function startAgent(program, args) {
 }
 
 async function launchBrowser() {
-  const profile = tempDir('chromium');
+  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'umwelt-web-chromium-'));
   const context = await chromium.launchPersistentContext(profile, {
     executablePath: chromiumPath,
     headless: true,
@@ -150,6 +154,7 @@ async function stopAll() {
       });
     }
   }
+  for (const dir of dirs.splice(0)) fs.rmSync(dir, {recursive: true, force: true});
 }
 
 // ---- the server over gRPC ------------------------------------------------
