@@ -20,6 +20,6 @@ CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -G Ninja \
 cmake --build build-fuzz -j2 --target recording_fuzz
 mkdir -p build-fuzz/corpus
 # -timeout: one input may take at most 10 s; -rss_limit_mb bounds memory.
-build-fuzz/fuzz/recording_fuzz -max_total_time="$seconds" -timeout=10 \
+build-fuzz/bin/recording_fuzz -max_total_time="$seconds" -timeout=10 \
   -rss_limit_mb=2048 -max_len=131072 -print_final_stats=1 \
   build-fuzz/corpus fuzz/corpus
