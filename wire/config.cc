@@ -219,4 +219,10 @@ absl::Status ValidateBody(const v1::BodySpec& body) {
   return absl::OkStatus();
 }
 
+bool SameBody(const v1::BodySpec& a, const v1::BodySpec& b) {
+  const bool scoped = a.kind_case() == v1::BodySpec::kScoped;
+  if (scoped != (b.kind_case() == v1::BodySpec::kScoped)) return false;
+  return !scoped || a.scoped().scope() == b.scoped().scope();
+}
+
 }  // namespace umwelt::wire

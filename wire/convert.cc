@@ -1,5 +1,8 @@
 #include "wire/convert.h"
 
+#include <algorithm>
+#include <string>
+
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
@@ -104,7 +107,63 @@ world::CellKind FromProto(v1::CellKind k) {
   }
 }
 
-void ToProto(const world::Percept& p, v1::Percept* out) {
+namespace {
+
+// The percept's cells as a box of kind bytes (see PackedCells).
+void Pack(const world::Percept& p, v1::PackedCells* out) {
+  int32_t min_x = p.cell.x, max_x = p.cell.x, min_y = p.cell.y,
+          max_y = p.cell.y;
+  for (const auto& c : p.cells) {
+    min_x = std::min(min_x, c.cell.x);
+    max_x = std::max(max_x, c.cell.x);
+    min_y = std::min(min_y, c.cell.y);
+    max_y = std::max(max_y, c.cell.y);
+  }
+  const int64_t width = int64_t{max_x} - min_x + 1;
+  const int64_t height = int64_t{max_y} - min_y + 1;
+  out->set_min_x(min_x);
+  out->set_min_y(min_y);
+  out->set_width(static_cast<uint32_t>(width));
+  out->set_height(static_cast<uint32_t>(height));
+  std::string* kinds = out->mutable_kinds();
+  kinds->assign(static_cast<size_t>(width * height), '\0');
+  for (const auto& c : p.cells) {
+    (*kinds)[static_cast<size_t>((int64_t{c.cell.y} - min_y) * width +
+                                 (int64_t{c.cell.x} - min_x))] =
+        static_cast<char>(ToProto(c.kind));
+  }
+}
+
+absl::Status Unpack(const v1::PackedCells& packed, world::Percept* out) {
+  const uint64_t cells = uint64_t{packed.width()} * packed.height();
+  if (cells > (uint64_t{1} << 26) || packed.kinds().size() != cells) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("percept.packed: kinds holds ", packed.kinds().size(),
+                     " bytes for a box of ", packed.width(), " x ",
+                     packed.height(), " cells"));
+  }
+  out->cells.clear();
+  size_t i = 0;
+  for (uint32_t y = 0; y < packed.height(); ++y) {
+    for (uint32_t x = 0; x < packed.width(); ++x, ++i) {
+      const auto kind = static_cast<unsigned char>(packed.kinds()[i]);
+      if (kind == v1::CELL_KIND_UNSPECIFIED) continue;
+      if (!v1::CellKind_IsValid(kind)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "percept.packed: byte ", i, " is ", kind, ", not a cell kind"));
+      }
+      out->cells.push_back(
+          {world::Cell{static_cast<int32_t>(packed.min_x() + int64_t{x}),
+                       static_cast<int32_t>(packed.min_y() + int64_t{y})},
+           FromProto(static_cast<v1::CellKind>(kind))});
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void ToProto(const world::Percept& p, v1::Percept* out, bool packed) {
   // Every field is overwritten rather than cleared first: clearing would
   // free each cell's position, and a session refills one percept per agent
   // per tick.
@@ -113,6 +172,12 @@ void ToProto(const world::Percept& p, v1::Percept* out) {
   out->mutable_position()->set_y(p.cell.y);
   out->set_heading(ToProto(p.heading));
   auto* cells = out->mutable_cells();
+  if (packed) {
+    cells->Clear();
+    Pack(p, out->mutable_packed());
+    return;
+  }
+  out->clear_packed();
   const int n = static_cast<int>(p.cells.size());
   while (cells->size() > n) cells->RemoveLast();
   cells->Reserve(n);
@@ -126,11 +191,15 @@ void ToProto(const world::Percept& p, v1::Percept* out) {
   }
 }
 
-world::Percept FromProto(const v1::Percept& p) {
+absl::StatusOr<world::Percept> FromProto(const v1::Percept& p) {
   world::Percept out;
   out.scope = p.scope();
   out.cell = FromProto(p.position());
   out.heading = FromProto(p.heading()).value_or(world::Heading::kEast);
+  if (p.has_packed()) {
+    if (absl::Status s = Unpack(p.packed(), &out); !s.ok()) return s;
+    return out;
+  }
   out.cells.reserve(p.cells_size());
   for (const auto& c : p.cells()) {
     out.cells.push_back({FromProto(c.position()), FromProto(c.kind())});

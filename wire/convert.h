@@ -26,8 +26,12 @@ world::Cell FromProto(const v1::Position& p);
 v1::CellKind ToProto(world::CellKind k);
 world::CellKind FromProto(v1::CellKind k);
 
-void ToProto(const world::Percept& p, v1::Percept* out);
-world::Percept FromProto(const v1::Percept& p);
+// `packed`: the cells as Percept.packed instead of Percept.cells.
+void ToProto(const world::Percept& p, v1::Percept* out, bool packed = false);
+// Either form. INVALID_ARGUMENT for packed cells whose `kinds` does not
+// hold width × height bytes (or more than 2^26), or hold a byte that is not
+// a cell kind; unknown kinds of listed cells read as FREE.
+absl::StatusOr<world::Percept> FromProto(const v1::Percept& p);
 
 void ToProto(const world::Score& s, v1::AgentScore* out);
 

@@ -13,7 +13,7 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
   resp->set_protocol(kProtocol);
   resp->set_protocol_revision(kProtocolRevision);
   for (const char* c : {"lockstep", "realtime", "batching", "watch", "health",
-                        "reflection", "watch-tokens"}) {
+                        "reflection", "watch-tokens", "packed-percepts"}) {
     resp->add_capabilities(c);
   }
   // RecordingService: forks always, recordings when the server records.

@@ -121,11 +121,7 @@ Session::Session(std::string id, wire::ResolvedConfig config,
 
 Session::~Session() = default;
 
-size_t Session::ActiveAgents() const {
-  size_t n = 0;
-  for (const auto& a : agents_) n += a.active && a.claimed ? 1 : 0;
-  return n;
-}
+size_t Session::ActiveAgents() const { return active_agents_; }
 
 absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
   if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
@@ -138,7 +134,8 @@ absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
   std::string waiting;
   for (auto& other : agents_) {
     if (other.claimed) continue;
-    if (other.body.SerializeAsString() == body.SerializeAsString()) {
+    if (wire::SameBody(other.body, body)) {
+      other.body = body;  // with the joining agent's choice of percept form
       return &other;
     }
     absl::StrAppend(
@@ -192,7 +189,8 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
     Agent& a = **placed;
     a.token = RandomToken();
     a.name = req.name();
-    a.claimed = true;
+    a.claimed = true;  // a new body, or a forked session's unclaimed one
+    ++active_agents_;
     JoinResponseOf(a, &resp);
     if (status_ == v1::EPISODE_STATUS_WAITING &&
         ActiveAgents() >= config_.agents) {
@@ -252,6 +250,7 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
       a.waiters.clear();
     }
     a.active = false;
+    --active_agents_;
     if (auto s = world_->RemoveAgent(a.index); !s.ok()) return s;
     auto entry = std::make_shared<v1::RecordingEntry>();
     entry->mutable_left()->set_agent_id(a.id);
@@ -425,7 +424,7 @@ void Session::FillResults(const world::TickReport& report,
     r.set_success(o.success);
     if (a.body.kind_case() == v1::BodySpec::kScoped) {
       wire::ToProto(world_->Perceive(a.index, a.body.scoped().scope()),
-                    r.mutable_percept());
+                    r.mutable_percept(), a.body.scoped().packed_percept());
       r.set_reward(o.reward);
     }
     r.set_status(after);
@@ -437,7 +436,7 @@ void Session::FillResults(const world::TickReport& report,
   pending_ = 0;
 }
 
-void Session::PublishKeyframe(uint64_t hash, Wakes& wakes) {
+void Session::PublishKeyframe(std::optional<uint64_t> hash, Wakes& wakes) {
   auto kf = MakeKeyframe(hash);
   feed_.PutKeyframe(kf);
   Record(kf);
@@ -445,15 +444,19 @@ void Session::PublishKeyframe(uint64_t hash, Wakes& wakes) {
 }
 
 void Session::Resolve(Completions& done, Wakes& wakes) {
-  absl::InlinedVector<std::optional<world::Experiment>, 8> intents(
-      agents_.size());
+  std::vector<std::optional<world::Experiment>>& intents = intents_;
+  intents.assign(agents_.size(), std::nullopt);
   for (size_t i = 0; i < agents_.size(); ++i) {
     const Agent& a = agents_[i];
     if (a.active && a.pending) intents[i] = a.pending->experiment;
   }
   const uint64_t t = world_->tick();
   RecordInputs(t);
-  auto report = world_->Step(intents);
+  // What no watcher, recording or late watcher will see is not hashed or
+  // published.
+  const bool observed =
+      recorder_ || feed_.has_watchers() || feed_.keeps_history();
+  auto report = world_->Step(intents, observed);
   if (!report.ok()) {
     End(v1::EPISODE_STATUS_CLOSED,
         absl::StrCat("internal error at tick ", t, ": ",
@@ -462,7 +465,8 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
     return;
   }
   const bool ended = report->ended;
-  const uint64_t hash = report->state_hash;
+  const std::optional<uint64_t> hash =
+      observed ? std::optional<uint64_t>(report->state_hash) : std::nullopt;
   const v1::EpisodeStatus after =
       ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
   TickRecord& record = feed_.NewRecord();
@@ -484,7 +488,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
         done, wakes);
     return;
   }
-  if (world_->tick() % config_.keyframe_interval == 0) {
+  if (observed && world_->tick() % config_.keyframe_interval == 0) {
     PublishKeyframe(hash, wakes);
   }
   ArmTimer();

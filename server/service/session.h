@@ -171,7 +171,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void FillResults(const world::TickReport& report, v1::EpisodeStatus after,
                    TickRecord& record, Completions& done)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void PublishKeyframe(uint64_t hash, Wakes& wakes)
+  void PublishKeyframe(std::optional<uint64_t> hash, Wakes& wakes)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Sets the open tick's deadline (lockstep) or end (realtime) from now;
   // one timer per session is outstanding at most.
@@ -216,6 +216,11 @@ class Session : public std::enable_shared_from_this<Session> {
   std::vector<Agent> agents_ ABSL_GUARDED_BY(mu_);  // by world body index
   absl::flat_hash_map<std::string, int> agent_index_ ABSL_GUARDED_BY(mu_);
   size_t pending_ ABSL_GUARDED_BY(mu_) = 0;  // active agents with pending
+  // Agents active and claimed (ActiveAgents), kept so that each experiment
+  // costs the same however many agents the session has.
+  size_t active_agents_ ABSL_GUARDED_BY(mu_) = 0;
+  // Resolve's scratch: each agent's intent.
+  std::vector<std::optional<world::Experiment>> intents_ ABSL_GUARDED_BY(mu_);
   absl::Time deadline_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
   bool timer_armed_ ABSL_GUARDED_BY(mu_) = false;
   // The tick stream: watchers, and the last ticks and keyframes (at

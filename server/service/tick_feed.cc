@@ -55,6 +55,7 @@ bool Watcher::cancelled() const {
 }
 
 TickRecord& TickFeed::History::Push() {
+  if (capacity_ == 0) return scratch_;
   if (size_ < capacity_) {
     if (size_ % kBlock == 0) {
       blocks_.push_back(
@@ -79,6 +80,10 @@ TickFeed::TickFeed(const SessionOptions& options)
 
 TickRecord& TickFeed::NewRecord() {
   TickRecord& record = history_.Push();
+  if (history_.empty()) {
+    keyframes_.clear();  // no tick after them is held
+    return record;
+  }
   const uint64_t oldest = history_.front().report.tick;
   while (!keyframes_.empty() && keyframes_.front()->tick() < oldest) {
     keyframes_.pop_front();

@@ -29,7 +29,8 @@ namespace umwelt::service {
 
 // Tuning that is not part of a session's config.
 struct SessionOptions {
-  // Ticks kept for late watchers.
+  // Ticks kept for late watchers; 0: none (a watcher then starts at the
+  // current tick, and nothing is kept or hashed for one that might come).
   uint32_t tick_history = 4096;
   // Messages a watcher may fall behind before it is dropped.
   uint32_t watcher_buffer = 1024;
@@ -97,6 +98,8 @@ class TickFeed {
   void End(std::shared_ptr<const v1::StreamEnd> end, Wakes& wakes);
 
   bool has_watchers() const { return !watchers_.empty(); }
+  // Whether ticks are kept for late watchers (tick_history > 0).
+  bool keeps_history() const { return options_.tick_history > 0; }
   // Watchers not cancelled.
   uint32_t watcher_count() const;
 
@@ -127,9 +130,11 @@ class TickFeed {
   class History {
    public:
     explicit History(size_t capacity) : capacity_(capacity) {}
-    // The slot of a new newest record: the oldest one's once full.
+    // The slot of a new newest record: the oldest one's once full (with a
+    // capacity of 0, a scratch record that is not held).
     TickRecord& Push();
-    // Not empty: after a Push.
+    bool empty() const { return size_ == 0; }
+    // Not empty.
     const TickRecord& front() const { return Slot(start_); }
     template <typename F>
     void ForEach(F&& f) const {
@@ -141,6 +146,7 @@ class TickFeed {
     TickRecord& Slot(size_t i) const { return blocks_[i / kBlock][i % kBlock]; }
 
     const size_t capacity_;
+    TickRecord scratch_;  // capacity 0
     std::vector<std::unique_ptr<TickRecord[]>> blocks_;
     size_t size_ = 0;
     size_t start_ = 0;  // the oldest slot once full
