@@ -4,6 +4,7 @@
 #include <optional>
 #include <utility>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "agents/harness/experiment_stream.h"
@@ -24,6 +25,10 @@ constexpr int kMaxAttempts = 8;
 constexpr absl::Duration kFirstBackoff = absl::Milliseconds(100);
 constexpr absl::Duration kMaxBackoff = absl::Seconds(5);
 constexpr absl::Duration kGiveUpAfter = absl::Seconds(60);
+
+// Lanes whose food is due in one round from which one ListSessions serves
+// them all instead of a GetSession each.
+constexpr size_t kListSessionsFrom = 8;
 
 // The response arena's first block, reused every round: a round of 256 RL
 // trials that see the whole paper maze reads about 1.5 MB of messages.
@@ -51,7 +56,14 @@ struct BatchDriver::Lane {
   uint64_t seq = 0;
   world::Experiment experiment = world::Experiment::kStep;
   std::optional<Meter> meter;
+  // The agent's Results say when it eats (a scoped body's reward for food
+  // differs from a free cell's); otherwise the server counts its food.
+  bool results_tell_food = false;
   uint64_t food_counted = 0;  // the body's food at the last window end
+  // This round: the window that just ended (its last tick) awaits the
+  // server's food count; the trial ended.
+  std::optional<uint64_t> count_food_at;
+  bool ended = false;
   absl::Time start;
   absl::Time deadline;
 };
@@ -225,6 +237,9 @@ absl::Status BatchDriver::StartTrial(const Trial& trial, Lane& lane) {
   lane.seq = 1;
   lane.experiment = *first;
   lane.meter.emplace(arm.valences(), sweep_.spec.window());
+  const v1::RewardTable& rewards = created->session().config().rewards();
+  lane.results_tell_food =
+      joined->body().has_reward() && rewards.food() != rewards.free();
   lane.food_counted = 0;
   lane.start = absl::Now();
   lane.deadline = lane.start + absl::Seconds(sweep_.spec.trial_timeout_s());
@@ -284,6 +299,12 @@ absl::Status BatchDriver::Round() {
             : TakeResult(outcome.result(), *order[i]);
     if (!s.ok()) EndTrial(*order[i], s);
   }
+  CountFood(order);
+  for (Lane* lane : order) {
+    if (lane->trial != nullptr && lane->ended) {
+      EndTrial(*lane, absl::OkStatus());
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -298,11 +319,14 @@ absl::Status BatchDriver::TakeResult(const v1::Result& r, Lane& lane) {
   }
   harness::TickRecord record;
   if (absl::Status s = lane.policy->Observe(r, &record); !s.ok()) return s;
-  lane.meter->Enacted(r.tick(), lane.experiment, r.success(),
-                      /*ate_food=*/false);
+  lane.meter->Enacted(
+      r.tick(), lane.experiment, r.success(),
+      lane.results_tell_food && record.ate_food.value_or(false));
   const bool ended = Ended(r.status());
-  if (ended || (r.tick() + 1) % lane.meter->window() == 0) {
-    if (absl::Status s = CountFood(lane, r.tick()); !s.ok()) return s;
+  // At the end every lane asks, for the food placed.
+  if (ended ||
+      (!lane.results_tell_food && (r.tick() + 1) % lane.meter->window() == 0)) {
+    lane.count_food_at = r.tick();
   }
   if (ended) {
     if (r.status() != v1::EPISODE_STATUS_TRUNCATED ||
@@ -311,7 +335,7 @@ absl::Status BatchDriver::TakeResult(const v1::Result& r, Lane& lane) {
           "the session ended ", wire::EpisodeStatusName(r.status()), " after ",
           r.tick() + 1, " of ", sweep_.spec.ticks(), " ticks"));
     }
-    EndTrial(lane, absl::OkStatus());
+    lane.ended = true;  // once its food is counted
     return absl::OkStatus();
   }
   auto next = lane.policy->Decide();
@@ -322,18 +346,54 @@ absl::Status BatchDriver::TakeResult(const v1::Result& r, Lane& lane) {
   return absl::OkStatus();
 }
 
-absl::Status BatchDriver::CountFood(Lane& lane, uint64_t last_tick) {
-  auto info = conn_->GetSession(lane.session);
-  if (!info.ok()) return info.status();
-  for (const v1::AgentInfo& agent : info->agents()) {
-    if (agent.agent_id() != lane.agent_id) continue;
-    const uint64_t food = agent.score().food();
-    lane.meter->AddFood(last_tick, food - lane.food_counted);
-    lane.food_counted = food;
-    return absl::OkStatus();
+void BatchDriver::CountFood(const std::vector<Lane*>& lanes) {
+  std::vector<Lane*> due;
+  for (Lane* lane : lanes) {
+    if (lane->trial != nullptr && lane->count_food_at.has_value()) {
+      due.push_back(lane);
+    }
   }
-  return absl::InternalError(absl::StrCat("session ", lane.session,
-                                          " no longer lists ", lane.agent_id));
+  if (due.empty()) return;
+  // Trials that start together end their windows together: one
+  // ListSessions then serves them all.
+  absl::flat_hash_map<std::string, const v1::SessionInfo*> by_id;
+  absl::StatusOr<v1::ListSessionsResponse> list;
+  if (due.size() >= kListSessionsFrom) {
+    list = conn_->ListSessions();
+    if (list.ok()) {
+      for (const v1::SessionInfo& info : list->sessions()) {
+        by_id[info.session_id()] = &info;
+      }
+    }
+  }
+  for (Lane* lane : due) {
+    absl::StatusOr<v1::SessionInfo> fetched;
+    const v1::SessionInfo* info = nullptr;
+    if (auto it = by_id.find(lane->session); it != by_id.end()) {
+      info = it->second;
+    } else {
+      fetched = conn_->GetSession(lane->session);
+      if (!fetched.ok()) {
+        EndTrial(*lane, fetched.status());
+        continue;
+      }
+      info = &*fetched;
+    }
+    absl::Status s = absl::InternalError(absl::StrCat(
+        "session ", lane->session, " no longer lists ", lane->agent_id));
+    for (const v1::AgentInfo& agent : info->agents()) {
+      if (agent.agent_id() != lane->agent_id) continue;
+      if (!lane->results_tell_food) {
+        const uint64_t food = agent.score().food();
+        lane->meter->AddFood(*lane->count_food_at, food - lane->food_counted);
+        lane->food_counted = food;
+      }
+      s = absl::OkStatus();
+    }
+    if (lane->ended) lane->meter->result().food_placed = info->food_placed();
+    lane->count_food_at.reset();
+    if (!s.ok()) EndTrial(*lane, s);
+  }
 }
 
 void BatchDriver::EndTrial(Lane& lane, absl::Status status) {

@@ -7,9 +7,11 @@
 // the next one in its lane.
 //
 // A trial is measured from its agent's own Results (experiment, success,
-// tick) and, at the end of each window and of the trial, the server's
-// count of the food its body ate (GetSession): the same counts as the
-// session's tick stream gives, without a watcher per trial.
+// tick; a scoped body's reward says when it eats) and, for an enactive
+// body, which is not told, from the server's count of the food it ate at
+// the end of each window (GetSession, or one ListSessions for the many
+// trials whose windows end together): the same counts as the session's
+// tick stream gives, without a watcher per trial.
 //
 // The stream survives a broken connection: the driver reconnects and
 // resends the same request, whose experiments the server applies once.
@@ -81,8 +83,9 @@ class BatchDriver {
   absl::Status Round();
   // The lane's Result: learn, count, and decide (or end the trial).
   absl::Status TakeResult(const v1::Result& result, Lane& lane);
-  // The food the agent ate since the last window end, from the server.
-  absl::Status CountFood(Lane& lane, uint64_t last_tick);
+  // The food each of `lanes` whose window just ended ate in it, from the
+  // server's score (the lanes whose Results cannot tell).
+  void CountFood(const std::vector<Lane*>& lanes);
   // Ends the lane's trial: with its result, or with `status` (the session
   // is closed).
   void EndTrial(Lane& lane, absl::Status status);

@@ -98,6 +98,7 @@ absl::StatusOr<TrialResult> RunTrialInProcess(const Sweep& sweep,
   std::optional<uint64_t> memory = result.memory;
   result = std::move(meter.result());
   result.memory = memory;
+  result.food_placed = (*world)->food_placed();
   return result;
 }
 

@@ -130,14 +130,15 @@ void Meter::AddFood(uint64_t tick, uint64_t food) {
 std::string TrialRow(const Sweep& sweep, const Trial& trial,
                      const TrialResult& r) {
   const auto& t = r.total;
-  return absl::StrCat(trial.number, ",", sweep.spec.arms(trial.arm).label(),
-                      ",", FormatNumber(trial.alpha), ",",
-                      trial.depth ? absl::StrCat(*trial.depth) : std::string(),
-                      ",", Optional(trial.scope), ",", trial.rep, ",",
-                      trial.seed, ",", t.ticks, ",", CountFields(t), ",",
-                      r.memory ? absl::StrCat(*r.memory) : std::string(), ",",
-                      absl::StrFormat("%.3f", r.wall_s), ",", t.steps, ",",
-                      t.turns, ",", t.idles, "\n");
+  return absl::StrCat(
+      trial.number, ",", sweep.spec.arms(trial.arm).label(), ",",
+      FormatNumber(trial.alpha), ",",
+      trial.depth ? absl::StrCat(*trial.depth) : std::string(), ",",
+      Optional(trial.scope), ",", trial.rep, ",", trial.seed, ",", t.ticks, ",",
+      CountFields(t), ",", r.memory ? absl::StrCat(*r.memory) : std::string(),
+      ",", absl::StrFormat("%.3f", r.wall_s), ",", t.steps, ",", t.turns, ",",
+      t.idles, ",",
+      r.food_placed ? absl::StrCat(*r.food_placed) : std::string(), "\n");
 }
 
 std::string WindowRows(const Sweep& sweep, const Trial& trial,

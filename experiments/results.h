@@ -17,6 +17,10 @@
 //                     empty for an external agent
 //   wall_s            seconds the trial took
 //   steps,turns,idles successful steps, turns, idle ticks
+//   food_placed       food units the world placed in the trial (the maze's,
+//                     the initial ones and every batch; fewer than the
+//                     schedule asks when the maze had no room); empty when
+//                     the server does not report it
 // OUT/windows.csv  one row per window of `window` ticks of each trial:
 //   trial,window,tick_begin,tick_end  window k covers [tick_begin, tick_end)
 //   food,bumps,negative_valence,valence,steps,turns  as above, per window
@@ -66,6 +70,8 @@ struct TrialResult {
   Counts total;
   std::vector<Counts> windows;  // window k: ticks [k·window, (k+1)·window)
   std::optional<uint64_t> memory;
+  // SessionInfo.food_placed at the trial's end.
+  std::optional<uint64_t> food_placed;
   double wall_s = 0;
 };
 
@@ -101,7 +107,7 @@ class Meter {
 
 inline constexpr char kTrialsHeader[] =
     "trial,agent,alpha,depth,scope,rep,seed,ticks,food,bumps,negative_"
-    "valence,valence,memory,wall_s,steps,turns,idles";
+    "valence,valence,memory,wall_s,steps,turns,idles,food_placed";
 inline constexpr char kWindowsHeader[] =
     "trial,window,tick_begin,tick_end,food,bumps,negative_valence,valence,"
     "steps,turns";

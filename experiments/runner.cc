@@ -162,8 +162,11 @@ class PerTrialRunner {
     if (Stopping()) return absl::CancelledError("interrupted");
     if (!agent_status.ok()) return agent_status;
     if (absl::Status s = CheckWatched(watched); !s.ok()) return s;
+    auto info = conn_.GetSession(*session);
+    if (!info.ok()) return info.status();
     TrialResult result = std::move(meter.result());
     result.memory = memory;
+    result.food_placed = info->food_placed();
     result.wall_s = absl::ToDoubleSeconds(absl::Now() - start);
     return result;
   }
@@ -333,10 +336,9 @@ absl::StatusOr<client::ConnectOptions> TrialServer(
   }
   config.registry.session_ttl = absl::Seconds(5);
   // A trial's watcher may start well after its agent (a busy machine), and
-  // then needs the ticks from 0; batched trials have no watcher, and a
-  // short history spares each of their many sessions the memory of
-  // thousands of ticks.
-  if (!watched) config.registry.session.tick_history = 64;
+  // then needs the ticks from 0; batched trials have no watcher, and with
+  // no history their many sessions keep and hash nothing for one.
+  if (!watched) config.registry.session.tick_history = 0;
   config.registry.limits.max_sessions = std::max<uint32_t>(
       config.registry.limits.max_sessions, 2 * in_flight + 8);
   auto server = service::Server::Start(config);

@@ -48,10 +48,10 @@ absl::StatusOr<std::vector<double>> ExpandParam(
         }
         break;
       case Param::kDepth:
-        if (!IsWhole(v) || v < 2 || v > 64) {
+        if (!IsWhole(v) || v < 1 || v > 64) {
           return Invalid(path,
                          absl::StrCat("depth ", FormatNumber(v),
-                                      " is not a whole number in 2 … 64"));
+                                      " is not a whole number in 1 … 64"));
         }
         break;
       case Param::kScope:
@@ -97,6 +97,59 @@ absl::Status CheckTemplate(absl::string_view command, const std::string& path,
   if (!expanded.ok()) return Invalid(path, expanded.status().message());
   if (absl::StripAsciiWhitespace(command).empty()) {
     return Invalid(path, "the command is empty");
+  }
+  return absl::OkStatus();
+}
+
+// The EL arm's choices: defaults named, values known, and its depths
+// allowed by what they count.
+absl::Status ResolveElChoices(const std::vector<double>& depths,
+                              const std::string& path,
+                              sweep::v1::SweepArm* arm) {
+  if (arm->proclivity() == sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
+    arm->set_proclivity(sweep::v1::EL_PROCLIVITY_EXPECTED_VALENCE);
+  }
+  if (!sweep::v1::ElProclivity_IsValid(arm->proclivity())) {
+    return Invalid(path + ".proclivity",
+                   absl::StrCat("unknown value ", arm->proclivity()));
+  }
+  if (arm->depth_counts() == sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
+    arm->set_depth_counts(sweep::v1::EL_DEPTH_COUNTS_INTENDED_STEPS);
+  }
+  if (!sweep::v1::ElDepthCounts_IsValid(arm->depth_counts())) {
+    return Invalid(path + ".depth_counts",
+                   absl::StrCat("unknown value ", arm->depth_counts()));
+  }
+  if (arm->depth_counts() == sweep::v1::EL_DEPTH_COUNTS_LEARNED_STEPS) {
+    for (double d : depths) {
+      if (d < 2) {
+        return Invalid(path + ".depth",
+                       "depth 1 counts no learned composite; with "
+                       "EL_DEPTH_COUNTS_LEARNED_STEPS depth is 2 … 64");
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+// The RL arm's choices: defaults named, values known.
+absl::Status ResolveRlChoices(const std::string& path,
+                              sweep::v1::SweepArm* arm) {
+  if (arm->ties() == sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
+    arm->set_ties(sweep::v1::RL_TIE_ORDER_STEP_FIRST);
+  }
+  if (!sweep::v1::RlTieOrder_IsValid(arm->ties())) {
+    return Invalid(path + ".ties", absl::StrCat("unknown value ", arm->ties()));
+  }
+  if (arm->scope_mode() == sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
+    arm->set_scope_mode(sweep::v1::RL_SCOPE_MODE_MOVING);
+  }
+  if (!sweep::v1::RlScopeMode_IsValid(arm->scope_mode())) {
+    return Invalid(path + ".scope_mode",
+                   absl::StrCat("unknown value ", arm->scope_mode()));
+  }
+  if (arm->has_frontier_value() && !std::isfinite(arm->frontier_value())) {
+    return Invalid(path + ".frontier_value", "not finite");
   }
   return absl::OkStatus();
 }
@@ -154,6 +207,21 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
   if (!rl && arm->has_gamma()) {
     return Invalid(path + ".gamma", "applies to RL arms only");
   }
+  if (!rl && arm->ties() != sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
+    return Invalid(path + ".ties", "applies to RL arms only");
+  }
+  if (!rl && arm->scope_mode() != sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
+    return Invalid(path + ".scope_mode", "applies to RL arms only");
+  }
+  if (!rl && arm->has_frontier_value()) {
+    return Invalid(path + ".frontier_value", "applies to RL arms only");
+  }
+  if (!el && arm->proclivity() != sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
+    return Invalid(path + ".proclivity", "applies to EL arms only");
+  }
+  if (!el && arm->depth_counts() != sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
+    return Invalid(path + ".depth_counts", "applies to EL arms only");
+  }
   if (!command && !arm->command().empty()) {
     return Invalid(path + ".command",
                    "applies to AGENT_KIND_COMMAND arms only (to run every "
@@ -170,6 +238,11 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
   if (el && depth->empty()) depth->push_back(4);
   SetValues(arm->mutable_depth(), *depth);
   if (depth->empty()) arm->clear_depth();
+  if (el) {
+    if (absl::Status s = ResolveElChoices(*depth, path, arm); !s.ok()) {
+      return s;
+    }
+  }
 
   auto scope = ExpandParam(arm->scope(), path + ".scope", Param::kScope);
   if (!scope.ok()) return scope.status();
@@ -191,6 +264,7 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
       return Invalid(path + ".gamma", absl::StrCat(FormatNumber(arm->gamma()),
                                                    " is not in [0, 1)"));
     }
+    if (absl::Status s = ResolveRlChoices(path, arm); !s.ok()) return s;
   }
 
   auto* val = arm->mutable_valences();

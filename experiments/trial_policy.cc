@@ -19,6 +19,14 @@ el::Options TrialElOptions(const sweep::v1::SweepArm& arm, const Trial& trial) {
   options.seed = trial.agent_seed;
   options.valences = {v.step_ok(), v.step_fail(), v.turn_left(),
                       v.turn_right()};
+  options.proclivity =
+      arm.proclivity() == sweep::v1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE
+          ? el::Proclivity::kWeightTimesValence
+          : el::Proclivity::kExpectedValence;
+  options.depth_counts =
+      arm.depth_counts() == sweep::v1::EL_DEPTH_COUNTS_LEARNED_STEPS
+          ? el::DepthCounts::kLearnedSteps
+          : el::DepthCounts::kIntendedSteps;
   return options;
 }
 
@@ -33,6 +41,20 @@ rl::Options TrialRlOptions(const sweep::v1::SweepArm& arm, const Trial& trial,
                      ? rl::Algo::kQ
                      : rl::Algo::kPlanner;
   options.rewards = rewards;
+  switch (arm.ties()) {
+    case sweep::v1::RL_TIE_ORDER_TURNS_FIRST:
+      options.ties = rl::TieOrder::kTurnsFirst;
+      break;
+    case sweep::v1::RL_TIE_ORDER_RANDOM:
+      options.ties = rl::TieOrder::kRandom;
+      break;
+    default:
+      options.ties = rl::TieOrder::kStepFirst;
+  }
+  options.scope_mode = arm.scope_mode() == sweep::v1::RL_SCOPE_MODE_FIXED_DISC
+                           ? rl::ScopeMode::kFixedDisc
+                           : rl::ScopeMode::kMoving;
+  if (arm.has_frontier_value()) options.frontier_value = arm.frontier_value();
   return options;
 }
 

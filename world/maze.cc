@@ -31,6 +31,23 @@ constexpr std::string_view kPaper8x10 =
     "...#.#.##.\n"
     "...#......\n";
 
+// The paper's results speak of "the 8 × 20 maze" ("the scope covers most of
+// the 8 × 20 maze", "δ ≃ 20 covers all the space"), twice the set-up's
+// 8 × 10. This second drawing, 20 columns by 8 rows, was made once from the
+// same description: its west half is paper-8x10, its east half drawn in the
+// same manner (a quarter of the cells obstacles, every free cell reachable
+// from every other, the start in the north-west corner). Not tuned either.
+constexpr std::string_view kPaper8x20 =
+    "; paper-8x20: drawn once from the paper's description; do not tune.\n"
+    "S...#.........#.....\n"
+    ".##.#..#...##...#.#.\n"
+    "....#..#....#...#...\n"
+    ".#......#...#.##....\n"
+    ".#..##..#...#...#.#.\n"
+    ".#...#.....#.#..#...\n"
+    "...#.#.##..#....##..\n"
+    "...#..........#.....\n";
+
 // The same grid without obstacles, start at the top-left facing east.
 constexpr std::string_view kOpen8x10 =
     "S.........\n"
@@ -49,6 +66,7 @@ struct BuiltinMaze {
 constexpr BuiltinMaze kBuiltins[] = {
     {"paper-8x10", kPaper8x10},
     {"open-8x10", kOpen8x10},
+    {"paper-8x20", kPaper8x20},
 };
 
 // A character as a person can read it in an error message.

@@ -255,7 +255,7 @@ absl::Status World::RemoveAgent(int agent) {
 }
 
 absl::StatusOr<TickReport> World::Step(
-    absl::Span<const std::optional<Experiment>> intents) {
+    absl::Span<const std::optional<Experiment>> intents, bool hash) {
   if (ended()) {
     return absl::FailedPreconditionError(
         absl::StrCat("the world has ended: tick ", tick_,
@@ -345,7 +345,7 @@ absl::StatusOr<TickReport> World::Step(
     report.food_added = PlaceFood(config_.food.batch);
   }
   tick_ = next;
-  report.state_hash = StateHash();
+  if (hash) report.state_hash = StateHash();
   report.ended = tick_ == config_.tick_limit;
   return report;
 }
@@ -455,6 +455,7 @@ void World::AddFood(int64_t index) {
   if (FoodAt(index)) return;
   food_[static_cast<size_t>(index) >> 6] |= uint64_t{1} << (index & 63);
   ++food_count_;
+  ++food_placed_;
 }
 
 void World::RemoveFood(int64_t index) {

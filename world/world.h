@@ -88,7 +88,7 @@ struct TickReport {
   absl::InlinedVector<Outcome, 2> outcomes;
   std::vector<Cell> food_eaten;  // in resolution order
   std::vector<Cell> food_added;  // in placement order
-  uint64_t state_hash = 0;       // of S_{tick+1}
+  uint64_t state_hash = 0;       // of S_{tick+1} (0 when not asked for)
   bool ended = false;            // tick + 1 == tick_limit
 };
 
@@ -157,8 +157,11 @@ class World {
   // one bumps (bumps + 1, reward obstacle); a turn always succeeds (reward
   // turn); an idle active agent counts an idle and gets reward 0. Each
   // outcome's reward is added to the body's score.reward.
+  //
+  // `hash`: compute report.state_hash (StateHash of S_{tick+1}); false
+  // leaves it 0, for callers that will not publish this tick.
   absl::StatusOr<TickReport> Step(
-      absl::Span<const std::optional<Experiment>> intents);
+      absl::Span<const std::optional<Experiment>> intents, bool hash = true);
 
   // What agent `agent` perceives within Euclidean distance `scope`: every
   // in-grid cell with dx² + dy² ≤ scope² (its own cell included), row-major;
@@ -181,6 +184,12 @@ class World {
   const WorldConfig& config() const { return config_; }
   const Maze& maze() const { return *config_.maze; }
   uint64_t tick() const { return tick_; }
+  // Food units placed so far: the maze's 'f' cells, the initial units and
+  // every batch, since Create; for a restored world, since the snapshot,
+  // whose food counts as placed. A batch places fewer units than the
+  // schedule asks when fewer cells are free of food and bodies. Not part
+  // of the state (nor of its hash).
+  uint64_t food_placed() const { return food_placed_; }
   bool ended() const { return tick_ >= config_.tick_limit; }
   const std::vector<Body>& bodies() const { return bodies_; }
   bool HasFood(Cell c) const;
@@ -210,6 +219,7 @@ class World {
   // set. The state hash walks the set bits, so it costs what the food is.
   std::vector<uint64_t> food_;
   int64_t food_count_ = 0;         // set bits in food_
+  uint64_t food_placed_ = 0;       // AddFood calls that added a unit
   std::vector<int32_t> occupant_;  // row-major, body index or -1
   std::vector<int32_t> order_;     // Step's scratch: the resolution order
   Rng rng_;

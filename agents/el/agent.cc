@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <utility>
 
 #include "absl/container/flat_hash_map.h"
@@ -53,8 +54,39 @@ std::vector<InteractionId> Activate(const Memory& memory,
   return activated;
 }
 
+const char* ProclivityName(Proclivity proclivity) {
+  return proclivity == Proclivity::kExpectedValence ? "expected-valence"
+                                                    : "weight-times-valence";
+}
+
+const char* DepthCountsName(DepthCounts counts) {
+  return counts == DepthCounts::kIntendedSteps ? "intended-steps"
+                                               : "learned-steps";
+}
+
+absl::StatusOr<Proclivity> ParseProclivity(std::string_view name) {
+  for (Proclivity p :
+       {Proclivity::kExpectedValence, Proclivity::kWeightTimesValence}) {
+    if (name == ProclivityName(p)) return p;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown proclivity '", std::string(name),
+                   "' (expected expected-valence or weight-times-valence)"));
+}
+
+absl::StatusOr<DepthCounts> ParseDepthCounts(std::string_view name) {
+  for (DepthCounts c :
+       {DepthCounts::kIntendedSteps, DepthCounts::kLearnedSteps}) {
+    if (name == DepthCountsName(c)) return c;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown depth counting '", std::string(name),
+                   "' (expected intended-steps or learned-steps)"));
+}
+
 std::vector<Proposal> Propose(const Memory& memory,
-                              absl::Span<const InteractionId> activated) {
+                              absl::Span<const InteractionId> activated,
+                              Proclivity proclivity) {
   std::vector<Proposal> proposals;
   proposals.reserve(world::kExperimentCount + activated.size());
   absl::flat_hash_map<InteractionId, size_t> slot;
@@ -68,8 +100,9 @@ std::vector<Proposal> Propose(const Memory& memory,
   }
   for (InteractionId id : activated) {
     const Interaction& composite = memory.at(id);
-    entry(composite.post).proposed +=
-        composite.weight * memory.at(composite.post).valence;
+    Proposal& p = entry(composite.post);
+    p.proposed += composite.weight * memory.at(composite.post).valence;
+    p.weight += composite.weight;
   }
   // `proposed` of an entry is now exactly the activated composites'
   // prediction of that interaction, which is what an alternate's expected
@@ -79,24 +112,22 @@ std::vector<Proposal> Propose(const Memory& memory,
       auto it = slot.find(alternate);
       if (it != slot.end()) {
         proposal.expected_failure += proposals[it->second].proposed;
+        proposal.alternate_weight += proposals[it->second].weight;
       }
     }
   }
   for (Proposal& proposal : proposals) {
-    proposal.proclivity = proposal.proposed + proposal.expected_failure;
+    const double sum = proposal.proposed + proposal.expected_failure;
+    // Per intention, not over all of A_t: a normaliser shared by every
+    // proposal would leave the argmax of the weighted sums unchanged.
+    const double predicted = proposal.weight + proposal.alternate_weight;
+    proposal.proclivity = proclivity == Proclivity::kWeightTimesValence ? sum
+                          : predicted > 0 ? sum / predicted
+                                          : 0.0;
   }
   return proposals;
 }
 
-// The paper selects by proclivity(i) = r(i) × P(i), P(i) the probability of
-// enacting i. Take P(i) as the share of i in the activated weights, i.e.
-// Σ weight(a) over the activated a with post(a) = i, divided by W = Σ
-// weight(a) over all of A_t; then r(i) × P(i) is `proposed` / W, and the
-// expected failures are likewise divided by W. Dividing every value compared
-// by the same positive W leaves their argmax (and the set of ties) unchanged,
-// and when nothing is activated (W = 0) every proposal is 0 either way. So
-// selection compares the weighted sums themselves: the same choice, without
-// a division that would only add rounding.
 InteractionId SelectIntention(absl::Span<const Proposal> proposals,
                               world::Rng& rng) {
   double best = proposals.front().proclivity;
@@ -143,13 +174,13 @@ absl::StatusOr<InteractionId> RebuildEnacted(
 }
 
 std::vector<InteractionId> Learn(Memory& memory, History& history,
-                                 InteractionId enacted, int depth) {
+                                 InteractionId enacted, int limit) {
   std::vector<InteractionId> learned;
   const auto fits = [&](InteractionId pre, InteractionId post) {
     return pre != kNoInteraction && post != kNoInteraction &&
            static_cast<int64_t>(memory.at(pre).length) +
                    memory.at(post).length <=
-               depth;
+               limit;
   };
   InteractionId super = kNoInteraction;
   if (fits(history.previous, enacted)) {
@@ -172,10 +203,30 @@ Agent::Agent(const Options& options)
     : options_(options), memory_(options.valences), rng_(options.seed) {}
 
 absl::StatusOr<Agent> Agent::Create(const Options& options) {
-  if (options.depth < 2) {
+  if (options.proclivity != Proclivity::kExpectedValence &&
+      options.proclivity != Proclivity::kWeightTimesValence) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "depth must be at least 2 (with 1 nothing can be learned), got ",
-        options.depth));
+        "unknown proclivity ", static_cast<int>(options.proclivity)));
+  }
+  if (options.depth_counts == DepthCounts::kIntendedSteps) {
+    if (options.depth < 1) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "depth must be at least 1 (intended steps), got ", options.depth));
+    }
+  } else if (options.depth_counts == DepthCounts::kLearnedSteps) {
+    if (options.depth < 2) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "depth must be at least 2 when it counts learned steps (with 1 "
+          "nothing can be learned), got ",
+          options.depth));
+    }
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "unknown depth counting ", static_cast<int>(options.depth_counts)));
+  }
+  if (options.depth > 1024) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("depth must be at most 1024, got ", options.depth));
   }
   if (!(options.alpha >= 0.0 && options.alpha <= 1.0)) {
     return absl::InvalidArgumentError(
@@ -200,7 +251,7 @@ std::vector<InteractionId> Agent::Activated() const {
 }
 
 std::vector<Proposal> Agent::Proposals() const {
-  return Propose(memory_, Activated());
+  return Propose(memory_, Activated(), options_.proclivity);
 }
 
 void Agent::Decide() {
@@ -215,7 +266,8 @@ void Agent::Decide() {
     intention_ = Memory::PrimitiveId(experiment, true);
   } else {
     const std::vector<InteractionId> activated = Activated();
-    const std::vector<Proposal> proposals = Propose(memory_, activated);
+    const std::vector<Proposal> proposals =
+        Propose(memory_, activated, options_.proclivity);
     activated_now_ = static_cast<uint32_t>(activated.size());
     proposals_now_ = static_cast<uint32_t>(proposals.size());
     intention_ = SelectIntention(proposals, rng_);
@@ -283,7 +335,7 @@ absl::StatusOr<StepRecord> Agent::OnResult(bool success) {
     size_t next = 0;
     const InteractionId enacted = Rebuild(memory_, intention_, enacted_, next);
     memory_.AddAlternate(intention_, enacted);
-    Learn(memory_, history_, enacted, options_.depth);
+    Learn(memory_, history_, enacted, options_.LearnedLimit());
     record.cycle_ended = true;
     record.enacted = enacted;
     record.intention_succeeded = enacted == intention_;

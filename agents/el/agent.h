@@ -12,10 +12,11 @@
 //                   only (J_0 = I).
 //   2 Activation    Activate(memory, context): A_t, the learned composites
 //                   whose pre is in C_t (read from the index by pre).
-//   3 Proposition   Propose(memory, activated): P_t, each post proposed with
-//                   weight × valence, summed per interaction; a 0 proposal
-//                   for every primitive experiment; expected failures
-//                   (alternates) counted against their intention.
+//   3 Proposition   Propose(memory, activated, proclivity): P_t, each post
+//                   proposed with weight × valence, summed per interaction;
+//                   a 0 proposal for every primitive experiment; expected
+//                   failures (alternates) counted against their intention;
+//                   the proclivity r × P (or Georgeon's weighted sum).
 //   4 Selection     SelectIntention(proposals, rng): the best proposal, ties
 //                   broken by the agent's Rng; Agent::NextExperiment makes
 //                   the α choice of a random primitive before it.
@@ -23,9 +24,10 @@
 //                   step per tick, aborted at the first unexpected result;
 //                   RebuildEnacted gives e_t from what happened, and the
 //                   intention gets e_t as an alternate.
-//   6 Learning      Learn(memory, history, e_t, depth): L_t, reinforcing or
+//   6 Learning      Learn(memory, history, e_t, limit): L_t, reinforcing or
 //                   creating ⟨e_{t-1}, e_t⟩, ⟨e_{t-2}, ⟨e_{t-1}, e_t⟩⟩ and
-//                   ⟨⟨e_{t-2}, e_{t-1}⟩, e_t⟩ (at most `depth` steps long).
+//                   ⟨⟨e_{t-2}, e_{t-1}⟩, e_t⟩ (at most d + 1 steps long, or d:
+//                   see DepthCounts).
 //   7 Construction  Learn then moves History on (e_t, e_{t-1} and the new
 //                   super-interaction ⟨e_{t-1}, e_t⟩), from which the next
 //                   BuildContext makes C_{t+1} = {e_t, post(e_t), ⟨e_{t-1},
@@ -55,6 +57,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -67,24 +70,63 @@
 
 namespace umwelt::el {
 
+// How selection values a proposed interaction (phase 4). The paper defines
+// proclivity(i) = r(i) × P(i), "based on its probability of occurrence";
+// Georgeon's implementations compare weighted sums instead.
+enum class Proclivity : uint8_t {
+  // The paper's r × P, read per intention: the valence the agent expects
+  // from intending i, Σ_o r(o) P(o | i) over i itself and each interaction
+  // i was enacted as instead (its alternates), with P(o | i) the activated
+  // weight that predicts o over the activated weight that predicts i or any
+  // of its alternates. An intention nothing predicts is worth 0.
+  kExpectedValence = 0,
+  // Georgeon's weight × valence: Σ weight(a) × r(post(a)) over the
+  // activated a proposing i, plus the same sum for its alternates.
+  kWeightTimesValence = 1,
+};
+
+// What the paper's d bounds ("the length of the allowable sequences of
+// interactions").
+enum class DepthCounts : uint8_t {
+  // d bounds the intentions: the agent intends sequences of up to d
+  // primitive steps, so it learns composites of up to d + 1 (a one-step
+  // context followed by a d-step intention). The paper's own example of a
+  // three-step intention moves the body 3 cells: d = 3 there.
+  kIntendedSteps = 0,
+  // d bounds the learned composites: up to d steps, so intentions (posts
+  // of learned composites) are up to d − 1 steps and d = 2 intends single
+  // primitives only.
+  kLearnedSteps = 1,
+};
+
+// "expected-valence", "weight-times-valence"; "intended-steps",
+// "learned-steps": the names of the options in flags and files.
+const char* ProclivityName(Proclivity proclivity);
+const char* DepthCountsName(DepthCounts counts);
+// INVALID_ARGUMENT naming the accepted values.
+absl::StatusOr<Proclivity> ParseProclivity(std::string_view name);
+absl::StatusOr<DepthCounts> ParseDepthCounts(std::string_view name);
+
 struct Options {
-  // The paper's d: the longest composite, in primitive steps, that the agent
-  // learns (Learn creates none longer). Since an intention is the post of a
-  // learned composite, and a pre is at least one step, the longest intention
-  // is d - 1 steps: d bounds what is learned and what is intended alike.
-  // (Primitive intentions, 1 step, are always possible.) Minimum 2: with
-  // d = 1 nothing is ever learned and the agent only draws ties among
-  // primitives. Default 4: the least d at which the paper's own example of a
-  // three-step sequence ⟨i_t, ⟨i_t+1, i_t+2⟩⟩ (§5.B) can be intended, and
-  // still near the short end of its sweep (d ∈ 2..20), where it finds the EL
-  // agent does best (best at d = 2, which intends primitives only).
+  // The paper's d: how long the agent's sequences may be, as `depth_counts`
+  // says. Minimum 1 when it counts intended steps, 2 when it counts learned
+  // steps (with 1 nothing could be learned). Default 4: the paper's sweep
+  // runs d = 2 … 20, and its example intends three steps.
   int depth = 4;
+  DepthCounts depth_counts = DepthCounts::kIntendedSteps;
+  Proclivity proclivity = Proclivity::kExpectedValence;
   // The probability, at each decision, of intending a uniformly random
   // primitive experiment instead of the best proposal; in [0, 1].
   double alpha = 0.0;
   // Seeds the agent's world::Rng (tie breaks and α draws).
   uint64_t seed = 0;
   Valences valences;
+
+  // The longest composite Learn may create: depth + 1 for intended steps,
+  // depth for learned steps.
+  int LearnedLimit() const {
+    return depth_counts == DepthCounts::kIntendedSteps ? depth + 1 : depth;
+  }
 };
 
 // The recent past the context is built from (phase 7 writes it, phase 1
@@ -120,12 +162,19 @@ struct Proposal {
   // Σ weight(a) × valence(intention) over the activated a with post(a) =
   // intention; 0 for a primitive that only the default proposal proposes.
   double proposed = 0.0;
+  // Σ weight(a) over the same a: how strongly the context predicts the
+  // intention itself.
+  double weight = 0.0;
   // The expected failures: Σ weight(a) × valence(alt) over every alternate
   // alt of the intention and every activated a with post(a) = alt. When the
   // context also predicts what the intention turned into before, that
   // prediction counts against (or, for a pleasant alternate, for) it.
   double expected_failure = 0.0;
-  // proposed + expected_failure: what selection compares.
+  // Σ weight(a) over the activated a predicting an alternate.
+  double alternate_weight = 0.0;
+  // What selection compares. kWeightTimesValence: proposed +
+  // expected_failure. kExpectedValence: that sum over weight +
+  // alternate_weight, the expected valence (0 when both are 0).
   double proclivity = 0.0;
 };
 
@@ -133,15 +182,15 @@ struct Proposal {
 // intending its success (step_ok, turn_left, turn_right, in that order),
 // so that untried experiments can be chosen; then every post of an
 // activated composite, in activation order, with the proposals for one
-// interaction summed into one entry; then the expected failures. Costs
-// O(|A_t| + Σ |alternates| over P_t).
+// interaction summed into one entry; then the expected failures, and each
+// proclivity as `proclivity` says. Costs O(|A_t| + Σ |alternates| over
+// P_t).
 std::vector<Proposal> Propose(const Memory& memory,
-                              absl::Span<const InteractionId> activated);
+                              absl::Span<const InteractionId> activated,
+                              Proclivity proclivity);
 
 // Phase 4 (without α). The intention of the proposal with the greatest
-// proclivity (normalising the weights into the paper's probabilities would
-// divide every proclivity by one positive total and choose the same; see
-// agent.cc); among equal ones, the k-th in `proposals` order with k =
+// proclivity; among equal ones, the k-th in `proposals` order with k =
 // rng.Uniform(count) (no draw when there is one). `proposals` must not be
 // empty (Propose never returns an empty list).
 InteractionId SelectIntention(absl::Span<const Proposal> proposals,
@@ -163,13 +212,13 @@ absl::StatusOr<InteractionId> RebuildEnacted(
 
 // Phases 6 and 7. With e_t = `enacted` and e_{t-1}, e_{t-2}, ⟨e_{t-2},
 // e_{t-1}⟩ from `history`, reinforces (or creates with weight 1), in this
-// order and each only when its parts exist and it is at most `depth` steps
-// long:
+// order and each only when its parts exist and it is at most `limit` steps
+// long (Options::LearnedLimit()):
 //   ⟨e_{t-1}, e_t⟩,  ⟨e_{t-2}, ⟨e_{t-1}, e_t⟩⟩,  ⟨⟨e_{t-2}, e_{t-1}⟩, e_t⟩.
 // Then moves `history` on: penultimate = e_{t-1}, previous = e_t, super =
 // ⟨e_{t-1}, e_t⟩ if it was learned, else none. Returns L_t in that order.
 std::vector<InteractionId> Learn(Memory& memory, History& history,
-                                 InteractionId enacted, int depth);
+                                 InteractionId enacted, int limit);
 
 // What happened at one primitive step (one tick).
 struct StepRecord {
@@ -230,8 +279,9 @@ struct Stats {
 // Not thread-safe: one owner calls it.
 class Agent {
  public:
-  // INVALID_ARGUMENT for depth < 2, alpha outside [0, 1] (or NaN), or a
-  // non-finite valence.
+  // INVALID_ARGUMENT for a depth below its minimum (see Options), alpha
+  // outside [0, 1] (or NaN), an unknown option value, or a non-finite
+  // valence.
   static absl::StatusOr<Agent> Create(const Options& options);
 
   // The experiment to try now. At the start of a cycle this decides

@@ -48,7 +48,9 @@ absl::StatusOr<std::unique_ptr<ElPolicy>> ElPolicy::Create(
 
 std::string ElPolicy::Label() const {
   const el::Options& o = agent_.options();
-  return absl::StrCat("el d=", o.depth, " alpha=", o.alpha, " seed=", o.seed);
+  return absl::StrCat(
+      "el d=", o.depth, " (", el::DepthCountsName(o.depth_counts), ") ",
+      el::ProclivityName(o.proclivity), " alpha=", o.alpha, " seed=", o.seed);
 }
 
 v1::BodySpec ElPolicy::Body() const {
@@ -107,9 +109,11 @@ absl::StatusOr<std::unique_ptr<RlPolicy>> RlPolicy::Create(
 }
 
 std::string RlPolicy::Label() const {
-  return absl::StrCat("rl ", options_.algo == rl::Algo::kQ ? "q" : "planner",
-                      " scope=", options_.scope, " gamma=", options_.gamma,
-                      " alpha=", options_.alpha, " seed=", options_.seed);
+  return absl::StrCat(
+      "rl ", options_.algo == rl::Algo::kQ ? "q" : "planner",
+      " scope=", options_.scope, " (", rl::ScopeModeName(options_.scope_mode),
+      ", ties ", rl::TieOrderName(options_.ties), ") gamma=", options_.gamma,
+      " alpha=", options_.alpha, " seed=", options_.seed);
 }
 
 std::string RlPolicy::memory_name() const {
@@ -119,6 +123,9 @@ std::string RlPolicy::memory_name() const {
 v1::BodySpec RlPolicy::Body() const {
   v1::BodySpec body;
   body.mutable_scoped()->set_scope(options_.scope);
+  // One byte a cell rather than a message a cell (servers without the
+  // capability send cells, which FromProto reads as well).
+  body.mutable_scoped()->set_packed_percept(true);
   return body;
 }
 
@@ -141,7 +148,9 @@ absl::StatusOr<world::Experiment> RlPolicy::Start(
   auto agent = rl::Agent::Create(options_);
   if (!agent.ok()) return agent.status();
   agent_ = *std::move(agent);
-  return agent_->Act(std::nullopt, wire::FromProto(join.percept()));
+  auto percept = wire::FromProto(join.percept());
+  if (!percept.ok()) return percept.status();
+  return agent_->Act(std::nullopt, *percept);
 }
 
 absl::Status RlPolicy::Observe(const v1::Result& result, TickRecord* record) {
@@ -155,7 +164,9 @@ absl::Status RlPolicy::Observe(const v1::Result& result, TickRecord* record) {
   auto tried = wire::FromProto(result.experiment());
   if (!tried.ok()) return tried.status();
   const rl::Result previous{*tried, result.success(), result.reward()};
-  auto next = agent_->Act(previous, wire::FromProto(result.percept()));
+  auto percept = wire::FromProto(result.percept());
+  if (!percept.ok()) return percept.status();
+  auto next = agent_->Act(previous, *percept);
   if (!next.ok()) return next.status();
   next_ = *next;
   record->negative = result.reward() < 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -20,7 +21,48 @@ PlannerOptions ToPlannerOptions(const Options& o) {
   return p;
 }
 
+bool Within(world::Cell center, world::Cell c, double radius) {
+  const int64_t dx = int64_t{c.x} - center.x;
+  const int64_t dy = int64_t{c.y} - center.y;
+  return static_cast<double>(dx * dx + dy * dy) <= radius * radius;
+}
+
 }  // namespace
+
+const char* TieOrderName(TieOrder ties) {
+  switch (ties) {
+    case TieOrder::kStepFirst:
+      return "step-first";
+    case TieOrder::kTurnsFirst:
+      return "turns-first";
+    case TieOrder::kRandom:
+      return "random";
+  }
+  return "?";
+}
+
+const char* ScopeModeName(ScopeMode mode) {
+  return mode == ScopeMode::kMoving ? "moving" : "fixed-disc";
+}
+
+absl::StatusOr<TieOrder> ParseTieOrder(std::string_view name) {
+  for (TieOrder t :
+       {TieOrder::kStepFirst, TieOrder::kTurnsFirst, TieOrder::kRandom}) {
+    if (name == TieOrderName(t)) return t;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown tie order '", std::string(name),
+                   "' (expected step-first, turns-first or random)"));
+}
+
+absl::StatusOr<ScopeMode> ParseScopeMode(std::string_view name) {
+  for (ScopeMode m : {ScopeMode::kMoving, ScopeMode::kFixedDisc}) {
+    if (name == ScopeModeName(m)) return m;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown scope mode '", std::string(name),
+                   "' (expected moving or fixed-disc)"));
+}
 
 absl::Status ValidateOptions(const Options& o) {
   if (!(o.scope > 0 && o.scope <= 1e6)) {
@@ -38,6 +80,16 @@ absl::Status ValidateOptions(const Options& o) {
   if (o.algo != Algo::kPlanner && o.algo != Algo::kQ) {
     return absl::InvalidArgumentError(
         absl::StrCat("unknown algo ", static_cast<int>(o.algo)));
+  }
+  if (o.ties != TieOrder::kStepFirst && o.ties != TieOrder::kTurnsFirst &&
+      o.ties != TieOrder::kRandom) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown tie order ", static_cast<int>(o.ties)));
+  }
+  if (o.scope_mode != ScopeMode::kMoving &&
+      o.scope_mode != ScopeMode::kFixedDisc) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown scope mode ", static_cast<int>(o.scope_mode)));
   }
   // gamma, epsilon, max_sweeps, rewards, frontier_value.
   return ValidatePlannerOptions(ToPlannerOptions(o));
@@ -86,6 +138,12 @@ absl::StatusOr<world::Experiment> Agent::Act(
     return absl::InvalidArgumentError("the result's reward is not finite");
   }
 
+  if (!start_.has_value()) {
+    start_ = percept.cell;
+    if (planner_.has_value() && options_.scope_mode == ScopeMode::kFixedDisc) {
+      planner_->FixRegion(*start_, options_.scope);
+    }
+  }
   const Place here{percept.cell, percept.heading};
   if (previous.has_value()) {
     const Result& r = *previous;
@@ -99,10 +157,11 @@ absl::StatusOr<world::Experiment> Agent::Act(
         ++stats_.bumps;
       }
     }
-    if (q_.has_value()) {
-      q_->Learn(*last_place_, r.experiment, r.reward, here);
-      stats_.q_states = q_->size();
-    }
+    if (q_.has_value()) q_->Learn(*last_place_, r.experiment, r.reward, here);
+  }
+  if (q_.has_value()) {
+    q_->LearnWithin(InScope(percept), options_.rewards);
+    stats_.q_states = q_->size();
   }
 
   world::Experiment choice = world::Experiment::kStep;
@@ -130,16 +189,57 @@ absl::StatusOr<world::Experiment> Agent::Act(
     stats_.states = report->states;
     stats_.max_states = std::max(stats_.max_states, report->states);
     // The body's own cell is always a state (ValidatePercept).
-    choice = planner_->Greedy(percept.cell, percept.heading)
-                 .value_or(world::Experiment::kStep);
+    const auto values = planner_->ActionValues(percept.cell, percept.heading);
+    if (values.has_value()) {
+      choice = BreakTies(*values, planner_->tie_tolerance());
+    }
   } else {
-    choice = q_->Greedy(here);
+    // Q entries are equal only when learning made them so: exact ties.
+    choice = BreakTies(q_->Get(here), 0.0);
   }
 
   last_place_ = here;
   last_experiment_ = choice;
   ++stats_.decisions;
   return choice;
+}
+
+const world::Percept& Agent::InScope(const world::Percept& percept) {
+  if (options_.scope_mode != ScopeMode::kFixedDisc ||
+      !Within(*start_, percept.cell, options_.scope)) {
+    return percept;
+  }
+  in_scope_.scope = percept.scope;
+  in_scope_.cell = percept.cell;
+  in_scope_.heading = percept.heading;
+  in_scope_.cells.clear();
+  for (const world::PerceivedCell& c : percept.cells) {
+    if (Within(*start_, c.cell, options_.scope)) in_scope_.cells.push_back(c);
+  }
+  return in_scope_;
+}
+
+world::Experiment Agent::BreakTies(
+    const std::array<double, world::kExperimentCount>& q, double tolerance) {
+  const double best = std::max({q[0], q[1], q[2]});
+  std::array<world::Experiment, world::kExperimentCount> tied;
+  size_t n = 0;
+  for (int a = 0; a < world::kExperimentCount; ++a) {
+    if (q[static_cast<size_t>(a)] >= best - tolerance) {
+      tied[n++] = static_cast<world::Experiment>(a);
+    }
+  }
+  if (n == 1) return tied[0];
+  switch (options_.ties) {
+    case TieOrder::kStepFirst:
+      return tied[0];
+    case TieOrder::kTurnsFirst:
+      // The turns come after the step in experiment order.
+      return tied[0] == world::Experiment::kStep ? tied[1] : tied[0];
+    case TieOrder::kRandom:
+      return tied[static_cast<size_t>(rng_.Uniform(n))];
+  }
+  return tied[0];
 }
 
 }  // namespace umwelt::rl

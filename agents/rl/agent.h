@@ -28,11 +28,16 @@
 //     treatment of the scope's edge and of food, caching and ties). When
 //     the experiment is random, planning is skipped for that tick.
 //   Algo::kQ: tabular Q-learning over (cell, heading), learning from the
-//     world's rewards, ε-greedy with ε = α (see q_learning.h).
+//     world's rewards and from what the percept shows within the scope,
+//     ε-greedy with ε = α (see q_learning.h).
+// Ties between equally good experiments are broken by Options::ties, and
+// Options::scope_mode says whether S_δ moves with the body or stays the
+// disc around where it started (docs/paper.md argues the defaults).
 // All randomness comes from one umwelt::world::Rng seeded with
-// Options::seed: one Bernoulli(α) draw every tick, and one Uniform(3) draw
-// when it comes out true. The same options and the same inputs give the
-// same experiments.
+// Options::seed: one Bernoulli(α) draw every tick, one Uniform(3) draw
+// when it comes out true, and with TieOrder::kRandom one Uniform(k) draw
+// when k > 1 experiments tie. The same options and the same inputs give
+// the same experiments.
 //
 // Ownership and threads: an Agent is owned by its caller (unique_ptr) and is
 // not thread-safe; one thread drives it at a time. It keeps nothing that the
@@ -40,9 +45,11 @@
 #ifndef UMWELT_AGENTS_RL_AGENT_H_
 #define UMWELT_AGENTS_RL_AGENT_H_
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string_view>
 
 #include "absl/status/statusor.h"
 #include "agents/rl/planner.h"
@@ -58,6 +65,33 @@ enum class Algo : uint8_t {
   kQ = 1,        // model-free tabular Q-learning
 };
 
+// Which of several equally valued experiments the policy takes. With the
+// paper's rewards a step and a turn are worth exactly the same where
+// nothing rewarding is in view, so this decides what the agent does there.
+enum class TieOrder : uint8_t {
+  kStepFirst = 0,   // step, turn_left, turn_right
+  kTurnsFirst = 1,  // turn_left, turn_right, step
+  kRandom = 2,      // uniformly among the tied, from the agent's Rng
+};
+
+// Where S_δ = {s' : ‖s − s'‖ ≤ δ} is centred.
+enum class ScopeMode : uint8_t {
+  // On the body, wherever it is: the paper's "state s being the location
+  // of the agent", and what the body perceives.
+  kMoving = 0,
+  // On the cell the body started from, for the whole trial (the paper's
+  // "an increment in δ corresponds to an increment in space coverage"):
+  // the agent plans, and learns, only within that disc.
+  kFixedDisc = 1,
+};
+
+// "step-first", "turns-first", "random"; "moving", "fixed-disc".
+const char* TieOrderName(TieOrder ties);
+const char* ScopeModeName(ScopeMode mode);
+// INVALID_ARGUMENT naming the accepted values.
+absl::StatusOr<TieOrder> ParseTieOrder(std::string_view name);
+absl::StatusOr<ScopeMode> ParseScopeMode(std::string_view name);
+
 struct Options {
   // δ, the scope the body joins with. Every percept must carry this scope
   // (the server enforces the one fixed at join); the percept's cells, not
@@ -68,6 +102,8 @@ struct Options {
   double alpha = 0;    // probability of a random experiment, in [0, 1]
   uint64_t seed = 0;
   Algo algo = Algo::kPlanner;
+  TieOrder ties = TieOrder::kStepFirst;
+  ScopeMode scope_mode = ScopeMode::kMoving;
   // The reward map the planner plans with; it should be the session's
   // table. A successful step whose reward equals `rewards.food` counts as
   // food eaten in the statistics.
@@ -158,7 +194,15 @@ class Agent {
   world::Rng rng_;
   std::optional<Planner> planner_;
   std::optional<QLearner> q_;
-  std::optional<Place> last_place_;  // where the last experiment was chosen
+  // The percept the policy uses: `percept`, or under kFixedDisc its cells
+  // within the start's disc while the body is in it.
+  const world::Percept& InScope(const world::Percept& percept);
+  world::Experiment BreakTies(
+      const std::array<double, world::kExperimentCount>& q, double tolerance);
+
+  std::optional<world::Cell> start_;  // the first percept's cell
+  world::Percept in_scope_;           // InScope's scratch
+  std::optional<Place> last_place_;   // where the last experiment was chosen
   std::optional<world::Experiment> last_experiment_;
   Statistics stats_;
 };

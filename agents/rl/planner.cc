@@ -141,7 +141,13 @@ double Planner::tie_tolerance() const {
   return 2 * options_.epsilon / (1 - g) + 1e-12 * (1 + scale);
 }
 
-Planner::Box Planner::BuildBox(const world::Percept& p) {
+Planner::Box Planner::BuildBox(const world::Percept& p) const {
+  // The fixed region applies while the body stands in it.
+  const bool fixed = region_.has_value() &&
+                     WithinScope(region_->center, p.cell, region_->radius);
+  const auto outside = [&](Cell c) {
+    return fixed && !WithinScope(region_->center, c, region_->radius);
+  };
   int32_t min_x = p.cell.x, max_x = p.cell.x;
   int32_t min_y = p.cell.y, max_y = p.cell.y;
   for (const world::PerceivedCell& pc : p.cells) {
@@ -162,7 +168,8 @@ Planner::Box Planner::BuildBox(const world::Percept& p) {
     for (int32_t x = 0; x < box.width; ++x) {
       const Cell c{box.origin.x + x, box.origin.y + y};
       box.kind[static_cast<size_t>(y) * box.width + x] =
-          WithinScope(p.cell, c, p.scope) ? Kind::kBlocked : Kind::kFrontier;
+          WithinScope(p.cell, c, p.scope) || outside(c) ? Kind::kBlocked
+                                                        : Kind::kFrontier;
     }
   }
   for (const world::PerceivedCell& pc : p.cells) {
@@ -171,6 +178,8 @@ Planner::Box Planner::BuildBox(const world::Percept& p) {
       // The body's own cell is where it stands: free unless it shows food
       // (which the body eats by leaving and coming back).
       k = pc.kind == CellKind::kFood ? Kind::kFood : Kind::kFree;
+    } else if (outside(pc.cell)) {
+      k = Kind::kBlocked;
     } else if (pc.kind == CellKind::kFree) {
       k = Kind::kFree;
     } else if (pc.kind == CellKind::kFood) {

@@ -55,8 +55,16 @@
 // and values of cells perceived before are reused as the warm start; new
 // cells start from the lower bound r_turn / (1 − γ) (turning forever).
 //
-// Ties: actions whose values differ by less than tie_tolerance() are equal,
-// and the first in the fixed order step, turn_left, turn_right is chosen.
+// Fixed region: FixRegion(center, radius) makes the state space the fixed
+// disc of that radius around `center` (the paper's S_δ read around the
+// start rather than around the body): perceived cells outside it are
+// modelled as walls, unperceived ones inside it as frontier. While the body
+// stands outside the disc (a random step took it there) the planner plans
+// over its percept as if no region were fixed.
+//
+// Ties: actions whose values differ by less than tie_tolerance() are equal;
+// Greedy() chooses the first in the fixed order step, turn_left, turn_right
+// (the Agent applies its Options::ties to ActionValues() instead).
 // The tolerance covers the convergence error (2ε / (1 − γ)) and rounding, so
 // that neither decides between actions that are worth the same.
 //
@@ -116,6 +124,12 @@ class Planner {
   // rejects; the previous model is then kept.
   absl::StatusOr<PlanReport> Update(const world::Percept& percept);
 
+  // Restricts the model to the disc of `radius` cells around `center`
+  // (see the file comment), from the next Update() on.
+  void FixRegion(world::Cell center, double radius) {
+    region_ = Region{center, radius};
+  }
+
   // True once Update() has succeeded.
   bool has_model() const { return !kind_.empty(); }
 
@@ -152,7 +166,7 @@ class Planner {
     int32_t height = 0;
     std::vector<Kind> kind;
   };
-  static Box BuildBox(const world::Percept& percept);
+  Box BuildBox(const world::Percept& percept) const;
 
   // Rebuilds the tables for `box`, reusing values of cells in both.
   void Rebuild(Box box);
@@ -169,6 +183,11 @@ class Planner {
   std::array<double, world::kExperimentCount> Q(int64_t s) const;
 
   PlannerOptions options_;
+  struct Region {
+    world::Cell center;
+    double radius = 0;
+  };
+  std::optional<Region> region_;
   double frontier_value_ = 0;
   double lower_bound_ = 0;
 

@@ -1,14 +1,20 @@
-// Model-free tabular Q-learning over (cell, heading): the RL agent's
-// alternative to the planner (Options::algo = Algo::kQ).
+// Tabular Q-learning over (cell, heading) within the scope: the RL agent's
+// alternative to the planner (Options::algo = Algo::kQ), the paper's "Q-
+// Learning mechanism [...] updating the reward states based on any
+// dynamically added food unit", restricted to S_δ.
 //
-// The state is where the body is and which way it faces, nothing else: the
-// table cannot see food, so it learns which places and headings have paid
-// off, from the rewards the world gives. After each transition
-// (s, a, r, s'):
+// The state is where the body is and which way it faces. After each real
+// transition (s, a, r, s'):
 //   Q(s, a) ← Q(s, a) + λ [ r + γ max_a' Q(s', a') − Q(s, a) ]
-// with learning rate λ. Unvisited entries are 0. The greedy choice breaks
-// ties in the order step, turn_left, turn_right (exact ties: entries only
-// differ through learning).
+// with learning rate λ. Then LearnWithin(percept) makes the same update
+// once for every state and action whose outcome the percept shows: each
+// perceived standable cell, each heading, each experiment whose effect
+// stays within the scope (a turn; a step into a perceived cell, with the
+// reward that cell's kind gives, or a bump). So food appearing within δ
+// raises the values around it at once, and a wider scope learns more per
+// tick; nothing beyond the scope is updated. Unvisited entries are 0. The
+// greedy choice breaks ties in the order step, turn_left, turn_right (the
+// Agent applies its Options::ties to Get() instead).
 //
 // Not thread-safe: one QLearner per owner.
 #ifndef UMWELT_AGENTS_RL_Q_LEARNING_H_
@@ -51,6 +57,12 @@ class QLearner {
   // One Q-learning update for the transition (s, a, reward, next).
   void Learn(const Place& s, world::Experiment a, double reward,
              const Place& next);
+
+  // One update of every state and experiment within `percept` whose
+  // outcome it shows (see the file comment), with the rewards of `rewards`.
+  // `percept` must be valid (ValidatePercept).
+  void LearnWithin(const world::Percept& percept,
+                   const world::RewardTable& rewards);
 
   // argmax_a Q(s, a), ties broken in the order step, turn_left, turn_right.
   world::Experiment Greedy(const Place& s) const;

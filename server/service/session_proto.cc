@@ -108,6 +108,7 @@ v1::SessionInfo Session::Info() const {
   *info.mutable_config() = config_.config;
   info.set_status(status_);
   info.set_tick(world_->tick());
+  info.set_food_placed(world_->food_placed());
   for (const auto& a : agents_) {
     auto* ai = info.add_agents();
     ai->set_agent_id(a.id);
@@ -145,7 +146,7 @@ void Session::JoinResponseOf(const Agent& a, v1::JoinResponse* resp) const {
   resp->set_tick_limit(world_->config().tick_limit);
   if (scoped) {
     wire::ToProto(world_->Perceive(a.index, a.body.scoped().scope()),
-                  resp->mutable_percept());
+                  resp->mutable_percept(), a.body.scoped().packed_percept());
   }
 }
 

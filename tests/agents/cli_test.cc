@@ -282,7 +282,10 @@ TEST(CliTest, ExitCodes) {
            {"--embedded --no-such-flag", 2, "no-such-flag"},
            {"--session s-1 --ticks 5", 2, "--ticks describes a new session"},
            {"--embedded --alpha 2", 2, "--alpha"},
-           {"--embedded --depth 1", 2, "depth must be at least 2"},
+           {"--embedded --depth 0", 2, "depth must be at least 1"},
+           {"--embedded --depth 1 --depth-counts learned-steps", 2,
+            "depth must be at least 2 when it counts learned steps"},
+           {"--embedded --proclivity best", 2, "--proclivity"},
            {"--embedded --config " + bad_config, 2, "tick_limt"},
            {"--embedded --valences " + bad_valences, 2, "step_fail is missing"},
            {"--embedded --metrics-out /nonexistent-dir/x.csv", 2,
@@ -302,6 +305,11 @@ TEST(CliTest, ExitCodes) {
            {"--embedded --algo sarsa", 2, "--algo"},
            {"--embedded --gamma 1", 2, "gamma must be in [0, 1)"},
            {"--embedded --scope 0", 2, "scope must be in (0, 1e6]"},
+           {"--embedded --ties none", 2, "--ties"},
+           {"--embedded --scope-mode fixed", 2, "--scope-mode"},
+           {"--embedded --frontier-value x", 2,
+            "--frontier-value: 'x' is not a number"},
+           {"--embedded --frontier-value inf", 2, "frontier"},
        }) {
     Output out = RunCommand(kRl + " " + c.args);
     EXPECT_EQ(out.exit_code, c.code) << c.args << "\n" << out.text;

@@ -152,7 +152,8 @@ TEST(InProcessPlayTest, WindowsAndConsoleLines) {
   EXPECT_EQ(report->windows[2].food_so_far, report->score.food());
   const std::string text = out.str();
   EXPECT_NE(text.find("session s-windows"), std::string::npos) << text;
-  EXPECT_NE(text.find("agent agent-1 \"el d=4 alpha=0 seed=3\""),
+  EXPECT_NE(text.find("agent agent-1 \"el d=4 (intended-steps) "
+                      "expected-valence alpha=0 seed=3\""),
             std::string::npos)
       << text;
   for (const char* window : {"       0-99 ", "    100-199 ", "    200-249 "}) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "agents/el/agent.h"
 #include "agents/el/memory.h"
 #include "agents/el/valences.h"
@@ -309,12 +310,15 @@ TEST(ActivationTest, LearnedCompositesWhosePreIsInTheContext) {
 
 TEST(ProposalTest, ZeroProposalForEveryPrimitiveExperiment) {
   const Memory memory(Valences{});
-  const std::vector<Proposal> proposals = Propose(memory, {});
-  ASSERT_EQ(proposals.size(), 3u);
-  EXPECT_EQ(proposals[0].intention, kStepOk);
-  EXPECT_EQ(proposals[1].intention, kLeft);
-  EXPECT_EQ(proposals[2].intention, kRight);
-  for (const Proposal& p : proposals) EXPECT_EQ(p.proclivity, 0.0);
+  for (Proclivity mode :
+       {Proclivity::kWeightTimesValence, Proclivity::kExpectedValence}) {
+    const std::vector<Proposal> proposals = Propose(memory, {}, mode);
+    ASSERT_EQ(proposals.size(), 3u);
+    EXPECT_EQ(proposals[0].intention, kStepOk);
+    EXPECT_EQ(proposals[1].intention, kLeft);
+    EXPECT_EQ(proposals[2].intention, kRight);
+    for (const Proposal& p : proposals) EXPECT_EQ(p.proclivity, 0.0);
+  }
 }
 
 TEST(ProposalTest, UntriedExperimentsAreChosenFromAnEmptyMemory) {
@@ -336,7 +340,8 @@ TEST(ProposalTest, ProposalsForOneInteractionAreSummed) {
   memory.Reinforce(kRight, kLeft);  // weight 3
   const InteractionId c = memory.Reinforce(kStepOk, pair);
   const std::vector<Proposal> proposals =
-      Propose(memory, std::vector<InteractionId>{a, b, c});
+      Propose(memory, std::vector<InteractionId>{a, b, c},
+              Proclivity::kWeightTimesValence);
   ASSERT_EQ(proposals.size(), 4u);  // step, left (summed), right, pair
   EXPECT_EQ(proposals[1].intention, kLeft);
   EXPECT_DOUBLE_EQ(proposals[1].proposed, (2 + 3) * -0.3);
@@ -360,12 +365,14 @@ TEST(ProposalTest, ExpectedFailureCountsAgainstTheIntention) {
   memory.Reinforce(kRight, kStepFail);
   const std::vector<InteractionId> activated = {ok, fail};
 
-  std::vector<Proposal> before = Propose(memory, activated);
+  std::vector<Proposal> before =
+      Propose(memory, activated, Proclivity::kWeightTimesValence);
   EXPECT_DOUBLE_EQ(before[0].proclivity, 2 * 10.0);  // no alternate yet
   EXPECT_EQ(before[0].expected_failure, 0.0);
 
   memory.AddAlternate(kStepOk, kStepFail);
-  std::vector<Proposal> after = Propose(memory, activated);
+  std::vector<Proposal> after =
+      Propose(memory, activated, Proclivity::kWeightTimesValence);
   ASSERT_EQ(after[0].intention, kStepOk);
   EXPECT_DOUBLE_EQ(after[0].proposed, 2 * 10.0);
   EXPECT_DOUBLE_EQ(after[0].expected_failure, 3 * -1.0);
@@ -376,13 +383,76 @@ TEST(ProposalTest, ExpectedFailureCountsAgainstTheIntention) {
   EXPECT_DOUBLE_EQ(after[3].proclivity, -3.0);
 }
 
+// The paper's r × P: each intention's expected valence, its outcomes
+// weighted by how strongly the context predicts each.
+TEST(ProposalTest, ExpectedValenceNormalisesPerIntention) {
+  Memory memory(Valences{});
+  // Context kRight: step succeeded twice and failed three times; step_ok
+  // was once enacted as step_fail.
+  const InteractionId ok = memory.Reinforce(kRight, kStepOk);
+  memory.Reinforce(kRight, kStepOk);
+  const InteractionId fail = memory.Reinforce(kRight, kStepFail);
+  memory.Reinforce(kRight, kStepFail);
+  memory.Reinforce(kRight, kStepFail);
+  memory.AddAlternate(kStepOk, kStepFail);
+  const std::vector<Proposal> p =
+      Propose(memory, std::vector<InteractionId>{ok, fail},
+              Proclivity::kExpectedValence);
+  ASSERT_EQ(p[0].intention, kStepOk);
+  EXPECT_DOUBLE_EQ(p[0].weight, 2);
+  EXPECT_DOUBLE_EQ(p[0].alternate_weight, 3);
+  // (2 × 10 + 3 × −1) / 5.
+  EXPECT_DOUBLE_EQ(p[0].proclivity, 17.0 / 5);
+  // Intentions nothing predicts are worth 0, as with weight × valence.
+  EXPECT_EQ(p[1].proclivity, 0.0);
+  EXPECT_EQ(p[2].proclivity, 0.0);
+  ASSERT_EQ(p[3].intention, kStepFail);
+  EXPECT_DOUBLE_EQ(p[3].proclivity, -1.0);
+}
+
+// Under weight × valence the turn enacted more often in a context weighs
+// more and so is worse; under expected valence both turns are worth their
+// valence, however often they were enacted, and the tie is drawn.
+TEST(ProposalTest, TheMoreFrequentTurnIsNotTheWorseUnderExpectedValence) {
+  Memory memory(Valences{});
+  const InteractionId left = memory.Reinforce(kStepFail, kLeft);
+  memory.Reinforce(kStepFail, kLeft);
+  memory.Reinforce(kStepFail, kLeft);                               // weight 3
+  const InteractionId right = memory.Reinforce(kStepFail, kRight);  // 1
+  memory.AddAlternate(kStepOk, kStepFail);
+  const InteractionId bump = memory.Reinforce(kStepFail, kStepFail);
+  const std::vector<InteractionId> activated = {left, right, bump};
+
+  const auto weighted =
+      Propose(memory, activated, Proclivity::kWeightTimesValence);
+  EXPECT_DOUBLE_EQ(weighted[1].proclivity, 3 * -0.3);
+  EXPECT_DOUBLE_EQ(weighted[2].proclivity, 1 * -0.3);
+  const auto expected =
+      Propose(memory, activated, Proclivity::kExpectedValence);
+  EXPECT_DOUBLE_EQ(expected[1].proclivity, -0.3);
+  EXPECT_DOUBLE_EQ(expected[2].proclivity, -0.3);
+  // The step predicted to bump is worse than either turn in both.
+  EXPECT_DOUBLE_EQ(expected[0].proclivity, -1.0);
+
+  std::array<int, Memory::kPrimitiveCount> chosen{};
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    world::Rng rng(seed);
+    ++chosen[SelectIntention(expected, rng)];
+    world::Rng again(seed);
+    EXPECT_EQ(SelectIntention(weighted, again), kRight);
+  }
+  EXPECT_EQ(chosen[kStepOk], 0);
+  EXPECT_GT(chosen[kLeft], 60);
+  EXPECT_GT(chosen[kRight], 60);
+}
+
 TEST(ProposalTest, AnAlternateNobodyPredictsCostsNothing) {
   Memory memory(Valences{});
   memory.AddAlternate(kStepOk, kStepFail);
   const InteractionId ok = memory.Reinforce(kRight, kStepOk);
   memory.Reinforce(kLeft, kStepFail);  // not activated
-  const std::vector<Proposal> proposals =
-      Propose(memory, std::vector<InteractionId>{ok});
+  const std::vector<Proposal> proposals = Propose(
+      memory, std::vector<InteractionId>{ok}, Proclivity::kWeightTimesValence);
   EXPECT_EQ(proposals[0].expected_failure, 0.0);
   EXPECT_DOUBLE_EQ(proposals[0].proclivity, 10.0);
 }
@@ -393,7 +463,8 @@ TEST(ProposalTest, ExpectedFailuresCanMakeTheAgentAvoidAStep) {
   const InteractionId fail = memory.Reinforce(kStepFail, kStepFail);
   const InteractionId left = memory.Reinforce(kStepFail, kLeft);
   const std::vector<Proposal> proposals =
-      Propose(memory, std::vector<InteractionId>{fail, left});
+      Propose(memory, std::vector<InteractionId>{fail, left},
+              Proclivity::kWeightTimesValence);
   // step_ok: 0 - 1 (expected failure); turn_left: -0.3; turn_right: 0.
   EXPECT_DOUBLE_EQ(proposals[0].proclivity, -1.0);
   EXPECT_DOUBLE_EQ(proposals[1].proclivity, -0.3);
@@ -564,16 +635,23 @@ TEST(LearningTest, DepthTwoLearnsOnlyPairsOfPrimitives) {
 
 TEST(AgentTest, CreateRejectsBadOptions) {
   for (const Options& options :
-       {Options{.depth = 1}, Options{.depth = -3}, Options{.alpha = -0.1},
-        Options{.alpha = 1.5}, Options{.alpha = std::nan("")},
+       {Options{.depth = 0}, Options{.depth = -3},
+        Options{.depth = 1, .depth_counts = DepthCounts::kLearnedSteps},
+        Options{.depth = 1025}, Options{.alpha = -0.1}, Options{.alpha = 1.5},
+        Options{.alpha = std::nan("")},
         Options{.valences = {.step_ok = INFINITY}},
         Options{.valences = {.turn_right = std::nan("")}}}) {
     absl::StatusOr<Agent> agent = Agent::Create(options);
     EXPECT_EQ(agent.status().code(), absl::StatusCode::kInvalidArgument);
   }
-  absl::StatusOr<Agent> agent = Agent::Create({.depth = 1});
+  absl::StatusOr<Agent> agent =
+      Agent::Create({.depth = 1, .depth_counts = DepthCounts::kLearnedSteps});
   EXPECT_EQ(Message(agent.status()),
-            "depth must be at least 2 (with 1 nothing can be learned), got 1");
+            "depth must be at least 2 when it counts learned steps (with 1 "
+            "nothing can be learned), got 1");
+  EXPECT_EQ(Message(Agent::Create({.depth = 0}).status()),
+            "depth must be at least 1 (intended steps), got 0");
+  EXPECT_TRUE(Agent::Create({.depth = 1}).ok());
   EXPECT_TRUE(Agent::Create({.depth = 2, .alpha = 1.0}).ok());
 }
 
@@ -627,7 +705,9 @@ TEST(AgentTest, DecisionUsesTheProposalsItExposes) {
   while (agent.in_cycle()) Tick(agent, corridor.Enact(agent.NextExperiment()));
   const std::vector<InteractionId> activated = agent.Activated();
   const std::vector<Proposal> proposals = agent.Proposals();
-  EXPECT_EQ(proposals.size(), Propose(agent.memory(), activated).size());
+  EXPECT_EQ(
+      proposals.size(),
+      Propose(agent.memory(), activated, agent.options().proclivity).size());
   world::Rng rng = agent.rng();
   rng.Next();  // the α draw
   const InteractionId expected = SelectIntention(proposals, rng);
@@ -688,26 +768,51 @@ TEST(AgentTest, CompositeIntentionIsAbortedAtTheFirstUnexpectedStep) {
 }
 
 TEST(AgentTest, DepthBoundsIntentionsAndWhatIsLearned) {
-  for (int depth : {2, 3, 4, 5}) {
-    uint32_t longest_learned = 0;
-    uint32_t longest_intended = 0;
-    for (uint64_t seed = 0; seed < 4; ++seed) {
-      Agent agent = MakeAgent({.depth = depth, .seed = seed});
-      Corridor corridor(6);
-      for (const StepRecord& r : RunIn(agent, corridor, 1500)) {
-        ASSERT_LE(r.intention_length, static_cast<uint32_t>(depth - 1));
-        longest_intended = std::max(longest_intended, r.intention_length);
+  // Learned steps: composites of up to d, intentions of up to d − 1.
+  // Intended steps (the default): intentions of up to d, composites of up
+  // to d + 1.
+  for (DepthCounts counts :
+       {DepthCounts::kLearnedSteps, DepthCounts::kIntendedSteps}) {
+    const int shift = counts == DepthCounts::kIntendedSteps ? 1 : 0;
+    for (int depth : {2, 3, 4, 5}) {
+      SCOPED_TRACE(absl::StrCat(DepthCountsName(counts), " d = ", depth));
+      uint32_t longest_learned = 0;
+      uint32_t longest_intended = 0;
+      for (uint64_t seed = 0; seed < 8; ++seed) {
+        Agent agent = MakeAgent({.depth = depth,
+                                 .depth_counts = counts,
+                                 .proclivity = Proclivity::kWeightTimesValence,
+                                 .seed = seed});
+        Corridor corridor(6);
+        for (const StepRecord& r : RunIn(agent, corridor, 3000)) {
+          ASSERT_LE(r.intention_length,
+                    static_cast<uint32_t>(depth - 1 + shift));
+          longest_intended = std::max(longest_intended, r.intention_length);
+        }
+        const Memory& m = agent.memory();
+        for (InteractionId id = Memory::kPrimitiveCount; id < m.size(); ++id) {
+          if (m.at(id).weight == 0) continue;
+          ASSERT_LE(m.at(id).length, static_cast<uint32_t>(depth + shift));
+          longest_learned = std::max(longest_learned, m.at(id).length);
+        }
       }
-      const Memory& m = agent.memory();
-      for (InteractionId id = Memory::kPrimitiveCount; id < m.size(); ++id) {
-        if (m.at(id).weight == 0) continue;
-        ASSERT_LE(m.at(id).length, static_cast<uint32_t>(depth));
-        longest_learned = std::max(longest_learned, m.at(id).length);
-      }
+      // The bounds are reached, so they are the ones that bind.
+      EXPECT_EQ(longest_learned, static_cast<uint32_t>(depth + shift));
+      EXPECT_EQ(longest_intended, static_cast<uint32_t>(depth - 1 + shift));
     }
-    // The bounds are reached, so they are the ones that bind.
-    EXPECT_EQ(longest_learned, static_cast<uint32_t>(depth)) << depth;
-    EXPECT_EQ(longest_intended, static_cast<uint32_t>(depth - 1)) << depth;
+  }
+}
+
+TEST(AgentTest, DepthOneCountingIntendedStepsLearnsPairsAndIntendsPrimitives) {
+  Agent agent = MakeAgent({.depth = 1, .seed = 3});
+  Corridor corridor(6);
+  for (const StepRecord& r : RunIn(agent, corridor, 500)) {
+    ASSERT_EQ(r.intention_length, 1u);
+  }
+  EXPECT_GT(agent.memory().learned_count(), 0u);
+  for (InteractionId id = Memory::kPrimitiveCount; id < agent.memory().size();
+       ++id) {
+    EXPECT_LE(agent.memory().at(id).length, 2u);
   }
 }
 
@@ -796,10 +901,11 @@ TEST(AgentTest, StatsAddUpTheRecords) {
 }
 
 // The paper's §5.A measure: negative-valence enactions per window of 100
-// ticks over 1000 ticks, averaged over runs. The EL agent must end below
-// where it started, and well below the same agent with α = 1 (random
-// primitives: it learns, but never acts on what it learned), which stays
-// where it starts. Measured while writing this test over 40 sets of 30
+// ticks over 1000 ticks, averaged over runs, for Georgeon's agent (weight ×
+// valence, d counting learned steps), whose figures these are. The EL agent
+// must end below where it started, and well below the same agent with α = 1
+// (random primitives: it learns, but never acts on what it learned), which
+// stays where it starts. Measured while writing this test over 40 sets of 30
 // seeds: last/first 0.60-0.72 for d = 2 and 0.70-0.94 for d = 4; random
 // ≈ 73 per window.
 TEST(BehaviourTest, NegativeValenceCountFallsInACorridor) {
@@ -809,8 +915,11 @@ TEST(BehaviourTest, NegativeValenceCountFallsInACorridor) {
   auto windows = [&](int depth, double alpha) {
     std::array<double, kSteps / kWindow> mean{};
     for (uint64_t seed = 0; seed < kSeeds; ++seed) {
-      Agent agent =
-          MakeAgent({.depth = depth, .alpha = alpha, .seed = 1000 + seed});
+      Agent agent = MakeAgent({.depth = depth,
+                               .depth_counts = DepthCounts::kLearnedSteps,
+                               .proclivity = Proclivity::kWeightTimesValence,
+                               .alpha = alpha,
+                               .seed = 1000 + seed});
       Corridor corridor(8);
       const std::vector<StepRecord> records = RunIn(agent, corridor, kSteps);
       for (int i = 0; i < kSteps; ++i) {

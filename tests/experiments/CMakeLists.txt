@@ -26,7 +26,8 @@ target_link_libraries(experiments_cli_test
           umwelt_warnings)
 umwelt_use_pch(experiments_cli_test TEST)
 target_compile_definitions(experiments_cli_test
-  PRIVATE UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>")
+  PRIVATE UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>"
+          UMWELT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(experiments_cli_test umwelt)
 gtest_discover_tests(experiments_cli_test
   TEST_PREFIX "experiments."

@@ -6,7 +6,9 @@
 #include <fstream>
 #include <string>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
 #include "client/config_file.h"
 #include "gmock/gmock.h"
@@ -98,26 +100,30 @@ TEST(SweepCliTest, InterruptedSweepSaysHowToResume) {
               HasSubstr("interrupted; run the same command with --resume"));
 }
 
-// A small reproduction: the report, its three figures and the claims.
+// A small reproduction: the report, its three figures and the claims, each
+// tested on three seed sets.
 TEST(SweepCliTest, ReproduceWritesTheReport) {
   const std::string out = Dir("reproduce");
   RunResult r = RunCli({"reproduce", "--reps", "2", "--out", out, "--quiet"},
                        absl::Minutes(8));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("The paper's claims ("));
+  EXPECT_THAT(r.out, HasSubstr("each tested on 3 seed sets"));
   const std::string report = Read(out + "/REPORT.md");
   for (const char* part :
        {"## The maze", "S...#.....", "## 1. Reduction in negative valence",
         "## 2. Foraging of the RL agent", "## 3. Foraging of the EL agent",
         "## 4. The paper's claims", "figures/fig1-negative-valence.png",
         "figures/fig2-rl-foraging.png", "figures/fig3-el-foraging.png",
-        "2 runs per setting", "122 trials"}) {
+        "each 2 runs per setting", "366 trials", "base seeds 1, 2, 3",
+        "EL proclivity `EL_PROCLIVITY_EXPECTED_VALENCE`", "(the defaults)",
+        "Placed, as the server counted", "ticks 0–9"}) {
     EXPECT_THAT(report, HasSubstr(part));
   }
   int verdicts = 0;
   for (const auto& line : Lines(report)) {
-    if (line.find("| **held** |") != std::string::npos ||
-        line.find("| **not held** |") != std::string::npos) {
+    if (line.find("held in ") != std::string::npos &&
+        line.find(" of 3** |") != std::string::npos) {
       ++verdicts;
     }
   }
@@ -128,7 +134,75 @@ TEST(SweepCliTest, ReproduceWritesTheReport) {
     ASSERT_GT(data.size(), 1000u) << png;
     EXPECT_EQ(data.substr(1, 3), "PNG") << png;
   }
-  EXPECT_EQ(Lines(Read(out + "/trials.csv")).size(), 123u);
+  for (int k = 1; k <= 3; ++k) {
+    const std::string set = absl::StrCat(out, "/seed-set-", k);
+    EXPECT_EQ(Lines(Read(set + "/trials.csv")).size(), 123u) << set;
+    EXPECT_THAT(Read(set + "/spec.txtpb"),
+                HasSubstr(absl::StrCat("base_seed: ", k)));
+  }
+}
+
+// The sensitivity run: every setting's report, and the table of settings
+// × claims whose cells are the settings' own verdicts.
+TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
+  const std::string out = Dir("sensitivity");
+  RunResult r = RunCli({"reproduce", "--sensitivity", "--reps", "2",
+                        "--seed-sets", "2", "--out", out, "--quiet"},
+                       absl::Minutes(10));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("Which choice decides each claim:"));
+  const std::string table = Read(out + "/SENSITIVITY.md");
+  EXPECT_THAT(table, HasSubstr("## What decides each claim"));
+  int rows = 0, claims = 0;
+  for (const auto& line : Lines(table)) {
+    if (line.rfind("| [", 0) == 0) ++rows;
+    if (line.rfind("- Claim ", 0) == 0) ++claims;
+  }
+  EXPECT_EQ(claims, 7);
+  EXPECT_EQ(rows, 8);
+  // Each row's cells are its setting's report's verdicts, "k/n" for "held
+  // in k of n".
+  for (const auto& line : Lines(table)) {
+    if (line.rfind("| [", 0) != 0) continue;
+    const std::string name = line.substr(3, line.find(']') - 3);
+    std::vector<std::string> cells = absl::StrSplit(line, '|');
+    std::vector<std::string> from_table;
+    for (size_t i = 3; i + 2 < cells.size(); ++i) {
+      from_table.push_back(absl::StrReplaceAll(
+          std::string(absl::StripAsciiWhitespace(cells[i])), {{"**", ""}}));
+    }
+    std::vector<std::string> from_report;
+    for (const auto& l :
+         Lines(Read(absl::StrCat(out, "/sensitivity/", name, "/REPORT.md")))) {
+      const size_t at = l.find("held in ");
+      if (at == std::string::npos || l.rfind("| ", 0) != 0) continue;
+      const std::string k_of_n = l.substr(at + 8, l.find("**", at) - at - 8);
+      from_report.push_back(absl::StrReplaceAll(k_of_n, {{" of ", "/"}}));
+    }
+    EXPECT_EQ(from_table, from_report) << name;
+  }
+  for (const char* name :
+       {"default", "rl-turns-first", "rl-random-ties", "rl-fixed-disc",
+        "el-weighted", "el-learned-depth", "maze-8x20", "el-georgeon"}) {
+    const std::string dir = absl::StrCat(out, "/sensitivity/", name);
+    const std::string report = Read(dir + "/REPORT.md");
+    EXPECT_THAT(report, HasSubstr("../../SENSITIVITY.md")) << name;
+    EXPECT_THAT(table, HasSubstr(absl::StrCat("[", name, "](sensitivity/", name,
+                                              "/REPORT.md)")));
+    EXPECT_EQ(Lines(Read(dir + "/seed-set-2/trials.csv")).size(), 123u) << name;
+  }
+  EXPECT_THAT(Read(out + "/sensitivity/maze-8x20/REPORT.md"),
+              HasSubstr("S...#.........#....."));
+  // An independent reading of the CSV files gives every cell again.
+  RunResult check =
+      Subprocess::Start({"/usr/bin/python3",
+                         UMWELT_SOURCE_DIR "/tests/experiments/check_claims.py",
+                         out})
+          ->Wait(absl::Minutes(3));
+  EXPECT_EQ(check.exit_code, 0) << check.out << check.err;
+  EXPECT_THAT(check.out, HasSubstr("56 of 56 cells"));
+  EXPECT_THAT(Read(out + "/sensitivity/rl-fixed-disc/seed-set-1/spec.txtpb"),
+              HasSubstr("scope_mode: RL_SCOPE_MODE_FIXED_DISC"));
 }
 
 }  // namespace

@@ -118,7 +118,12 @@ TEST(RowsTest, HaveTheDocumentedColumns) {
   const Trial& t = sweep.trials[3];
   EXPECT_EQ(
       TrialRow(sweep, t, SomeResult(1)),
-      absl::StrCat("3,el,0.5,4,,1,", t.seed, ",3,1,1,2,8.7,7,0.250,1,1,1\n"));
+      absl::StrCat("3,el,0.5,4,,1,", t.seed, ",3,1,1,2,8.7,7,0.250,1,1,1,\n"));
+  TrialResult placed = SomeResult(1);
+  placed.food_placed = 98;
+  EXPECT_EQ(TrialRow(sweep, t, placed),
+            absl::StrCat("3,el,0.5,4,,1,", t.seed,
+                         ",3,1,1,2,8.7,7,0.250,1,1,1,98\n"));
   EXPECT_EQ(WindowRows(sweep, t, SomeResult(1)),
             "3,0,0,2,1,0,1,9.7,1,1\n3,1,2,4,0,1,1,-1,0,0\n");
 }
@@ -290,6 +295,71 @@ TEST(ClaimsTest, VerdictsFollowTheCriteria) {
     EXPECT_FALSE(c.held);
     EXPECT_THAT(c.measured, HasSubstr("not measured"));
   }
+}
+
+// Claim 1 also looks inside the first window, and says bumps and turns
+// apart; claim 2 needs the bootstrap interval below 1, not just a lower sd.
+TEST(ClaimsTest, FinerCriteria) {
+  PaperData data;
+  data.negative_valence = {{50, 52, 54, 56}, {50, 52, 54, 56}};
+  data.bumps = {{20, 21, 22, 23}, {10, 11, 12, 13}};
+  data.turns = {{30, 31, 32, 33}, {40, 41, 42, 43}};
+  std::vector<Claim> claims = EvaluateClaims(data);
+  EXPECT_FALSE(claims[0].held) << claims[0].measured;
+  EXPECT_THAT(claims[0].measured, HasSubstr("bumps 21.5 ± 1.3 → 11.5 ± 1.3"));
+  data.negative_valence_bins.assign(10, {2, 3, 2, 3});
+  data.negative_valence_bins[0] = {9, 10, 9, 10};
+  claims = EvaluateClaims(data);
+  EXPECT_TRUE(claims[0].held) << claims[0].measured;
+  EXPECT_THAT(claims[0].measured, HasSubstr("ticks 0–9: 9.5 ± 0.6"));
+
+  // A lower sd by chance: sd ratio below 1, interval not.
+  data.negative_valence = {{40, 60, 45, 55, 50}, {50, 58, 42, 54, 46}};
+  claims = EvaluateClaims(data);
+  EXPECT_FALSE(claims[1].held) << claims[1].measured;
+  EXPECT_THAT(claims[1].measured, HasSubstr("ratio 0.80"));
+}
+
+TEST(ClaimsTest, SdRatioInterval) {
+  const std::vector<double> first = {10, 20, 30, 40, 50, 60, 70, 80};
+  std::vector<double> half;
+  for (double v : first) half.push_back(v / 2);
+  const Ratio r = SdRatio(first, half);
+  EXPECT_DOUBLE_EQ(r.value, 0.5);
+  EXPECT_DOUBLE_EQ(r.high, 0.5);  // every resample has the same ratio
+  EXPECT_EQ(SdRatio(first, half).low, r.low);  // seeded: reproducible
+  const Ratio noisy = SdRatio(first, {45, 40, 50, 35, 30, 55, 60, 25});
+  EXPECT_LT(noisy.low, noisy.value);
+  EXPECT_GT(noisy.high, noisy.value);
+}
+
+// Verdicts over seed sets: held in more than half; the deciding choices
+// are the settings whose verdict differs from the default's.
+TEST(ClaimsTest, SeedSetsAndDecidingChoices) {
+  auto verdict = [](std::vector<bool> held) {
+    Verdict v;
+    for (bool h : held) v.per_set.push_back(Claim{"c", "k", "m", h});
+    return v;
+  };
+  EXPECT_TRUE(verdict({true, true, false}).held());
+  EXPECT_FALSE(verdict({true, false}).held());
+  EXPECT_EQ(verdict({true, false, true}).held_in(), 2);
+
+  std::vector<SettingResult> results(3);
+  results[0].setting = DefaultSetting();
+  results[0].claims = {verdict({true, true, true}),
+                       verdict({false, false, true})};
+  results[1].setting.change = "RL ties: turns first";
+  results[1].claims = {verdict({false, false, true}),
+                       verdict({false, false, false})};
+  results[2].setting.change = "maze paper-8x20";
+  results[2].claims = {verdict({true, true, true}),
+                       verdict({true, true, false})};
+  const std::string text = DecidingChoices(results);
+  EXPECT_THAT(text, HasSubstr("Claim 1 holds by default (3 of 3). It no longer "
+                              "holds with: RL ties: turns first (1 of 3)."));
+  EXPECT_THAT(text, HasSubstr("Claim 2 does not hold by default (1 of 3). It "
+                              "holds with: maze paper-8x20 (2 of 3)."));
 }
 
 TEST(StatsTest, MeanAndSampleStandardDeviation) {

@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
@@ -230,6 +231,14 @@ void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
     const RunSummary summary = RunOk(sweep, options);
     EXPECT_EQ(summary.done, sweep.trials.size());
   }
+  // Every transport reports the food the world placed.
+  auto table = ReadTable(dirs[0] + "/trials.csv", kTrialsHeader);
+  ASSERT_TRUE(table.ok()) << table.status();
+  const int placed = table->Column("food_placed");
+  for (const auto& row : table->rows) {
+    uint64_t n = 0;
+    EXPECT_TRUE(absl::SimpleAtoi(row[placed], &n) && n >= 18) << row[placed];
+  }
   for (size_t i = 1; i < dirs.size(); ++i) {
     EXPECT_EQ(Rows(dirs[i], "trials.csv"), Rows(dirs[0], "trials.csv"))
         << "transport " << i;
@@ -253,6 +262,12 @@ TEST(RunnerTest, EveryTransportWritesTheSameRowsWithExploration) {
     arms { agent: AGENT_KIND_RL alpha { values: 0.5 } scope { values: [3, 40] } }
     arms { agent: AGENT_KIND_RL label: "q" rl_algorithm: RL_ALGORITHM_Q
            alpha { values: 0.5 } scope { values: 3 } }
+    arms { agent: AGENT_KIND_EL label: "el-georgeon" alpha { values: 0.5 }
+           depth { values: 3 } proclivity: EL_PROCLIVITY_WEIGHT_TIMES_VALENCE
+           depth_counts: EL_DEPTH_COUNTS_LEARNED_STEPS }
+    arms { agent: AGENT_KIND_RL label: "rl-choices" alpha { values: 0.5 }
+           scope { values: 3 } ties: RL_TIE_ORDER_RANDOM
+           scope_mode: RL_SCOPE_MODE_FIXED_DISC }
   )"),
                                     "alpha");
 }

@@ -121,63 +121,80 @@ TEST(SweepSpecTest, EveryRuleIsCheckedWithFieldAndReason) {
     std::string error;
   };
   const std::string el = "arms { agent: AGENT_KIND_EL }";
-  for (const Case& c : std::vector<Case>{
-           {"", "arms: a sweep needs at least one arm"},
-           {"arms { }", "arms[0].agent: missing"},
-           {"arms { agent: AGENT_KIND_EL scope { values: 2 } }",
-            "arms[0].scope: an EL arm has no scope"},
-           {"arms { agent: AGENT_KIND_RL depth { values: 2 } }",
-            "arms[0].depth: an RL arm has no depth"},
-           {"arms { agent: AGENT_KIND_EL alpha { values: 1.5 } }",
-            "arms[0].alpha: alpha 1.5 is not in [0, 1]"},
-           {"arms { agent: AGENT_KIND_EL depth { values: 2.5 } }",
-            "arms[0].depth: depth 2.5 is not a whole number in 2 … 64"},
-           {"arms { agent: AGENT_KIND_EL depth { values: 1 } }",
-            "depth 1 is not a whole number"},
-           {"arms { agent: AGENT_KIND_RL scope { values: 0 } }",
-            "arms[0].scope: scope 0 is not in (0, 1e6]"},
-           {"arms { agent: AGENT_KIND_RL gamma: 1 }",
-            "arms[0].gamma: 1 is not in [0, 1)"},
-           {"arms { agent: AGENT_KIND_EL gamma: 0.5 }",
-            "arms[0].gamma: applies to RL arms only"},
-           {"arms { agent: AGENT_KIND_EL rl_algorithm: RL_ALGORITHM_Q }",
-            "arms[0].rl_algorithm: applies to RL arms only"},
-           {"arms { agent: AGENT_KIND_EL command: \"x\" }",
-            "arms[0].command: applies to AGENT_KIND_COMMAND arms only"},
-           {"arms { agent: AGENT_KIND_COMMAND }",
-            "arms[0].command: an AGENT_KIND_COMMAND arm needs a command"},
-           {"arms { agent: AGENT_KIND_COMMAND command: \"prog {nope}\" }",
-            "arms[0].command: unknown placeholder {nope}"},
-           {"arms { agent: AGENT_KIND_COMMAND command: \"prog {depth}\" }",
-            "arms[0].command: {depth} is used but the arm has no depth"},
-           {"arms { agent: AGENT_KIND_COMMAND command: \"prog {seed\" }",
-            "arms[0].command: the '{' at column 6 is never closed"},
-           {"arms { agent: AGENT_KIND_EL label: \"a b\" }",
-            "arms[0].label: 'a b' must be 1 … 40 characters"},
-           {el + " " + el, "arms[1].label: 'el' is the label of an earlier"},
-           {el +
-                " arms { agent: AGENT_KIND_EL label: \"b\" valences { step_ok: "
+  for (
+      const Case& c : std::vector<Case>{
+          {"", "arms: a sweep needs at least one arm"},
+          {"arms { }", "arms[0].agent: missing"},
+          {"arms { agent: AGENT_KIND_EL scope { values: 2 } }",
+           "arms[0].scope: an EL arm has no scope"},
+          {"arms { agent: AGENT_KIND_RL depth { values: 2 } }",
+           "arms[0].depth: an RL arm has no depth"},
+          {"arms { agent: AGENT_KIND_EL alpha { values: 1.5 } }",
+           "arms[0].alpha: alpha 1.5 is not in [0, 1]"},
+          {"arms { agent: AGENT_KIND_EL depth { values: 2.5 } }",
+           "arms[0].depth: depth 2.5 is not a whole number in 1 … 64"},
+          {"arms { agent: AGENT_KIND_EL depth { values: 0 } }",
+           "depth 0 is not a whole number"},
+          {"arms { agent: AGENT_KIND_RL scope { values: 0 } }",
+           "arms[0].scope: scope 0 is not in (0, 1e6]"},
+          {"arms { agent: AGENT_KIND_RL gamma: 1 }",
+           "arms[0].gamma: 1 is not in [0, 1)"},
+          {"arms { agent: AGENT_KIND_EL gamma: 0.5 }",
+           "arms[0].gamma: applies to RL arms only"},
+          {"arms { agent: AGENT_KIND_EL rl_algorithm: RL_ALGORITHM_Q }",
+           "arms[0].rl_algorithm: applies to RL arms only"},
+          {"arms { agent: AGENT_KIND_EL ties: RL_TIE_ORDER_RANDOM }",
+           "arms[0].ties: applies to RL arms only"},
+          {"arms { agent: AGENT_KIND_EL scope_mode: RL_SCOPE_MODE_FIXED_DISC }",
+           "arms[0].scope_mode: applies to RL arms only"},
+          {"arms { agent: AGENT_KIND_COMMAND command: \"x\" "
+           "frontier_value: 1 }",
+           "arms[0].frontier_value: applies to RL arms only"},
+          {"arms { agent: AGENT_KIND_RL frontier_value: inf }",
+           "arms[0].frontier_value: not finite"},
+          {"arms { agent: AGENT_KIND_RL proclivity: "
+           "EL_PROCLIVITY_WEIGHT_TIMES_VALENCE }",
+           "arms[0].proclivity: applies to EL arms only"},
+          {"arms { agent: AGENT_KIND_RL depth_counts: "
+           "EL_DEPTH_COUNTS_LEARNED_STEPS }",
+           "arms[0].depth_counts: applies to EL arms only"},
+          {"arms { agent: AGENT_KIND_EL depth { values: 1 } depth_counts: "
+           "EL_DEPTH_COUNTS_LEARNED_STEPS }",
+           "arms[0].depth: depth 1 counts no learned composite"},
+          {"arms { agent: AGENT_KIND_EL command: \"x\" }",
+           "arms[0].command: applies to AGENT_KIND_COMMAND arms only"},
+          {"arms { agent: AGENT_KIND_COMMAND }",
+           "arms[0].command: an AGENT_KIND_COMMAND arm needs a command"},
+          {"arms { agent: AGENT_KIND_COMMAND command: \"prog {nope}\" }",
+           "arms[0].command: unknown placeholder {nope}"},
+          {"arms { agent: AGENT_KIND_COMMAND command: \"prog {depth}\" }",
+           "arms[0].command: {depth} is used but the arm has no depth"},
+          {"arms { agent: AGENT_KIND_COMMAND command: \"prog {seed\" }",
+           "arms[0].command: the '{' at column 6 is never closed"},
+          {"arms { agent: AGENT_KIND_EL label: \"a b\" }",
+           "arms[0].label: 'a b' must be 1 … 40 characters"},
+          {el + " " + el, "arms[1].label: 'el' is the label of an earlier"},
+          {el + " arms { agent: AGENT_KIND_EL label: \"b\" valences { step_ok: "
                 "nan } }",
-            "arms[1].valences.step_ok: not finite"},
-           {el + " repetitions: 0", "repetitions: 0 is not in 1 … 100000"},
-           {el + " ticks: 0", "ticks: 0 is not in 1 … 10000000"},
-           {el + " ticks: 10 window: 11", "window: 11 is not in 1 … 10"},
-           {el + " concurrency: 0", "concurrency: 0 is not in 1 … 4096"},
-           {el + " trial_timeout_s: 0", "trial_timeout_s: 0 is not in"},
-           {el + " session { seed: 3 }", "session.seed: each trial's seed"},
-           {el + " session { tick_limit: 3 }", "session.tick_limit"},
-           {el + " session { agents: 2 }", "session.agents"},
-           {el + " session { maze { builtin: \"open-8x10\" } }",
-            "session.maze"},
-           {el + " session { clock { mode: CLOCK_MODE_REALTIME } }",
-            "session.clock.mode: trials run lockstep"},
-           {el + " maze { builtin: \"nowhere\" }", "maze or session:"},
-           {el + " maze { text: \"S.\\n.x\" }", "line 2, column 2"},
-           {el + " session { food { period: 0 } }", "config.food.period"},
-           {"repetitions: 100000 arms { agent: AGENT_KIND_EL depth { ranges "
-            "{ start: 2 step: 1 end: 20 } } }",
-            "arms: the sweep has more than 1000000 trials"},
-       }) {
+           "arms[1].valences.step_ok: not finite"},
+          {el + " repetitions: 0", "repetitions: 0 is not in 1 … 100000"},
+          {el + " ticks: 0", "ticks: 0 is not in 1 … 10000000"},
+          {el + " ticks: 10 window: 11", "window: 11 is not in 1 … 10"},
+          {el + " concurrency: 0", "concurrency: 0 is not in 1 … 4096"},
+          {el + " trial_timeout_s: 0", "trial_timeout_s: 0 is not in"},
+          {el + " session { seed: 3 }", "session.seed: each trial's seed"},
+          {el + " session { tick_limit: 3 }", "session.tick_limit"},
+          {el + " session { agents: 2 }", "session.agents"},
+          {el + " session { maze { builtin: \"open-8x10\" } }", "session.maze"},
+          {el + " session { clock { mode: CLOCK_MODE_REALTIME } }",
+           "session.clock.mode: trials run lockstep"},
+          {el + " maze { builtin: \"nowhere\" }", "maze or session:"},
+          {el + " maze { text: \"S.\\n.x\" }", "line 2, column 2"},
+          {el + " session { food { period: 0 } }", "config.food.period"},
+          {"repetitions: 100000 arms { agent: AGENT_KIND_EL depth { ranges "
+           "{ start: 2 step: 1 end: 20 } } }",
+           "arms: the sweep has more than 1000000 trials"},
+      }) {
     auto sweep = Resolve(c.spec);
     ASSERT_FALSE(sweep.ok()) << c.spec;
     EXPECT_EQ(sweep.status().code(), absl::StatusCode::kInvalidArgument);
@@ -225,6 +242,15 @@ TEST(SweepSpecTest, DefaultsAreFilledIn) {
   EXPECT_THAT(s.arms(1).scope().values(), ElementsAre(2));
   EXPECT_EQ(s.arms(1).gamma(), 0.9);
   EXPECT_EQ(s.arms(1).rl_algorithm(), sweep::v1::RL_ALGORITHM_PLANNER);
+  // The open modelling choices are named (docs/paper.md argues them).
+  EXPECT_EQ(s.arms(0).proclivity(), sweep::v1::EL_PROCLIVITY_EXPECTED_VALENCE);
+  EXPECT_EQ(s.arms(0).depth_counts(),
+            sweep::v1::EL_DEPTH_COUNTS_INTENDED_STEPS);
+  EXPECT_EQ(s.arms(1).ties(), sweep::v1::RL_TIE_ORDER_STEP_FIRST);
+  EXPECT_EQ(s.arms(1).scope_mode(), sweep::v1::RL_SCOPE_MODE_MOVING);
+  EXPECT_FALSE(s.arms(1).has_frontier_value());
+  EXPECT_EQ(s.arms(2).proclivity(), sweep::v1::EL_PROCLIVITY_UNSPECIFIED);
+  EXPECT_EQ(s.arms(2).ties(), sweep::v1::RL_TIE_ORDER_UNSPECIFIED);
   EXPECT_EQ(s.arms(2).label(), "command");
   EXPECT_FALSE(s.arms(2).has_depth());
   EXPECT_EQ(sweep->trials.size(), 3u);
@@ -326,7 +352,8 @@ TEST(SweepSpecTest, PaperSpecFileMatchesReproduce) {
 }
 
 TEST(SweepSpecTest, ExampleSpecsResolve) {
-  for (const char* name : {"paper-rl.txtpb", "python-agent.txtpb"}) {
+  for (const char* name :
+       {"paper-rl.txtpb", "python-agent.txtpb", "sensitivity.txtpb"}) {
     auto spec =
         LoadSweepSpec(absl::StrCat(UMWELT_SOURCE_DIR "/deploy/sweeps/", name));
     ASSERT_TRUE(spec.ok()) << spec.status();

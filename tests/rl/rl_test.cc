@@ -712,6 +712,113 @@ TEST(RlQLearningTest, UpdateRule) {
   EXPECT_EQ(q.size(), 2u);
 }
 
+// Q-learning within S_δ: what the percept shows is learned from at once, so
+// the scope matters; a wider one sees the food and values the way to it.
+TEST(RlQLearningTest, LearnsWithinTheScopeFromWhatItSees) {
+  const world::RewardTable rewards;
+  for (double scope : {1.0, 4.0}) {
+    SCOPED_TRACE(scope);
+    MiniWorld w({">...f.."});
+    QLearner q(0.9, 0.5);
+    for (int i = 0; i < 30; ++i) q.LearnWithin(w.Perceive(scope), rewards);
+    const QLearner::Values here = q.Get({Cell{0, 0}, Heading::kEast});
+    if (scope == 1) {
+      // It sees its neighbour only: stepping east and turning are worth
+      // about the same, and the food 4 cells away is unknown.
+      EXPECT_NEAR(here[0], here[1], 0.1);
+      EXPECT_EQ(q.Get({Cell{3, 0}, Heading::kEast})[0], 0);
+    } else {
+      EXPECT_GT(here[0], here[1] + 1.0);
+      // The step into the food cell is worth at least the food's reward.
+      EXPECT_GT(q.Get({Cell{3, 0}, Heading::kEast})[0], 5);
+    }
+    // Nothing beyond the scope was updated.
+    EXPECT_EQ(q.Get({Cell{5, 0}, Heading::kEast}), QLearner::Values{});
+  }
+}
+
+// --- Open choices -----------------------------------------------------------
+
+// With nothing rewarding in view a step and a turn are worth the same
+// (0.04 a tick either way): the tie order decides.
+TEST(RlChoicesTest, TieOrderDecidesWithNothingInView) {
+  MiniWorld w({"......", "..>...", "......"});
+  std::unique_ptr<Agent> step_first = MakeAgent({.scope = 1.5});
+  std::unique_ptr<Agent> turns_first =
+      MakeAgent({.scope = 1.5, .ties = TieOrder::kTurnsFirst});
+  ASSERT_TRUE(step_first && turns_first);
+  const Percept p = w.Perceive(1.5);
+  EXPECT_EQ(*step_first->Act(std::nullopt, p), Experiment::kStep);
+  EXPECT_EQ(*turns_first->Act(std::nullopt, p), Experiment::kTurnLeft);
+  const auto q = step_first->planner()->ActionValues(w.cell, w.heading);
+  ASSERT_TRUE(q.has_value());
+  EXPECT_NEAR((*q)[0], (*q)[1], step_first->planner()->tie_tolerance());
+
+  // Turns first, with nothing in view, turns in place for ever.
+  MiniWorld floor({"......", "..>...", "......"});
+  std::unique_ptr<Agent> turner =
+      MakeAgent({.scope = 1.5, .ties = TieOrder::kTurnsFirst});
+  for (Experiment e : Drive(*turner, floor, 50)) {
+    EXPECT_NE(e, Experiment::kStep);
+  }
+  EXPECT_EQ(floor.cell, (Cell{2, 1}));
+
+  // Random ties draw among the tied; food in view is no tie.
+  std::array<int, 3> chosen{};
+  for (uint64_t seed = 0; seed < 90; ++seed) {
+    std::unique_ptr<Agent> agent =
+        MakeAgent({.scope = 1.5, .seed = seed, .ties = TieOrder::kRandom});
+    ++chosen[static_cast<int>(*agent->Act(std::nullopt, p))];
+  }
+  for (int count : chosen) EXPECT_GT(count, 15);
+  MiniWorld fed({"......", "..>f..", "......"});
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    std::unique_ptr<Agent> agent =
+        MakeAgent({.scope = 1.5, .seed = seed, .ties = TieOrder::kRandom});
+    EXPECT_EQ(*agent->Act(std::nullopt, fed.Perceive(1.5)), Experiment::kStep);
+  }
+}
+
+// A fixed disc keeps the agent's plans within δ of its start: food it can
+// see beyond the disc is not planned for, where the moving scope goes and
+// eats it.
+TEST(RlChoicesTest, FixedDiscStaysAroundTheStart) {
+  for (ScopeMode mode : {ScopeMode::kMoving, ScopeMode::kFixedDisc}) {
+    SCOPED_TRACE(ScopeModeName(mode));
+    MiniWorld w({">.......f."});
+    std::unique_ptr<Agent> agent = MakeAgent({.scope = 3, .scope_mode = mode});
+    ASSERT_NE(agent, nullptr);
+    int farthest = 0;
+    std::optional<Result> last;
+    for (int t = 0; t < 60; ++t) {
+      absl::StatusOr<Experiment> e = agent->Act(last, w.Perceive(3));
+      ASSERT_TRUE(e.ok()) << e.status();
+      last = w.Enact(*e);
+      farthest = std::max(farthest, w.cell.x);
+    }
+    if (mode == ScopeMode::kMoving) {
+      EXPECT_EQ(w.food_eaten, 1);
+    } else {
+      EXPECT_EQ(w.food_eaten, 0);
+      EXPECT_LE(farthest, 3);
+    }
+  }
+}
+
+TEST(RlChoicesTest, NamesParseBack) {
+  for (TieOrder t :
+       {TieOrder::kStepFirst, TieOrder::kTurnsFirst, TieOrder::kRandom}) {
+    EXPECT_EQ(*ParseTieOrder(TieOrderName(t)), t);
+  }
+  for (ScopeMode m : {ScopeMode::kMoving, ScopeMode::kFixedDisc}) {
+    EXPECT_EQ(*ParseScopeMode(ScopeModeName(m)), m);
+  }
+  EXPECT_EQ(std::string(ParseTieOrder("left").status().message()),
+            "unknown tie order 'left' (expected step-first, turns-first or "
+            "random)");
+  EXPECT_FALSE(ParseScopeMode("").ok());
+}
+
 // --- Cost -----------------------------------------------------------------
 
 // A w × h open floor with `food` units at seeded places, the body in the
@@ -773,7 +880,8 @@ TEST(RlPlanningCostTest, BoundedOnA64By64OpenPercept) {
 // --- With the world core ----------------------------------------------------
 
 // Food eaten by one agent alone in the paper maze for 1000 ticks.
-uint64_t FoodInPaperMaze(double scope, double alpha, uint64_t seed) {
+uint64_t FoodInPaperMaze(double scope, double alpha, uint64_t seed,
+                         Algo algo = Algo::kPlanner) {
   absl::StatusOr<std::shared_ptr<const world::Maze>> maze =
       world::Maze::Builtin("paper-8x10");
   EXPECT_TRUE(maze.ok()) << maze.status();
@@ -788,8 +896,10 @@ uint64_t FoodInPaperMaze(double scope, double alpha, uint64_t seed) {
   absl::StatusOr<int> id = (*w)->AddAgent();
   EXPECT_TRUE(id.ok()) << id.status();
   if (!id.ok()) return 0;
-  std::unique_ptr<Agent> agent = MakeAgent(
-      {.scope = scope, .alpha = alpha, .seed = world::DeriveSeed(seed, 1)});
+  std::unique_ptr<Agent> agent = MakeAgent({.scope = scope,
+                                            .alpha = alpha,
+                                            .seed = world::DeriveSeed(seed, 1),
+                                            .algo = algo});
   if (agent == nullptr) return 0;
   std::optional<Result> last;
   while (!(*w)->ended()) {
@@ -828,6 +938,18 @@ TEST(RlWithWorldTest, WholeMazeScopeEatsMoreThanScopeTwo) {
   // 98 units are placed in a trial (18, then 20 at ticks 200, 400, 600 and
   // 800); a planner that sees them all should eat nearly all of them.
   EXPECT_GT(wide, 95) << wide;
+}
+
+// Q-learning within S_δ: the scope changes what it eats.
+TEST(RlWithWorldTest, QLearningDependsOnTheScope) {
+  double wide = 0, narrow = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    wide += static_cast<double>(FoodInPaperMaze(2048, 0.1, seed, Algo::kQ));
+    narrow += static_cast<double>(FoodInPaperMaze(2, 0.1, seed, Algo::kQ));
+  }
+  RecordProperty("q_food_scope_2048", std::to_string(wide / 5));
+  RecordProperty("q_food_scope_2", std::to_string(narrow / 5));
+  EXPECT_GT(wide, narrow) << "δ=2048: " << wide / 5 << ", δ=2: " << narrow / 5;
 }
 
 }  // namespace

@@ -251,6 +251,25 @@ TEST(MazeBuiltin, PaperIsTenColumnsByEightRowsWithObstacles) {
   EXPECT_EQ(Reachable(m), m.free_cells().size());
 }
 
+TEST(MazeBuiltin, Paper8x20IsTwentyColumnsWithPaper8x10AsItsWestHalf) {
+  auto wide = Maze::Builtin("paper-8x20");
+  auto narrow = Maze::Builtin("paper-8x10");
+  ASSERT_TRUE(wide.ok() && narrow.ok());
+  const Maze& w = **wide;
+  const Maze& n = **narrow;
+  EXPECT_EQ(w.width(), 20);
+  EXPECT_EQ(w.height(), 8);
+  for (int32_t y = 0; y < n.height(); ++y) {
+    for (int32_t x = 0; x < n.width(); ++x) {
+      EXPECT_EQ(w.IsWall({x, y}), n.IsWall({x, y})) << x << "," << y;
+    }
+  }
+  EXPECT_EQ(w.starts(), n.starts());
+  // The same share of obstacles as paper-8x10, and no cell cut off.
+  EXPECT_EQ(WallCount(w), 2 * WallCount(n));
+  EXPECT_EQ(Reachable(w), w.free_cells().size());
+}
+
 TEST(MazeBuiltin, OpenHasNoWallsAndStartsTopLeft) {
   auto maze = Maze::Builtin("open-8x10");
   ASSERT_TRUE(maze.ok()) << maze.status();
@@ -269,7 +288,7 @@ TEST(MazeBuiltin, UnknownNameListsKnownOnes) {
   EXPECT_EQ(maze.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(maze.status().message()),
             "unknown built-in maze 'paper-9x9' (known: paper-8x10, "
-            "open-8x10)");
+            "open-8x10, paper-8x20)");
 }
 
 void ExpectSameLayout(const Maze& a, const Maze& b) {

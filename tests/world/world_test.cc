@@ -203,8 +203,12 @@ TEST(WorldRules, FoodScheduleInitialAndBatches) {
     EXPECT_EQ(report.food_added.size(), added) << "tick " << t;
     expected_food += added;
     EXPECT_EQ(world->Food().size(), expected_food) << "tick " << t;
+    // Nothing is eaten here, so what was placed is what lies there.
+    EXPECT_EQ(world->food_placed(), expected_food) << "tick " << t;
   }
   EXPECT_TRUE(world->ended());
+  // Fewer than the schedule's 18 + 4 × 20 = 98: the maze ran out of room.
+  EXPECT_EQ(world->food_placed(), 80u);
 
   // The paper's maze: 18 at S_0 and a batch of 20 at the end of tick 199.
   config.maze = BuiltinMaze("paper-8x10");
@@ -232,6 +236,7 @@ TEST(WorldRules, FoodScheduleInitialAndBatches) {
   EXPECT_EQ(MustStep(*tiny, {}).food_added.size(), 4u);  // end of tick 2
   EXPECT_EQ(tiny->Food().size(), 9u);
   EXPECT_TRUE(MustStep(*tiny, {}).food_added.empty());
+  EXPECT_EQ(tiny->food_placed(), 9u);
 }
 
 TEST(WorldRules, FoodPlacementIsPartialFisherYates) {

@@ -29,8 +29,19 @@ class ElCommand final : public harness::AgentCommand {
 
   void AddFlags(CLI::App& app) override {
     app.add_option("--depth", depth_,
-                   "the paper's d: the longest composite interaction learned, "
-                   "in primitive steps (intentions are at most d-1 long); >= 2")
+                   "the paper's d: the longest intention, in primitive steps "
+                   "(>= 1), or with --depth-counts learned-steps the longest "
+                   "composite learned (>= 2)")
+        ->capture_default_str();
+    app.add_option("--depth-counts", depth_counts_,
+                   "what d bounds: intended-steps or learned-steps "
+                   "(docs/paper.md)")
+        ->check(CLI::IsMember({"intended-steps", "learned-steps"}))
+        ->capture_default_str();
+    app.add_option("--proclivity", proclivity_,
+                   "how a proposal is valued: expected-valence (the paper's "
+                   "r x P) or weight-times-valence (Georgeon's)")
+        ->check(CLI::IsMember({"expected-valence", "weight-times-valence"}))
         ->capture_default_str();
     app.add_option("--valences", valences_,
                    "valence file, one 'NAME VALUE' per line for step_ok, "
@@ -43,6 +54,12 @@ class ElCommand final : public harness::AgentCommand {
       const harness::CommonFlags& flags) override {
     el::Options options;
     options.depth = depth_;
+    auto counts = el::ParseDepthCounts(depth_counts_);
+    if (!counts.ok()) return counts.status();
+    options.depth_counts = *counts;
+    auto proclivity = el::ParseProclivity(proclivity_);
+    if (!proclivity.ok()) return proclivity.status();
+    options.proclivity = *proclivity;
     options.alpha = flags.alpha;
     options.seed = flags.seed;
     if (!valences_.empty()) {
@@ -59,6 +76,8 @@ class ElCommand final : public harness::AgentCommand {
 
  private:
   int depth_ = el::Options().depth;
+  std::string depth_counts_ = el::DepthCountsName(el::Options().depth_counts);
+  std::string proclivity_ = el::ProclivityName(el::Options().proclivity);
   std::string valences_;
 };
 

@@ -8,6 +8,8 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "agents/harness/cli.h"
 #include "agents/harness/policies.h"
 #include "agents/rl/agent.h"
@@ -36,6 +38,19 @@ class RlCommand final : public harness::AgentCommand {
                    "q: tabular Q-learning")
         ->check(CLI::IsMember({"planner", "q"}))
         ->capture_default_str();
+    app.add_option("--ties", ties_,
+                   "which of equally valued experiments to take: step-first, "
+                   "turns-first or random (docs/paper.md)")
+        ->check(CLI::IsMember({"step-first", "turns-first", "random"}))
+        ->capture_default_str();
+    app.add_option("--scope-mode", scope_mode_,
+                   "moving: the scope moves with the body; fixed-disc: the "
+                   "agent keeps to the disc of radius delta around its start")
+        ->check(CLI::IsMember({"moving", "fixed-disc"}))
+        ->capture_default_str();
+    app.add_option("--frontier-value", frontier_value_text_,
+                   "the planner's value of stepping beyond the scope "
+                   "(default: the free-cell reward / (1 - gamma))");
     app.add_option("--learning-rate", options_.learning_rate,
                    "Q-learning's rate, in (0, 1] (--algo q)")
         ->capture_default_str();
@@ -47,6 +62,20 @@ class RlCommand final : public harness::AgentCommand {
     options.alpha = flags.alpha;
     options.seed = flags.seed;
     options.algo = algo_ == "q" ? rl::Algo::kQ : rl::Algo::kPlanner;
+    auto ties = rl::ParseTieOrder(ties_);
+    if (!ties.ok()) return ties.status();
+    options.ties = *ties;
+    auto mode = rl::ParseScopeMode(scope_mode_);
+    if (!mode.ok()) return mode.status();
+    options.scope_mode = *mode;
+    if (!frontier_value_text_.empty()) {
+      double v = 0;
+      if (!absl::SimpleAtod(frontier_value_text_, &v)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--frontier-value: '", frontier_value_text_, "' is not a number"));
+      }
+      options.frontier_value = v;  // RlPolicy::Create checks it is finite
+    }
     auto policy = harness::RlPolicy::Create(options);
     if (!policy.ok()) return policy.status();
     return std::unique_ptr<harness::Policy>(*std::move(policy));
@@ -55,6 +84,9 @@ class RlCommand final : public harness::AgentCommand {
  private:
   rl::Options options_;
   std::string algo_ = "planner";
+  std::string ties_ = rl::TieOrderName(rl::Options().ties);
+  std::string scope_mode_ = rl::ScopeModeName(rl::Options().scope_mode);
+  std::string frontier_value_text_;
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "tools/umwelt/sweep_commands.h"
 
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -9,6 +10,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "client/exit_codes.h"
 #include "experiments/report.h"
 #include "experiments/runner.h"
@@ -174,8 +177,20 @@ void ExperimentCommands::AddReproduce(CLI::App& app) {
                    "trials at once (default: 512, sharing the batched "
                    "streams)")
       ->check(CLI::Range(1u, 4096u));
-  reproduce_->add_option("--base-seed", base_seed_, "the sweep's base seed")
+  reproduce_
+      ->add_option("--base-seed", base_seed_,
+                   "the first seed set's base seed (set K uses base seed + "
+                   "K - 1)")
       ->capture_default_str();
+  reproduce_
+      ->add_option("--seed-sets", seed_sets_,
+                   "independent seed sets each claim is tested on")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 20u));
+  reproduce_->add_flag(
+      "--sensitivity", sensitivity_,
+      "run every setting of the modelling choices the paper leaves open "
+      "(docs/paper.md) into DIR/sensitivity/ and write DIR/SENSITIVITY.md");
   reproduce_->add_flag("--resume", resume_,
                        "continue an interrupted reproduction in --out "
                        "(without it, what --out holds is replaced)");
@@ -249,57 +264,116 @@ int ExperimentCommands::Merge() {
   return kExitOk;
 }
 
+std::string ExperimentCommands::ReproduceCommandLine() const {
+  return absl::StrCat("umwelt reproduce --reps ", reps_, " --base-seed ",
+                      base_seed_, " --seed-sets ", seed_sets_,
+                      sensitivity_ ? " --sensitivity" : "");
+}
+
+int ExperimentCommands::ReproduceSetting(const Setting& setting,
+                                         const std::string& dir,
+                                         const std::string& sensitivity_link,
+                                         const client::ConnectOptions& connect,
+                                         bool server_given,
+                                         ReportOutcome* outcome) {
+  std::vector<experiments::Sweep> sweeps;
+  absl::Duration total;
+  for (uint32_t k = 1; k <= seed_sets_; ++k) {
+    sweep::v1::SweepSpec spec = PaperSpec(reps_, base_seed_ + k - 1, setting);
+    if (concurrency_ > 0) spec.set_concurrency(concurrency_);
+    auto sweep = ResolveSweep(spec);
+    if (!sweep.ok()) {
+      std::cerr << "umwelt reproduce: " << sweep.status().message() << "\n";
+      return kExitUsage;
+    }
+    RunOptions options;
+    options.out_dir = SeedSetDir(dir, static_cast<int>(k));
+    std::cerr << "reproduce: " << setting.name << ", seed set " << k << " of "
+              << seed_sets_ << ": " << sweep->trials.size()
+              << " trials of 1000 ticks (" << reps_
+              << " runs per setting) into " << options.out_dir << "\n";
+    mkdir(dir.c_str(), 0755);
+    options.server = server_given ? connect.server : "";
+    options.remote = connect;
+    // A reproduction replaces an earlier one in the same place, unless told
+    // to finish it.
+    options.mode =
+        resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kOverwrite;
+    options.progress = quiet_ ? nullptr : stderr;
+    options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+    options.transport = *ParseTransport(transport_);
+    options.streams = streams_;
+    absl::Duration wall;
+    if (const int code = RunAndReport(*sweep, options, &wall);
+        code != kExitOk) {
+      return code;
+    }
+    total += wall;
+    sweeps.push_back(*std::move(sweep));
+  }
+  ReportOptions report;
+  report.dir = dir;
+  report.wall_s = absl::ToDoubleSeconds(total);
+  report.command_line = ReproduceCommandLine();
+  report.setting = setting;
+  report.sensitivity_link = sensitivity_link;
+  auto written = WriteReport(sweeps, report);
+  if (!written.ok()) {
+    std::cerr << "umwelt reproduce: " << written.status().message() << "\n";
+    return kExitError;
+  }
+  *outcome = *std::move(written);
+  return kExitOk;
+}
+
 int ExperimentCommands::Reproduce(const client::ConnectOptions& connect,
                                   bool server_given) {
   SetLogLevel(log_level_);
-  sweep::v1::SweepSpec spec = PaperSpec(reps_, base_seed_);
-  if (concurrency_ > 0) spec.set_concurrency(concurrency_);
-  auto sweep = ResolveSweep(spec);
-  if (!sweep.ok()) {
-    std::cerr << "umwelt reproduce: " << sweep.status().message() << "\n";
-    return kExitUsage;
-  }
   const std::string dir = out_.empty() ? "reproduce" : out_;
-  std::cerr << "reproduce: " << sweep->trials.size()
-            << " trials of 1000 ticks (" << reps_ << " runs per setting) into "
-            << dir << "\n";
-  RunOptions options;
-  options.out_dir = dir;
-  options.server = server_given ? connect.server : "";
-  options.remote = connect;
-  // A reproduction replaces an earlier one in the same place, unless told
-  // to finish it.
-  options.mode =
-      resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kOverwrite;
-  options.progress = quiet_ ? nullptr : stderr;
-  options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
-  options.transport = *ParseTransport(transport_);
-  options.streams = streams_;
-  absl::Duration wall;
-  const int code = RunAndReport(*sweep, options, &wall);
-  if (code != kExitOk) return code;
-
-  ReportOptions report;
-  report.dir = dir;
-  report.wall_s = absl::ToDoubleSeconds(wall);
-  report.command_line = absl::StrCat("umwelt reproduce --reps ", reps_,
-                                     " --base-seed ", base_seed_);
-  auto outcome = WriteReport(*sweep, report);
-  if (!outcome.ok()) {
-    std::cerr << "umwelt reproduce: " << outcome.status().message() << "\n";
-    return kExitError;
+  const absl::Time start = absl::Now();
+  if (sensitivity_) {
+    mkdir(dir.c_str(), 0755);
+    mkdir((dir + "/sensitivity").c_str(), 0755);
+    std::vector<SettingResult> results;
+    for (const Setting& setting : SensitivitySettings()) {
+      const std::string sub = absl::StrCat("sensitivity/", setting.name);
+      ReportOutcome outcome;
+      if (const int code = ReproduceSetting(
+              setting, absl::StrCat(dir, "/", sub), "../../SENSITIVITY.md",
+              connect, server_given, &outcome);
+          code != kExitOk) {
+        return code;
+      }
+      results.push_back({setting, sub, std::move(outcome.claims)});
+    }
+    auto path = WriteSensitivity(dir, results, ReproduceCommandLine(),
+                                 absl::ToDoubleSeconds(absl::Now() - start));
+    if (!path.ok()) {
+      std::cerr << "umwelt reproduce: " << path.status().message() << "\n";
+      return kExitError;
+    }
+    std::cout << "Which choice decides each claim:\n"
+              << DecidingChoices(results) << "Table: " << *path << "\n";
+    return kExitOk;
+  }
+  ReportOutcome outcome;
+  if (const int code = ReproduceSetting(DefaultSetting(), dir, "", connect,
+                                        server_given, &outcome);
+      code != kExitOk) {
+    return code;
   }
   int held = 0;
-  for (const Claim& c : outcome->claims) held += c.held ? 1 : 0;
-  std::cout << "The paper's claims (" << held << " of "
-            << outcome->claims.size() << " held):\n";
-  for (size_t i = 0; i < outcome->claims.size(); ++i) {
-    const Claim& c = outcome->claims[i];
-    std::cout << absl::StrFormat("  %d. %-8s %s\n     %s\n", i + 1,
-                                 c.held ? "held" : "NOT HELD", c.claim,
-                                 c.measured);
+  for (const Verdict& v : outcome.claims) held += v.held() ? 1 : 0;
+  std::cout << "The paper's claims (" << held << " of " << outcome.claims.size()
+            << " held, each tested on " << seed_sets_ << " seed sets):\n";
+  for (size_t i = 0; i < outcome.claims.size(); ++i) {
+    const Verdict& v = outcome.claims[i];
+    std::cout << absl::StrFormat("  %d. %-8s %s (in %d of %d)\n     %s\n",
+                                 i + 1, v.held() ? "held" : "NOT HELD",
+                                 v.first().claim, v.held_in(), v.per_set.size(),
+                                 v.first().measured);
   }
-  std::cout << "Report: " << outcome->report_path << "\n";
+  std::cout << "Report: " << outcome.report_path << "\n";
   return kExitOk;
 }
 

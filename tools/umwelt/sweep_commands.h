@@ -19,6 +19,7 @@
 
 #include "CLI/CLI.hpp"
 #include "client/connection.h"
+#include "experiments/report.h"
 
 namespace umwelt::experiments {
 
@@ -42,6 +43,14 @@ class ExperimentCommands {
   int Sweep(const client::ConnectOptions& connect, bool server_given);
   int Merge();
   int Reproduce(const client::ConnectOptions& connect, bool server_given);
+  // The paper's experiments under `setting` on every seed set, in
+  // DIR/seed-set-K, and DIR/REPORT.md; an exit code, and the report's
+  // outcome when it is kExitOk.
+  int ReproduceSetting(const Setting& setting, const std::string& dir,
+                       const std::string& sensitivity_link,
+                       const client::ConnectOptions& connect, bool server_given,
+                       ReportOutcome* outcome);
+  std::string ReproduceCommandLine() const;
 
   CLI::App* sweep_ = nullptr;
   CLI::App* merge_ = nullptr;
@@ -59,6 +68,8 @@ class ExperimentCommands {
   uint32_t reps_ = 15;
   uint32_t concurrency_ = 0;
   uint64_t base_seed_ = 1;
+  uint32_t seed_sets_ = 3;
+  bool sensitivity_ = false;
   std::string transport_ = "batched";
   uint32_t streams_ = 0;
 };
