@@ -363,7 +363,7 @@ int main(int argc, char** argv) {
   std::printf("%-62s %10.0f   %.2f x ping-pong (target >= 0.8)\n",
               "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
               ratio(single_rate, ping_rate));
-  std::printf("%-62s %10.0f   %.1f x single agent (target >= 20)\n",
+  std::printf("%-62s %10.0f   %.1f x single agent (target >= 50)\n",
               ("agent-ticks/s, " + std::to_string(agents) +
                " agents in as many sessions, one stream, batched")
                   .c_str(),
