@@ -92,100 +92,132 @@ std::string ExperimentName(v1::ExperimentType experiment) {
   }
 }
 
-std::string RenderFrame(const WorldView& view, const RenderOptions& options) {
-  if (!view.synced()) return "waiting for the first keyframe\n";
-  const int32_t width = view.width();
-  const int32_t height = view.height();
-  const auto& bodies = view.bodies();
+namespace {
 
-  // The window: the whole maze, or a part centred on the first active body.
+// The part of the maze a frame draws: `cols` x `rows` cells from (x0, y0).
+struct FrameWindow {
+  int32_t x0 = 0;
+  int32_t y0 = 0;
+  int32_t cols = 0;
+  int32_t rows = 0;
+};
+
+// The whole maze, or a part centred on the first active body.
+FrameWindow WindowOf(const WorldView& view, const RenderOptions& options) {
   world::Cell focus{0, 0};
-  for (const BodyView& b : bodies) {
+  for (const BodyView& b : view.bodies()) {
     if (b.active) {
       focus = b.cell;
       break;
     }
   }
-  const int32_t cols =
-      options.max_columns > 0 ? std::min(width, options.max_columns) : width;
-  const int32_t rows =
-      options.max_rows > 0 ? std::min(height, options.max_rows) : height;
-  const int32_t x0 = WindowStart(width, cols, focus.x);
-  const int32_t y0 = WindowStart(height, rows, focus.y);
+  FrameWindow w;
+  w.cols = options.max_columns > 0 ? std::min(view.width(), options.max_columns)
+                                   : view.width();
+  w.rows = options.max_rows > 0 ? std::min(view.height(), options.max_rows)
+                                : view.height();
+  w.x0 = WindowStart(view.width(), w.cols, focus.x);
+  w.y0 = WindowStart(view.height(), w.rows, focus.y);
+  return w;
+}
 
-  std::string out =
-      absl::StrCat("session ", view.session_id(), "  tick ", view.tick());
-  if (options.tick_limit) absl::StrAppend(&out, "/", *options.tick_limit);
-  absl::StrAppend(&out, "  ", wire::EpisodeStatusName(view.status()), "  food ",
+// "session s-1  tick 3/10  RUNNING  food 4", and the window when it is not
+// the whole maze.
+void AppendStatusLine(const WorldView& view, const RenderOptions& options,
+                      const FrameWindow& w, std::string* out) {
+  absl::StrAppend(out, "session ", view.session_id(), "  tick ", view.tick());
+  if (options.tick_limit) absl::StrAppend(out, "/", *options.tick_limit);
+  absl::StrAppend(out, "  ", wire::EpisodeStatusName(view.status()), "  food ",
                   view.food_count());
-  if (cols < width || rows < height) {
-    absl::StrAppend(&out, "  (columns ", x0, "-", x0 + cols - 1, " of ", width,
-                    ", rows ", y0, "-", y0 + rows - 1, " of ", height, ")");
+  if (w.cols < view.width() || w.rows < view.height()) {
+    absl::StrAppend(out, "  (columns ", w.x0, "-", w.x0 + w.cols - 1, " of ",
+                    view.width(), ", rows ", w.y0, "-", w.y0 + w.rows - 1,
+                    " of ", view.height(), ")");
   }
-  out.push_back('\n');
+  out->push_back('\n');
+}
 
-  const std::string border(static_cast<size_t>(cols) + 2, '#');
-  absl::StrAppend(&out, border, "\n");
+// The window's cells inside a border of '#'.
+void AppendMaze(const WorldView& view, const FrameWindow& w, std::string* out) {
+  const auto& bodies = view.bodies();
+  const std::string border(static_cast<size_t>(w.cols) + 2, '#');
+  absl::StrAppend(out, border, "\n");
   // Bodies by cell, so that a row costs its width, not width x bodies.
-  std::vector<int> body_at(static_cast<size_t>(cols) * rows, -1);
+  std::vector<int> body_at(static_cast<size_t>(w.cols) * w.rows, -1);
   for (size_t i = 0; i < bodies.size(); ++i) {
     const BodyView& b = bodies[i];
     if (!b.active) continue;
-    const int32_t x = b.cell.x - x0;
-    const int32_t y = b.cell.y - y0;
-    if (x < 0 || y < 0 || x >= cols || y >= rows) continue;
-    int& slot = body_at[static_cast<size_t>(y) * cols + x];
+    const int32_t x = b.cell.x - w.x0;
+    const int32_t y = b.cell.y - w.y0;
+    if (x < 0 || y < 0 || x >= w.cols || y >= w.rows) continue;
+    int& slot = body_at[static_cast<size_t>(y) * w.cols + x];
     if (slot < 0) slot = static_cast<int>(i);
   }
-  for (int32_t y = 0; y < rows; ++y) {
-    out.push_back('#');
-    for (int32_t x = 0; x < cols; ++x) {
-      const world::Cell c{x0 + x, y0 + y};
-      const int body = body_at[static_cast<size_t>(y) * cols + x];
+  for (int32_t y = 0; y < w.rows; ++y) {
+    out->push_back('#');
+    for (int32_t x = 0; x < w.cols; ++x) {
+      const world::Cell c{w.x0 + x, w.y0 + y};
+      const int body = body_at[static_cast<size_t>(y) * w.cols + x];
       if (body >= 0) {
-        out.push_back(
+        out->push_back(
             BodySymbol(static_cast<size_t>(body), bodies[body].heading));
       } else if (view.IsWall(c)) {
-        out.push_back('#');
+        out->push_back('#');
       } else if (view.HasFood(c)) {
-        out.push_back('*');
+        out->push_back('*');
       } else {
-        out.push_back('.');
+        out->push_back('.');
       }
     }
-    absl::StrAppend(&out, "#\n");
+    absl::StrAppend(out, "#\n");
   }
-  absl::StrAppend(&out, border, "\n");
+  absl::StrAppend(out, border, "\n");
+}
 
+// A line per body: where it is, its score and its last event.
+void AppendBodyLines(const std::vector<BodyView>& bodies, std::string* out) {
   for (size_t i = 0; i < bodies.size(); ++i) {
     const BodyView& b = bodies[i];
     if (!b.active) {
-      absl::StrAppend(&out, "- ", b.agent_id, "  left  ",
+      absl::StrAppend(out, "- ", b.agent_id, "  left  ",
                       ScoreText(b.score, "  ", " "), "\n");
       continue;
     }
-    absl::StrAppend(&out, std::string(1, BodySymbol(i, b.heading)), " ",
+    absl::StrAppend(out, std::string(1, BodySymbol(i, b.heading)), " ",
                     b.agent_id, "  ", CellText(b.cell), " ",
                     HeadingLetter(b.heading), "  ",
                     ScoreText(b.score, "  ", " "));
     if (b.spec.has_scoped() || (b.has_event && b.event.has_reward())) {
-      absl::StrAppend(&out, "  reward ", b.score.reward());
+      absl::StrAppend(out, "  reward ", b.score.reward());
     }
     if (b.has_event) {
-      absl::StrAppend(&out, "  ", EventText(b.event));
-      if (b.event.idle()) absl::StrAppend(&out, " (lagging)");
-      if (b.event.ate_food()) absl::StrAppend(&out, " ate");
+      absl::StrAppend(out, "  ", EventText(b.event));
+      if (b.event.idle()) absl::StrAppend(out, " (lagging)");
+      if (b.event.ate_food()) absl::StrAppend(out, " ate");
     }
-    out.push_back('\n');
+    out->push_back('\n');
   }
-  if (options.legend) {
-    absl::StrAppend(
-        &out, "# wall  . free  * food  ^ > v < ",
-        bodies.empty() ? std::string("the first agent") : bodies[0].agent_id,
-        " facing N E S W");
-    if (bodies.size() > 1) absl::StrAppend(&out, "  2-9 a-z agents 2-35");
-    out.push_back('\n');
-  }
+}
+
+void AppendLegend(const std::vector<BodyView>& bodies, std::string* out) {
+  absl::StrAppend(
+      out, "# wall  . free  * food  ^ > v < ",
+      bodies.empty() ? std::string("the first agent") : bodies[0].agent_id,
+      " facing N E S W");
+  if (bodies.size() > 1) absl::StrAppend(out, "  2-9 a-z agents 2-35");
+  out->push_back('\n');
+}
+
+}  // namespace
+
+std::string RenderFrame(const WorldView& view, const RenderOptions& options) {
+  if (!view.synced()) return "waiting for the first keyframe\n";
+  const FrameWindow window = WindowOf(view, options);
+  std::string out;
+  AppendStatusLine(view, options, window, &out);
+  AppendMaze(view, window, &out);
+  AppendBodyLines(view.bodies(), &out);
+  if (options.legend) AppendLegend(view.bodies(), &out);
   return out;
 }
 
