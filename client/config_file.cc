@@ -238,76 +238,88 @@ const google::protobuf::Descriptor* MessageAt(
   return type;
 }
 
-// Turns protobuf's JSON error (which carries no line or column) into
-// "SOURCE:LINE:COLUMN: what", locating the token or field in `text`.
-//
-// protobuf 3.21 reports three shapes of error:
-//  - syntax: "What.\n<up to 20 characters each side>\n<spaces>^";
-//  - a value: "(path.to.field): invalid value … for type …";
-//  - an unknown field: "(path.to.message) name: Cannot find field." or,
-//    at the top, "name: Cannot find field.".
-std::string DescribeJsonError(const google::protobuf::Descriptor* root,
-                              absl::string_view text, absl::string_view source,
-                              absl::string_view message) {
-  const std::string where_unknown = absl::StrCat(source, ": ", message);
+// "SOURCE:LINE:COLUMN: what" for the byte at `offset` of `text`.
+std::string Located(absl::string_view source, absl::string_view text,
+                    size_t offset, absl::string_view what) {
+  return absl::StrCat(source, ":", PositionAt(text, offset), ": ", what);
+}
 
-  // Syntax errors: find protobuf's excerpt in the text.
-  if (absl::EndsWith(message, "^") && absl::StrContains(message, '\n')) {
-    const size_t first_nl = message.find('\n');
-    const size_t last_nl = message.rfind('\n');
-    absl::string_view what = message.substr(0, first_nl);
-    absl::string_view excerpt;
-    if (last_nl > first_nl) {
-      excerpt = message.substr(first_nl + 1, last_nl - first_nl - 1);
+// A syntax error, "What.\n<up to 20 characters each side>\n<spaces>^":
+// located by finding protobuf's excerpt in the text; nullopt when
+// `message` is not of that shape.
+std::optional<std::string> DescribeJsonSyntaxError(absl::string_view text,
+                                                   absl::string_view source,
+                                                   absl::string_view message) {
+  if (!absl::EndsWith(message, "^") || !absl::StrContains(message, '\n')) {
+    return std::nullopt;
+  }
+  const size_t first_nl = message.find('\n');
+  const size_t last_nl = message.rfind('\n');
+  absl::string_view what = message.substr(0, first_nl);
+  absl::string_view excerpt;
+  if (last_nl > first_nl) {
+    excerpt = message.substr(first_nl + 1, last_nl - first_nl - 1);
+  }
+  const size_t caret = message.size() - 1 - (last_nl + 1);
+  size_t offset = text.size();
+  if (!excerpt.empty()) {
+    const size_t at = text.find(excerpt);
+    if (at == absl::string_view::npos) {
+      return absl::StrCat(source, ": ", message);
     }
-    const size_t caret = message.size() - 1 - (last_nl + 1);
-    size_t offset = text.size();
-    if (!excerpt.empty()) {
-      const size_t at = text.find(excerpt);
-      if (at == absl::string_view::npos) return where_unknown;
-      offset = at + caret;
-    }
-    return absl::StrCat(source, ":", PositionAt(text, offset), ": ", what);
+    offset = at + caret;
   }
+  return Located(source, text, offset, what);
+}
 
-  JsonFieldIndex index(text);
-  absl::string_view rest = message;
-  std::vector<std::string> path;
-  if (absl::ConsumePrefix(&rest, "(")) {
-    const size_t close = rest.find(')');
-    if (close == absl::string_view::npos) return where_unknown;
-    absl::string_view dotted = rest.substr(0, close);
-    if (!dotted.empty()) path = absl::StrSplit(dotted, '.');
-    rest.remove_prefix(close + 1);
+// Splits "(path.to.field): what" or "(path) what" or "what" into the path
+// and what follows it; false when the parenthesis does not close.
+bool SplitErrorPath(absl::string_view message, std::vector<std::string>* path,
+                    absl::string_view* rest) {
+  *rest = message;
+  if (absl::ConsumePrefix(rest, "(")) {
+    const size_t close = rest->find(')');
+    if (close == absl::string_view::npos) return false;
+    absl::string_view dotted = rest->substr(0, close);
+    if (!dotted.empty()) *path = absl::StrSplit(dotted, '.');
+    rest->remove_prefix(close + 1);
   }
-  rest = absl::StripLeadingAsciiWhitespace(rest);
-  if (absl::ConsumePrefix(&rest, ":")) {
-    rest = absl::StripLeadingAsciiWhitespace(rest);
+  *rest = absl::StripLeadingAsciiWhitespace(*rest);
+  if (absl::ConsumePrefix(rest, ":")) {
+    *rest = absl::StripLeadingAsciiWhitespace(*rest);
   }
+  return true;
+}
 
-  // "(clock) foo: Cannot find field." / "foo: Cannot find field."
-  if (absl::EndsWith(rest, ": Cannot find field.")) {
-    const std::string name(rest.substr(0, rest.size() - 20));
-    const google::protobuf::Descriptor* type = MessageAt(root, path);
-    const std::string type_name =
-        type != nullptr ? type->full_name() : absl::StrJoin(path, ".");
-    const std::string what = absl::StrCat(
-        "Message type \"", type_name, "\" has no field named \"", name, "\".");
-    path.push_back(name);
-    auto field = index.Find(path, /*last=*/false);
-    if (!field) return absl::StrCat(source, ": ", what);
-    return absl::StrCat(source, ":", PositionAt(text, field->key_offset), ": ",
-                        what);
-  }
+// "(clock) foo: Cannot find field." / "foo: Cannot find field.", as
+// `rest` "foo: Cannot find field." below `path`: located at the key.
+std::string DescribeUnknownField(const google::protobuf::Descriptor* root,
+                                 const JsonFieldIndex& index,
+                                 absl::string_view text,
+                                 absl::string_view source,
+                                 std::vector<std::string> path,
+                                 absl::string_view rest) {
+  const std::string name(rest.substr(0, rest.size() - 20));
+  const google::protobuf::Descriptor* type = MessageAt(root, path);
+  const std::string type_name =
+      type != nullptr ? type->full_name() : absl::StrJoin(path, ".");
+  const std::string what = absl::StrCat(
+      "Message type \"", type_name, "\" has no field named \"", name, "\".");
+  path.push_back(name);
+  auto field = index.Find(path, /*last=*/false);
+  if (!field) return absl::StrCat(source, ": ", what);
+  return Located(source, text, field->key_offset, what);
+}
 
-  // "… oneof field 'source' is already set. Cannot set 'text' for type
-  // oneof": the second of the two fields is the culprit.
+// What a value error says, "path.to.field: what", with "… for type
+// type.googleapis.com/umwelt.v1.ClockMode" naming the type, and for an
+// enum the names it takes.
+std::string ValueErrorText(const std::vector<std::string>& path,
+                           absl::string_view rest) {
   const std::string prefix = path.empty()
                                  ? std::string()
                                  : absl::StrCat(absl::StrJoin(path, "."), ": ");
   std::string what = absl::StrCat(prefix, rest);
-  // "… for type type.googleapis.com/umwelt.v1.ClockMode": name the type,
-  // and for an enum the names it takes.
   const std::string kTypeUrl = "for type type.googleapis.com/";
   if (const size_t at = what.find(kTypeUrl); at != std::string::npos) {
     const std::string type = what.substr(at + kTypeUrl.size());
@@ -321,6 +333,36 @@ std::string DescribeJsonError(const google::protobuf::Descriptor* root,
       absl::StrAppend(&what, " (one of ", absl::StrJoin(names, ", "), ")");
     }
   }
+  return what;
+}
+
+// Turns protobuf's JSON error (which carries no line or column) into
+// "SOURCE:LINE:COLUMN: what", locating the token or field in `text`.
+//
+// protobuf 3.21 reports three shapes of error:
+//  - syntax: "What.\n<up to 20 characters each side>\n<spaces>^";
+//  - a value: "(path.to.field): invalid value … for type …";
+//  - an unknown field: "(path.to.message) name: Cannot find field." or,
+//    at the top, "name: Cannot find field.".
+std::string DescribeJsonError(const google::protobuf::Descriptor* root,
+                              absl::string_view text, absl::string_view source,
+                              absl::string_view message) {
+  if (auto syntax = DescribeJsonSyntaxError(text, source, message)) {
+    return *syntax;
+  }
+  JsonFieldIndex index(text);
+  std::vector<std::string> path;
+  absl::string_view rest;
+  if (!SplitErrorPath(message, &path, &rest)) {
+    return absl::StrCat(source, ": ", message);
+  }
+  if (absl::EndsWith(rest, ": Cannot find field.")) {
+    return DescribeUnknownField(root, index, text, source, path, rest);
+  }
+
+  std::string what = ValueErrorText(path, rest);
+  // "… oneof field 'source' is already set. Cannot set 'text' for type
+  // oneof": the second of the two fields is the culprit.
   if (const size_t cannot = rest.find("Cannot set '");
       cannot != absl::string_view::npos) {
     absl::string_view name = rest.substr(cannot + 12);
@@ -331,18 +373,13 @@ std::string DescribeJsonError(const google::protobuf::Descriptor* root,
     path.emplace_back(name.data(), name.size());
     auto field = index.Find(path, /*last=*/true);
     if (!field) return absl::StrCat(source, ": ", what);
-    return absl::StrCat(source, ":", PositionAt(text, field->key_offset), ": ",
-                        what);
+    return Located(source, text, field->key_offset, what);
   }
 
-  if (path.empty()) {
-    return absl::StrCat(source, ":", PositionAt(text, index.root_offset()),
-                        ": ", rest);
-  }
+  if (path.empty()) return Located(source, text, index.root_offset(), rest);
   auto field = index.Find(path, /*last=*/false);
   if (!field) return absl::StrCat(source, ": ", what);
-  return absl::StrCat(source, ":", PositionAt(text, field->value_offset), ": ",
-                      what);
+  return Located(source, text, field->value_offset, what);
 }
 
 }  // namespace
