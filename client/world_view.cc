@@ -29,11 +29,14 @@ bool SameScore(const v1::AgentScore& a, const v1::AgentScore& b) {
          a.reward() == b.reward();
 }
 
-}  // namespace
-
-absl::Status WorldView::Reset(const v1::Keyframe& keyframe) {
-  std::shared_ptr<const world::Maze> maze = maze_;
-  if (maze == nullptr || keyframe.maze_text() != maze_text_) {
+// The maze of `keyframe`: `current` when its text is `current_text`, else
+// the text parsed. INVALID_ARGUMENT when it does not parse or is not of the
+// keyframe's size.
+absl::StatusOr<std::shared_ptr<const world::Maze>> KeyframeMaze(
+    const v1::Keyframe& keyframe, std::shared_ptr<const world::Maze> current,
+    const std::string& current_text) {
+  std::shared_ptr<const world::Maze> maze = std::move(current);
+  if (maze == nullptr || keyframe.maze_text() != current_text) {
     auto parsed =
         world::Maze::Parse(keyframe.maze_text(), "keyframe", kViewerLimits);
     if (!parsed.ok()) {
@@ -50,19 +53,33 @@ absl::Status WorldView::Reset(const v1::Keyframe& keyframe) {
         keyframe.width(), "x", keyframe.height(), " but its maze_text is ",
         maze->width(), "x", maze->height()));
   }
-  std::vector<uint8_t> food(static_cast<size_t>(maze->cell_count()), 0);
-  int64_t food_count = 0;
+  return maze;
+}
+
+// The keyframe's food, one byte a cell of `maze` (1 = food), and how many
+// cells hold some. INVALID_ARGUMENT for food on a wall or off the maze.
+absl::Status KeyframeFood(const v1::Keyframe& keyframe, const world::Maze& maze,
+                          std::vector<uint8_t>* food, int64_t* food_count) {
+  food->assign(static_cast<size_t>(maze.cell_count()), 0);
+  *food_count = 0;
   for (const v1::Position& p : keyframe.food()) {
     const world::Cell c = wire::FromProto(p);
-    if (maze->IsWall(c)) {
+    if (maze.IsWall(c)) {
       return absl::InvalidArgumentError(
           absl::StrCat("keyframe of tick ", keyframe.tick(), ": food at ",
                        CellText(c), ", which is a wall or outside the maze"));
     }
-    uint8_t& f = food[static_cast<size_t>(maze->Index(c))];
-    food_count += f == 0 ? 1 : 0;
+    uint8_t& f = (*food)[static_cast<size_t>(maze.Index(c))];
+    *food_count += f == 0 ? 1 : 0;
     f = 1;
   }
+  return absl::OkStatus();
+}
+
+// The keyframe's bodies, without events. INVALID_ARGUMENT for an active
+// body on a wall or off the maze.
+absl::StatusOr<std::vector<BodyView>> KeyframeBodies(
+    const v1::Keyframe& keyframe, const world::Maze& maze) {
   std::vector<BodyView> bodies;
   for (const v1::BodyState& b : keyframe.bodies()) {
     BodyView& v = bodies.emplace_back();
@@ -72,17 +89,38 @@ absl::Status WorldView::Reset(const v1::Keyframe& keyframe) {
     v.score = b.score();
     v.active = b.active();
     v.spec = b.spec();
-    if (v.active && maze->IsWall(v.cell)) {
+    if (v.active && maze.IsWall(v.cell)) {
       return absl::InvalidArgumentError(absl::StrCat(
           "keyframe of tick ", keyframe.tick(), ": ", v.agent_id, " at ",
           CellText(v.cell), ", which is a wall or outside the maze"));
     }
   }
+  return bodies;
+}
+
+// Keeps the first error of a tick that is applied all the same.
+void Note(absl::Status* status, std::string what) {
+  if (status->ok()) *status = absl::InvalidArgumentError(std::move(what));
+}
+
+}  // namespace
+
+absl::Status WorldView::Reset(const v1::Keyframe& keyframe) {
+  auto maze = KeyframeMaze(keyframe, maze_, maze_text_);
+  if (!maze.ok()) return maze.status();
+  std::vector<uint8_t> food;
+  int64_t food_count = 0;
+  if (absl::Status s = KeyframeFood(keyframe, **maze, &food, &food_count);
+      !s.ok()) {
+    return s;
+  }
+  auto bodies = KeyframeBodies(keyframe, **maze);
+  if (!bodies.ok()) return bodies.status();
   // A keyframe of the state the last tick led to keeps that tick's events
   // (what each body just did).
   if (synced() && keyframe.tick() == tick_ &&
       keyframe.session_id() == session_id_) {
-    for (BodyView& b : bodies) {
+    for (BodyView& b : *bodies) {
       const int i = FindBody(b.agent_id);
       if (i < 0 || !bodies_[i].has_event || !b.active) continue;
       b.has_event = true;
@@ -92,15 +130,15 @@ absl::Status WorldView::Reset(const v1::Keyframe& keyframe) {
   session_id_ = keyframe.session_id();
   tick_ = keyframe.tick();
   status_ = keyframe.status();
-  if (maze != maze_) maze_text_ = keyframe.maze_text();
-  maze_ = std::move(maze);
+  if (*maze != maze_) maze_text_ = keyframe.maze_text();
+  maze_ = *std::move(maze);
   food_ = std::move(food);
   food_count_ = food_count;
-  bodies_ = std::move(bodies);
+  bodies_ = *std::move(bodies);
   return absl::OkStatus();
 }
 
-absl::Status WorldView::Apply(const v1::Tick& tick) {
+absl::Status WorldView::CheckFollows(const v1::Tick& tick) const {
   if (!synced()) {
     return absl::FailedPreconditionError(absl::StrCat(
         "tick ", tick.tick(), " arrived before any keyframe; ignored"));
@@ -116,17 +154,10 @@ absl::Status WorldView::Apply(const v1::Tick& tick) {
         absl::StrCat("tick ", tick.tick(), " arrived after tick ", tick_ - 1,
                      " (ticks must follow one another); ignored"));
   }
-  absl::Status status;
-  if (tick.tick() > tick_) {
-    status = absl::DataLossError(absl::StrCat(
-        "tick ", tick.tick(), " arrived when tick ", tick_,
-        " was expected: ", tick.tick() - tick_,
-        " tick(s) missing; food may be wrong until the next keyframe"));
-  }
-  auto note = [&status](std::string what) {
-    if (status.ok()) status = absl::InvalidArgumentError(std::move(what));
-  };
+  return absl::OkStatus();
+}
 
+void WorldView::ApplyEvents(const v1::Tick& tick, absl::Status* status) {
   std::vector<bool> seen(bodies_.size(), false);
   for (const v1::AgentEvent& ev : tick.events()) {
     int i = FindBody(ev.agent_id());
@@ -145,9 +176,9 @@ absl::Status WorldView::Apply(const v1::Tick& tick) {
     b.has_event = true;
     b.event = ev;
     if (maze_->IsWall(b.cell)) {
-      note(absl::StrCat("tick ", tick.tick(), ": ", ev.agent_id(), " at ",
-                        CellText(b.cell),
-                        ", which is a wall or outside the maze"));
+      Note(status, absl::StrCat("tick ", tick.tick(), ": ", ev.agent_id(),
+                                " at ", CellText(b.cell),
+                                ", which is a wall or outside the maze"));
     }
   }
   for (size_t i = 0; i < bodies_.size(); ++i) {
@@ -155,12 +186,15 @@ absl::Status WorldView::Apply(const v1::Tick& tick) {
     bodies_[i].active = false;
     bodies_[i].has_event = false;
   }
+}
+
+void WorldView::ApplyFood(const v1::Tick& tick, absl::Status* status) {
   auto set_food = [&](const v1::Position& p, uint8_t value) {
     const world::Cell c = wire::FromProto(p);
     if (!maze_->InGrid(c)) {
-      note(absl::StrCat("tick ", tick.tick(), ": food ",
-                        value ? "added" : "eaten", " at ", CellText(c),
-                        ", outside the maze"));
+      Note(status, absl::StrCat("tick ", tick.tick(), ": food ",
+                                value ? "added" : "eaten", " at ", CellText(c),
+                                ", outside the maze"));
       return;
     }
     uint8_t& f = food_[static_cast<size_t>(maze_->Index(c))];
@@ -169,6 +203,19 @@ absl::Status WorldView::Apply(const v1::Tick& tick) {
   };
   for (const v1::Position& p : tick.food_eaten()) set_food(p, 0);
   for (const v1::Position& p : tick.food_added()) set_food(p, 1);
+}
+
+absl::Status WorldView::Apply(const v1::Tick& tick) {
+  if (absl::Status s = CheckFollows(tick); !s.ok()) return s;
+  absl::Status status;
+  if (tick.tick() > tick_) {
+    status = absl::DataLossError(absl::StrCat(
+        "tick ", tick.tick(), " arrived when tick ", tick_,
+        " was expected: ", tick.tick() - tick_,
+        " tick(s) missing; food may be wrong until the next keyframe"));
+  }
+  ApplyEvents(tick, &status);
+  ApplyFood(tick, &status);
   for (const v1::AgentScore& s : tick.scores()) {
     const int i = FindBody(s.agent_id());
     if (i >= 0) bodies_[i].score = s;

@@ -99,6 +99,12 @@ class WorldView {
 
  private:
   int FindBody(const std::string& agent_id) const;
+  // The errors of Apply for a tick it ignores.
+  absl::Status CheckFollows(const v1::Tick& tick) const;
+  // The steps of Apply: the bodies by the tick's events, then the food. The
+  // first event or cell outside the grid goes to `status` if it is OK.
+  void ApplyEvents(const v1::Tick& tick, absl::Status* status);
+  void ApplyFood(const v1::Tick& tick, absl::Status* status);
 
   std::string session_id_;
   uint64_t tick_ = 0;
