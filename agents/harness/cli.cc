@@ -138,15 +138,8 @@ int Fail(const std::string& program, const absl::Status& status, int code) {
   return code;
 }
 
-}  // namespace
-
-int Main(int argc, char** argv, AgentCommand& agent,
-         const StartEmbeddedServer& embedded) {
-  const std::string program = agent.program();
-  CLI::App app(agent.description(), program);
-  app.footer(kExitCodes);
-  CommonFlags f;
-  client::AddConnectionFlags(app, &f.connection);
+// The flags that say which session to play in, or what a new one is.
+void AddSessionFlags(CLI::App& app, CommonFlags& f) {
   app.add_option("--session", f.session, "join the session with this id");
   app.add_flag(
       "--create", f.create,
@@ -169,6 +162,10 @@ int Main(int argc, char** argv, AgentCommand& agent,
   app.add_option("--world-seed", f.world_seed,
                  "the session's world seed (--embedded: default 1; --create: "
                  "the config's, else the server draws one)");
+}
+
+// The agent's settings, what it writes and how patient it is with the server.
+void AddAgentFlags(CLI::App& app, CommonFlags& f) {
   app.add_option("--seed", f.seed, "the agent's seed")->capture_default_str();
   app.add_option("--alpha", f.alpha,
                  "probability of a random primitive experiment at a decision")
@@ -198,8 +195,11 @@ int Main(int argc, char** argv, AgentCommand& agent,
                  "give up resuming one experiment after this many seconds")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  agent.AddFlags(app);
+}
 
+// Parses the command line into `app`'s flags; the exit code when the
+// program ends here (--help, or a parse error: exit code 2), else nullopt.
+std::optional<int> Parse(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -210,15 +210,13 @@ int Main(int argc, char** argv, AgentCommand& agent,
     app.exit(e);
     return client::kExitUsage;
   }
-  f.world_seed_given = app.count("--world-seed") > 0;
-  SetUpLogging(f.log_level);
+  return std::nullopt;
+}
 
-  if (absl::Status s = CheckFlags(f, app); !s.ok()) {
-    return Fail(program, s, client::kExitUsage);
-  }
-  auto policy = agent.MakePolicy(f);
-  if (!policy.ok()) return Fail(program, policy.status(), client::kExitUsage);
-
+// What Run is to do, but for where the server is (see Connect): the
+// link's patience, the play options, and the session to join or create.
+// INVALID_ARGUMENT (exit code 2) for a session config that cannot be made.
+absl::StatusOr<RunOptions> RunOptionsFor(const CommonFlags& f) {
   RunOptions options;
   options.link.connect.timeout = absl::Seconds(f.rpc_timeout_s);
   options.link.resume.max_attempts = f.max_retries;
@@ -231,61 +229,57 @@ int Main(int argc, char** argv, AgentCommand& agent,
     options.session_id = f.session;
   } else {
     auto config = SessionConfigFor(f);
-    if (!config.ok()) return Fail(program, config.status(), client::kExitUsage);
+    if (!config.ok()) return config.status();
     options.create = *std::move(config);
   }
+  return options;
+}
 
-  std::unique_ptr<MetricsCsv> csv;
-  if (!f.metrics_out.empty()) {
-    auto opened = MetricsCsv::Open(f.metrics_out);
-    if (!opened.ok()) return Fail(program, opened.status(), client::kExitUsage);
-    csv = *std::move(opened);
-  }
-
-  std::unique_ptr<EmbeddedServer> server;
+// Points `connect` at the server: for --embedded one started here (kept in
+// `server`), else the one the connection flags name. The exit code when
+// that fails (1: the embedded server did not start; 2: bad flags or
+// files), else nullopt.
+std::optional<int> Connect(const std::string& program, const CommonFlags& f,
+                           const StartEmbeddedServer& embedded,
+                           client::ConnectOptions* connect,
+                           std::unique_ptr<EmbeddedServer>* server) {
   if (f.embedded) {
     auto started = embedded();
     if (!started.ok()) {
       return Fail(program, started.status(), client::kExitError);
     }
-    server = *std::move(started);
-    options.link.connect.server = server->address();
+    *server = *std::move(started);
+    connect->server = (*server)->address();
     std::cout << program << " --embedded: an in-process umwelt-server "
-              << kVersion << " on " << server->address() << "\n";
-  } else {
-    auto resolved =
-        client::ResolveConnection(f.connection, absl::Seconds(f.rpc_timeout_s));
-    if (!resolved.ok()) {
-      return Fail(program, resolved.status(), client::kExitUsage);
-    }
-    options.link.connect = *std::move(resolved);
+              << kVersion << " on " << (*server)->address() << "\n";
+    return std::nullopt;
   }
-
-  Console console(std::cout, (*policy)->value_kind(), (*policy)->memory_name(),
-                  f.window);
-  CsvRows rows(csv.get());
-  Fanout observers;
-  observers.Add(&console);
-  if (csv != nullptr) observers.Add(&rows);
-
-  CatchSignals();
-  absl::StatusOr<Report> report = Run(**policy, options, &observers);
-  if (!report.ok()) {
-    return Fail(program, report.status(),
-                IsUsageError(report.status()) ? client::kExitUsage
-                                              : client::kExitError);
+  auto resolved =
+      client::ResolveConnection(f.connection, absl::Seconds(f.rpc_timeout_s));
+  if (!resolved.ok()) {
+    return Fail(program, resolved.status(), client::kExitUsage);
   }
-  console.PrintSummary(*report);
+  *connect = *std::move(resolved);
+  return std::nullopt;
+}
+
+// After a finished episode: prints the totals, writes the summary row of
+// --metrics-out (`csv`, may be null) and, for --embedded, draws the final
+// maze and stops the server. The exit code.
+int Finish(const std::string& program, const CommonFlags& f,
+           const Report& report, Console& console, MetricsCsv* csv,
+           const client::ConnectOptions& connect, EmbeddedServer* server) {
+  console.PrintSummary(report);
   int code = client::kExitOk;
   if (csv != nullptr) {
-    if (absl::Status s = csv->WriteSummary(*report); !s.ok()) {
+    if (absl::Status s = csv->WriteSummary(report); !s.ok()) {
       code = Fail(program, s, client::kExitError);
     } else {
       std::cout << "metrics written to " << f.metrics_out << "\n";
     }
   }
-  if (f.embedded) {
-    auto keyframe = FetchKeyframe(options.link.connect, report->session_id);
+  if (server != nullptr) {
+    auto keyframe = FetchKeyframe(connect, report.session_id);
     if (!keyframe.ok()) {
       code = Fail(program, keyframe.status(), client::kExitError);
     } else {
@@ -296,6 +290,63 @@ int Main(int argc, char** argv, AgentCommand& agent,
   }
   std::cout << std::flush;
   return code;
+}
+
+}  // namespace
+
+int Main(int argc, char** argv, AgentCommand& agent,
+         const StartEmbeddedServer& embedded) {
+  const std::string program = agent.program();
+  CLI::App app(agent.description(), program);
+  app.footer(kExitCodes);
+  CommonFlags f;
+  client::AddConnectionFlags(app, &f.connection);
+  AddSessionFlags(app, f);
+  AddAgentFlags(app, f);
+  agent.AddFlags(app);
+  if (std::optional<int> code = Parse(app, argc, argv)) return *code;
+  f.world_seed_given = app.count("--world-seed") > 0;
+  SetUpLogging(f.log_level);
+
+  if (absl::Status s = CheckFlags(f, app); !s.ok()) {
+    return Fail(program, s, client::kExitUsage);
+  }
+  auto policy = agent.MakePolicy(f);
+  if (!policy.ok()) return Fail(program, policy.status(), client::kExitUsage);
+  absl::StatusOr<RunOptions> options = RunOptionsFor(f);
+  if (!options.ok()) {
+    return Fail(program, options.status(), client::kExitUsage);
+  }
+
+  std::unique_ptr<MetricsCsv> csv;
+  if (!f.metrics_out.empty()) {
+    auto opened = MetricsCsv::Open(f.metrics_out);
+    if (!opened.ok()) return Fail(program, opened.status(), client::kExitUsage);
+    csv = *std::move(opened);
+  }
+
+  std::unique_ptr<EmbeddedServer> server;
+  if (std::optional<int> code =
+          Connect(program, f, embedded, &options->link.connect, &server)) {
+    return *code;
+  }
+
+  Console console(std::cout, (*policy)->value_kind(), (*policy)->memory_name(),
+                  f.window);
+  CsvRows rows(csv.get());
+  Fanout observers;
+  observers.Add(&console);
+  if (csv != nullptr) observers.Add(&rows);
+
+  CatchSignals();
+  absl::StatusOr<Report> report = Run(**policy, *options, &observers);
+  if (!report.ok()) {
+    return Fail(program, report.status(),
+                IsUsageError(report.status()) ? client::kExitUsage
+                                              : client::kExitError);
+  }
+  return Finish(program, f, *report, console, csv.get(), options->link.connect,
+                server.get());
 }
 
 }  // namespace umwelt::harness
