@@ -65,13 +65,32 @@ class Game {
   }
 
  private:
+  // After a refusal for a tick, what AfterRefusal found.
+  enum class Refusal {
+    kEnded,     // the session has ended (report_.status says how)
+    kCaughtUp,  // the tick resolved without this agent; the loop moves on
+  };
+
   absl::Status PlayJoined() {
     auto session = link_.GetSession();
     if (!session.ok()) return session.status();
     if (observer_ != nullptr) observer_->OnJoined(join_, *session);
     auto experiment = policy_.Start(join_, *session);
     if (!experiment.ok()) return experiment.status();
+    if (absl::Status s = PlayTicks(*experiment); !s.ok()) return s;
+    FlushWindow();
 
+    auto info = link_.GetSession();
+    if (!info.ok()) return info.status();
+    if (const v1::AgentInfo* me = FindAgent(*info, join_.agent_id())) {
+      report_.score = me->score();
+    }
+    return absl::OkStatus();
+  }
+
+  // Sends `experiment` for the join's first tick, then each next decision
+  // of the policy, until the session ends.
+  absl::Status PlayTicks(world::Experiment experiment) {
     uint64_t tick = join_.next_tick();
     uint64_t seq = 1;
     int catch_up = 0;
@@ -81,66 +100,22 @@ class Game {
         return absl::CancelledError(
             absl::StrCat("interrupted before tick ", tick));
       }
-      v1::Experiment e;
-      e.set_session_id(join_.session_id());
-      e.set_agent_id(join_.agent_id());
-      e.set_agent_token(join_.agent_token());
-      e.set_tick(tick);
-      e.set_seq(seq);
-      e.set_experiment(wire::ToProto(*experiment));
+      const v1::Experiment e = ExperimentFor(tick, seq, experiment);
       auto result = link_.Enact(e);
       if (!result.ok()) {
         if (result.status().code() != absl::StatusCode::kFailedPrecondition) {
           return Annotate(result.status(), tick);
         }
-        // Either the session has ended, or the tick resolved without us.
-        auto info = link_.GetSession();
-        if (!info.ok()) {
-          return Annotate(
-              absl::Status(result.status().code(),
-                           absl::StrCat(result.status().message(),
-                                        "; and the session could not be read "
-                                        "afterwards: ",
-                                        info.status().message())),
-              tick);
-        }
-        const v1::AgentInfo* me = FindAgent(*info, join_.agent_id());
-        if (Ended(info->status())) {
-          report_.status = info->status();
-          break;
-        }
-        if (me != nullptr && me->active() && info->tick() > tick &&
-            ++catch_up <= options_.max_catch_up) {
-          spdlog::warn(
-              "{}: tick {} resolved without this agent; sending its "
-              "decision for tick {} instead",
-              join_.agent_id(), tick, info->tick());
-          report_.missed_ticks += info->tick() - tick;
-          tick = info->tick();
-          ++seq;
-          continue;
-        }
-        return Annotate(result.status(), tick);
+        auto refusal = AfterRefusal(result.status(), &tick, &catch_up);
+        if (!refusal.ok()) return refusal.status();
+        if (*refusal == Refusal::kEnded) return absl::OkStatus();
+        ++seq;
+        continue;
       }
       catch_up = 0;
       const v1::Result& r = *result;
-      if (r.tick() != tick || r.seq() != seq ||
-          r.experiment() != e.experiment() ||
-          r.agent_id() != join_.agent_id()) {
-        return absl::InternalError(absl::StrCat(
-            "the server answered experiment (tick ", tick, ", seq ", seq,
-            ") of ", join_.agent_id(), " with a result for (tick ", r.tick(),
-            ", seq ", r.seq(), ") of ", r.agent_id()));
-      }
-      TickRecord record;
-      record.tick = r.tick();
-      record.seq = r.seq();
-      record.experiment = *experiment;
-      record.success = r.success();
-      record.bump = *experiment == world::Experiment::kStep && !r.success();
-      record.step = *experiment == world::Experiment::kStep && r.success();
-      if (r.has_reward()) record.reward = r.reward();
-      record.result = r;
+      if (absl::Status s = CheckAnswers(e, r); !s.ok()) return s;
+      TickRecord record = RecordOf(r, experiment);
       if (absl::Status s = policy_.Observe(r, &record); !s.ok()) {
         return Annotate(s, tick);
       }
@@ -149,7 +124,7 @@ class Game {
       report_.last_tick = r.tick();
       if (Ended(r.status())) {
         report_.status = r.status();
-        break;
+        return absl::OkStatus();
       }
       auto next = policy_.Decide();
       if (!next.ok()) return Annotate(next.status(), tick + 1);
@@ -157,14 +132,81 @@ class Game {
       tick = r.tick() + 1;
       ++seq;
     }
-    FlushWindow();
+  }
 
+  v1::Experiment ExperimentFor(uint64_t tick, uint64_t seq,
+                               world::Experiment experiment) const {
+    v1::Experiment e;
+    e.set_session_id(join_.session_id());
+    e.set_agent_id(join_.agent_id());
+    e.set_agent_token(join_.agent_token());
+    e.set_tick(tick);
+    e.set_seq(seq);
+    e.set_experiment(wire::ToProto(experiment));
+    return e;
+  }
+
+  // The server refused the experiment for `*tick` with FAILED_PRECONDITION
+  // (`refused`): either the session has ended, or the tick resolved without
+  // this agent, which then catches up to the session's tick (at most
+  // max_catch_up times in a row, counted in `*catch_up`). Otherwise the
+  // refusal, as an error.
+  absl::StatusOr<Refusal> AfterRefusal(const absl::Status& refused,
+                                       uint64_t* tick, int* catch_up) {
     auto info = link_.GetSession();
-    if (!info.ok()) return info.status();
-    if (const v1::AgentInfo* me = FindAgent(*info, join_.agent_id())) {
-      report_.score = me->score();
+    if (!info.ok()) {
+      return Annotate(
+          absl::Status(refused.code(),
+                       absl::StrCat(refused.message(),
+                                    "; and the session could not be read "
+                                    "afterwards: ",
+                                    info.status().message())),
+          *tick);
+    }
+    const v1::AgentInfo* me = FindAgent(*info, join_.agent_id());
+    if (Ended(info->status())) {
+      report_.status = info->status();
+      return Refusal::kEnded;
+    }
+    if (me != nullptr && me->active() && info->tick() > *tick &&
+        ++*catch_up <= options_.max_catch_up) {
+      spdlog::warn(
+          "{}: tick {} resolved without this agent; sending its "
+          "decision for tick {} instead",
+          join_.agent_id(), *tick, info->tick());
+      report_.missed_ticks += info->tick() - *tick;
+      *tick = info->tick();
+      return Refusal::kCaughtUp;
+    }
+    return Annotate(refused, *tick);
+  }
+
+  // INTERNAL unless `r` is the result of `e`.
+  absl::Status CheckAnswers(const v1::Experiment& e,
+                            const v1::Result& r) const {
+    if (r.tick() != e.tick() || r.seq() != e.seq() ||
+        r.experiment() != e.experiment() || r.agent_id() != join_.agent_id()) {
+      return absl::InternalError(absl::StrCat(
+          "the server answered experiment (tick ", e.tick(), ", seq ", e.seq(),
+          ") of ", join_.agent_id(), " with a result for (tick ", r.tick(),
+          ", seq ", r.seq(), ") of ", r.agent_id()));
     }
     return absl::OkStatus();
+  }
+
+  // The tick's record before the policy adds what it knows.
+  static TickRecord RecordOf(const v1::Result& r,
+                             world::Experiment experiment) {
+    TickRecord record;
+    record.tick = r.tick();
+    record.seq = r.seq();
+    record.experiment = experiment;
+    record.success = r.success();
+    record.bump = experiment == world::Experiment::kStep && !r.success();
+    record.step = experiment == world::Experiment::kStep && r.success();
+    if (r.has_reward()) record.reward = r.reward();
+    record.result = r;
+    return record;
   }
 
   void Record(const TickRecord& record) {
