@@ -320,96 +320,153 @@ uint64_t TrialCount(const sweep::v1::SweepSpec& spec) {
   return total;
 }
 
-absl::Status Merge(const std::vector<std::string>& dirs, const std::string& out,
-                   std::vector<uint64_t>* missing) {
-  if (dirs.empty()) {
-    return absl::InvalidArgumentError("merge needs at least one directory");
-  }
-  std::string spec_text;
+namespace {
+
+// The rows of the directories merged so far.
+struct MergedRows {
+  std::string spec_text;  // the first directory's spec.txtpb
   // trial -> its row; (trial, window) -> its row.
   std::map<uint64_t, std::vector<std::string>> trials;
   std::map<std::pair<uint64_t, uint64_t>, std::vector<std::string>> windows;
-  int wall_column = -1;
-  for (const std::string& dir : dirs) {
-    auto text = client::ReadTextFile(Path(dir, "spec.txtpb"));
-    if (!text.ok()) return text.status();
-    if (&dir == &dirs.front()) {
-      spec_text = *text;
-    } else if (*text != spec_text) {
+};
+
+// Adds `dir`'s trial rows to `merged` (and their numbers to `done`); a
+// trial already there must have the same results, but for its wall time.
+absl::Status MergeTrialRows(const std::string& dir, const Table& table,
+                            MergedRows* merged,
+                            absl::flat_hash_set<uint64_t>* done) {
+  const int wall_column = table.Column("wall_s");
+  for (const auto& row : table.rows) {
+    const uint64_t trial = TrialOf(row);
+    done->insert(trial);
+    auto [it, inserted] = merged->trials.emplace(trial, row);
+    if (!inserted && WithoutColumn(it->second, wall_column) !=
+                         WithoutColumn(row, wall_column)) {
       return absl::FailedPreconditionError(
-          absl::StrCat(Path(dir, "spec.txtpb"), " differs from ",
-                       Path(dirs.front(), "spec.txtpb"),
-                       ": only runs of one spec can be merged"));
-    }
-    auto t = ReadTable(Path(dir, "trials.csv"), kTrialsHeader);
-    if (!t.ok()) return t.status();
-    auto w = ReadTable(Path(dir, "windows.csv"), kWindowsHeader);
-    if (!w.ok()) return w.status();
-    for (const auto* table : {&*t, &*w}) {
-      if (absl::Status s = CheckTrialNumbers(
-              *table, Path(dir, table == &*t ? "trials.csv" : "windows.csv"));
-          !s.ok()) {
-        return s;
-      }
-    }
-    wall_column = t->Column("wall_s");
-    absl::flat_hash_set<uint64_t> done;
-    for (auto& row : t->rows) {
-      const uint64_t trial = TrialOf(row);
-      done.insert(trial);
-      auto [it, inserted] = trials.emplace(trial, row);
-      if (!inserted && WithoutColumn(it->second, wall_column) !=
-                           WithoutColumn(row, wall_column)) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("trial ", trial, " has different results in ", dir,
-                         " than in an earlier directory"));
-      }
-    }
-    for (auto& row : w->rows) {
-      const uint64_t trial = TrialOf(row);
-      if (!done.contains(trial)) continue;  // unfinished there
-      uint64_t window = 0;
-      (void)absl::SimpleAtoi(row[1], &window);
-      auto [it, inserted] = windows.emplace(std::pair{trial, window}, row);
-      if (!inserted && it->second != row) {
-        return absl::FailedPreconditionError(absl::StrCat(
-            "trial ", trial, " window ", window, " has different results in ",
-            dir, " than in an earlier directory"));
-      }
+          absl::StrCat("trial ", trial, " has different results in ", dir,
+                       " than in an earlier directory"));
     }
   }
-  sweep::v1::SweepSpec spec;
-  auto parsed = ParseSweepSpec(spec_text, Path(dirs.front(), "spec.txtpb"));
+  return absl::OkStatus();
+}
+
+// Adds `dir`'s window rows of the trials it finished (`done`) to `merged`;
+// a window already there must be the same.
+absl::Status MergeWindowRows(const std::string& dir, const Table& table,
+                             const absl::flat_hash_set<uint64_t>& done,
+                             MergedRows* merged) {
+  for (const auto& row : table.rows) {
+    const uint64_t trial = TrialOf(row);
+    if (!done.contains(trial)) continue;  // unfinished there
+    uint64_t window = 0;
+    (void)absl::SimpleAtoi(row[1], &window);
+    auto [it, inserted] =
+        merged->windows.emplace(std::pair{trial, window}, row);
+    if (!inserted && it->second != row) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "trial ", trial, " window ", window, " has different results in ",
+          dir, " than in an earlier directory"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Adds the results directory `dir` to `merged`. The first directory's
+// spec is the merge's (`first`); every other one must hold the same as
+// `first_dir`.
+absl::Status MergeDir(const std::string& dir, bool first,
+                      const std::string& first_dir, MergedRows* merged) {
+  auto text = client::ReadTextFile(Path(dir, "spec.txtpb"));
+  if (!text.ok()) return text.status();
+  if (first) {
+    merged->spec_text = *text;
+  } else if (*text != merged->spec_text) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(Path(dir, "spec.txtpb"), " differs from ",
+                     Path(first_dir, "spec.txtpb"),
+                     ": only runs of one spec can be merged"));
+  }
+  auto t = ReadTable(Path(dir, "trials.csv"), kTrialsHeader);
+  if (!t.ok()) return t.status();
+  auto w = ReadTable(Path(dir, "windows.csv"), kWindowsHeader);
+  if (!w.ok()) return w.status();
+  for (const auto* table : {&*t, &*w}) {
+    if (absl::Status s = CheckTrialNumbers(
+            *table, Path(dir, table == &*t ? "trials.csv" : "windows.csv"));
+        !s.ok()) {
+      return s;
+    }
+  }
+  absl::flat_hash_set<uint64_t> done;
+  if (absl::Status s = MergeTrialRows(dir, *t, merged, &done); !s.ok()) {
+    return s;
+  }
+  return MergeWindowRows(dir, *w, done, merged);
+}
+
+// The trials of the spec that no directory holds, into `missing`;
+// FAILED_PRECONDITION for a row of a trial the spec does not have.
+absl::Status FindMissing(const MergedRows& merged, const std::string& spec_path,
+                         std::vector<uint64_t>* missing) {
+  auto parsed = ParseSweepSpec(merged.spec_text, spec_path);
   if (!parsed.ok()) return parsed.status();
   missing->clear();
   const uint64_t total = TrialCount(*parsed);
   for (uint64_t k = 0; k < total; ++k) {
-    if (!trials.contains(k)) missing->push_back(k);
+    if (!merged.trials.contains(k)) missing->push_back(k);
   }
-  for (const auto& [trial, row] : trials) {
+  for (const auto& [trial, row] : merged.trials) {
     if (trial >= total) {
       return absl::FailedPreconditionError(absl::StrCat(
           "trial ", trial, " is not a trial of the spec (it has ", total, ")"));
     }
   }
+  return absl::OkStatus();
+}
 
+// Writes the spec and the merged rows, ordered by trial, into `out`.
+absl::Status WriteMerged(const MergedRows& merged, const std::string& out) {
   if (absl::Status s = MakeDirs(out); !s.ok()) return s;
   std::string trials_text = absl::StrCat(kTrialsHeader, "\n");
-  for (const auto& [trial, row] : trials) {
+  for (const auto& [trial, row] : merged.trials) {
     absl::StrAppend(&trials_text, absl::StrJoin(row, ","), "\n");
   }
   std::string windows_text = absl::StrCat(kWindowsHeader, "\n");
-  for (const auto& [key, row] : windows) {
+  for (const auto& [key, row] : merged.windows) {
     absl::StrAppend(&windows_text, absl::StrJoin(row, ","), "\n");
   }
-  for (auto [name, text] : {std::pair{"spec.txtpb", &spec_text},
-                            std::pair{"trials.csv", &trials_text},
-                            std::pair{"windows.csv", &windows_text}}) {
+  const std::pair<const char*, const std::string*> files[] = {
+      {"spec.txtpb", &merged.spec_text},
+      {"trials.csv", &trials_text},
+      {"windows.csv", &windows_text}};
+  for (const auto& [name, text] : files) {
     if (absl::Status s = WriteFileAtomically(Path(out, name), *text); !s.ok()) {
       return s;
     }
   }
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status Merge(const std::vector<std::string>& dirs, const std::string& out,
+                   std::vector<uint64_t>* missing) {
+  if (dirs.empty()) {
+    return absl::InvalidArgumentError("merge needs at least one directory");
+  }
+  MergedRows merged;
+  for (size_t i = 0; i < dirs.size(); ++i) {
+    if (absl::Status s = MergeDir(dirs[i], i == 0, dirs.front(), &merged);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (absl::Status s =
+          FindMissing(merged, Path(dirs.front(), "spec.txtpb"), missing);
+      !s.ok()) {
+    return s;
+  }
+  return WriteMerged(merged, out);
 }
 
 }  // namespace umwelt::experiments
