@@ -56,31 +56,57 @@ std::string ClockName(const v1::Clock& clock) {
   return absl::StrCat("lockstep, deadline ", clock.deadline_ms(), " ms");
 }
 
-int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
-            std::ostream& out, std::ostream& err) {
-  const v1::RecordingHeader& h = reader.header();
-  const v1::SessionConfig& c = h.config();
+// Ends a reading of `file`: prints the reader's warnings; kExitError when
+// the file is damaged mid-file, else kExitOk.
+int ReadingDone(const std::string& file, const record::RecordingReader& reader,
+                std::ostream& err) {
+  Warnings(err, file, reader);
+  if (!reader.status().ok()) {
+    err << "umwelt: " << file << ": " << reader.status().message() << std::endl;
+    return kExitError;
+  }
+  return kExitOk;
+}
+
+// What a summary tells of a recording's entries.
+struct Contents {
   std::vector<v1::RecordedAgent> agents;
-  v1::RecordingEntry entry;
+  std::map<std::string, uint64_t> left;  // agent id -> tick it left at
   std::optional<v1::Tick> last;
   std::optional<v1::RecordingEnd> end;
   std::optional<uint64_t> first_tick;
-  uint64_t ticks = 0, keyframes = 0;
-  std::map<std::string, uint64_t> left;
+  uint64_t ticks = 0;
+  uint64_t keyframes = 0;
+};
+
+// Reads the rest of the recording. A fork's agents are its header's.
+Contents ReadContents(record::RecordingReader& reader) {
+  Contents c;
+  v1::RecordingEntry entry;
   while (reader.Next(&entry)) {
-    if (entry.has_joined()) agents.push_back(entry.joined().agent());
-    if (entry.has_left()) left[entry.left().agent_id()] = entry.left().tick();
-    if (entry.has_keyframe()) ++keyframes;
-    if (entry.has_end()) end = entry.end();
+    if (entry.has_joined()) c.agents.push_back(entry.joined().agent());
+    if (entry.has_left()) c.left[entry.left().agent_id()] = entry.left().tick();
+    if (entry.has_keyframe()) ++c.keyframes;
+    if (entry.has_end()) c.end = entry.end();
     if (entry.has_tick()) {
-      ++ticks;
-      if (!first_tick) first_tick = entry.tick().tick();
-      last = entry.tick();
+      ++c.ticks;
+      if (!c.first_tick) c.first_tick = entry.tick().tick();
+      c.last = entry.tick();
     }
   }
-  if (h.has_initial_state())
-    agents.assign(h.agents().begin(), h.agents().end());
-  out << "recording   " << flags.file << "\n";
+  const v1::RecordingHeader& h = reader.header();
+  if (h.has_initial_state()) {
+    c.agents.assign(h.agents().begin(), h.agents().end());
+  }
+  return c;
+}
+
+// The summary's lines on the file and the session's config.
+void PrintSetup(const std::string& file, const record::RecordingReader& reader,
+                std::ostream& out) {
+  const v1::RecordingHeader& h = reader.header();
+  const v1::SessionConfig& c = h.config();
+  out << "recording   " << file << "\n";
   out << "format      version " << reader.format_version() << ", server "
       << h.server_version() << ", protocol " << h.protocol() << " revision "
       << h.protocol_revision() << "\n";
@@ -102,31 +128,40 @@ int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
   out << "clock       " << ClockName(c.clock()) << "\n";
   out << "food        " << c.food().initial() << " at tick 0, "
       << c.food().batch() << " every " << c.food().period() << " ticks\n";
-  out << "agents      " << agents.size() << "\n";
-  for (const auto& a : agents) {
+}
+
+// The summary's lines on the agents, the ticks and the last scores.
+void PrintPlay(const Contents& c, std::ostream& out) {
+  out << "agents      " << c.agents.size() << "\n";
+  for (const auto& a : c.agents) {
     out << "  " << a.agent_id() << "  " << BodyName(a.body());
     if (!a.name().empty()) out << "  \"" << a.name() << "\"";
     out << "  joined at tick " << a.joined_tick();
-    if (auto it = left.find(a.agent_id()); it != left.end()) {
+    if (auto it = c.left.find(a.agent_id()); it != c.left.end()) {
       out << ", left at tick " << it->second;
     }
     out << "\n";
   }
-  if (first_tick) {
-    out << "ticks       " << ticks << " (" << *first_tick << " to "
-        << last->tick() << "), " << keyframes << " keyframes\n";
+  if (c.first_tick) {
+    out << "ticks       " << c.ticks << " (" << *c.first_tick << " to "
+        << c.last->tick() << "), " << c.keyframes << " keyframes\n";
   } else {
-    out << "ticks       0, " << keyframes << " keyframes\n";
+    out << "ticks       0, " << c.keyframes << " keyframes\n";
   }
-  if (last) {
-    out << "scores      after tick " << last->tick() << "\n";
-    for (const auto& s : last->scores()) {
+  if (c.last) {
+    out << "scores      after tick " << c.last->tick() << "\n";
+    for (const auto& s : c.last->scores()) {
       out << absl::StrFormat(
           "  %s  food %d  bumps %d  steps %d  idles %d  reward %.2f\n",
           s.agent_id(), s.food(), s.bumps(), s.steps(), s.idles(), s.reward());
     }
-    out << absl::StrFormat("final hash  %016x\n", last->state_hash());
+    out << absl::StrFormat("final hash  %016x\n", c.last->state_hash());
   }
+}
+
+// The summary's line on whether the file holds the whole session.
+void PrintComplete(const std::optional<v1::RecordingEnd>& end,
+                   const record::RecordingReader& reader, std::ostream& out) {
   const bool damaged = !reader.status().ok() || !reader.skipped().empty();
   if (end && !reader.warning() && !damaged) {
     out << "complete    yes: " << wire::EpisodeStatusName(end->status())
@@ -140,14 +175,16 @@ int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
                                   : "the file ends before the session's end")
         << "\n";
   }
+}
+
+int Summary(const ReplayFlags& flags, record::RecordingReader& reader,
+            std::ostream& out, std::ostream& err) {
+  const Contents contents = ReadContents(reader);
+  PrintSetup(flags.file, reader, out);
+  PrintPlay(contents, out);
+  PrintComplete(contents.end, reader, out);
   out.flush();
-  Warnings(err, flags.file, reader);
-  if (!reader.status().ok()) {
-    err << "umwelt: " << flags.file << ": " << reader.status().message()
-        << std::endl;
-    return kExitError;
-  }
-  return kExitOk;
+  return ReadingDone(flags.file, reader, err);
 }
 
 int Export(const ReplayFlags& flags, record::RecordingReader& reader,
@@ -168,58 +205,77 @@ int Export(const ReplayFlags& flags, record::RecordingReader& reader,
     out << line << "\n";
   }
   out.flush();
-  Warnings(err, flags.file, reader);
-  if (!reader.status().ok()) {
-    err << "umwelt: " << flags.file << ": " << reader.status().message()
-        << std::endl;
-    return kExitError;
-  }
-  return kExitOk;
+  return ReadingDone(flags.file, reader, err);
 }
 
-int Show(const ReplayFlags& flags, record::RecordingReader& reader,
-         std::ostream& out, std::ostream& err) {
-  const bool frames = flags.terminal && !flags.lines;
+// The display of a replay: frames on a terminal (unless --lines), sized
+// as watch sizes them, else lines.
+TickDisplay::Options ReplayDisplay(const ReplayFlags& flags,
+                                   const v1::RecordingHeader& header) {
   TickDisplay::Options options;
-  options.style =
-      frames ? TickDisplay::Style::kFrames : TickDisplay::Style::kLines;
-  options.render.tick_limit = reader.header().config().tick_limit();
+  options.style = flags.terminal && !flags.lines ? TickDisplay::Style::kFrames
+                                                 : TickDisplay::Style::kLines;
+  options.render.tick_limit = header.config().tick_limit();
   if (flags.terminal_columns > 0 && flags.terminal_rows > 0) {
     // As watch does: room for the border, the status lines and the agents.
-    const int agents = std::max(1, reader.header().agents_size());
+    const int agents = std::max(1, header.agents_size());
     options.render.max_columns = std::max(1, flags.terminal_columns - 2);
     options.render.max_rows =
         std::max(1, flags.terminal_rows - 2 - (agents + 4));
   }
-  TickDisplay display(options, &out, &err);
-  const double speed = flags.speed ? *flags.speed : (frames ? 10.0 : 0.0);
-  const uint64_t from = flags.from_tick.value_or(0);
+  return options;
+}
 
-  // Messages from the newest keyframe at or before `from` are held until
-  // the first one past it, then everything is shown as it is read.
+// A TickDisplay paced at `speed` ticks a second (0: as fast as they come)
+// from tick `from` on.
+class PacedDisplay {
+ public:
+  PacedDisplay(TickDisplay& display, double speed, uint64_t from)
+      : display_(display), speed_(speed), from_(from) {}
+
+  absl::Status Show(const v1::StreamTicksResponse& msg) {
+    if (msg.has_tick() && speed_ > 0 && msg.tick().tick() >= from_) {
+      absl::SleepFor(next_ - absl::Now());
+      next_ = std::max(next_, absl::Now() - absl::Seconds(1)) +
+              absl::Seconds(1.0 / speed_);
+    }
+    return display_.Take(msg);
+  }
+
+ private:
+  TickDisplay& display_;
+  const double speed_;
+  const uint64_t from_;
+  absl::Time next_ = absl::Now();
+};
+
+// How the reading of a replay ended.
+struct ReplayEnd {
+  bool stopped = false;    // at --to-tick
+  uint64_t last_tick = 0;  // one past the last tick read
+  std::optional<v1::RecordingEnd> end;
+};
+
+// Shows the recording's keyframes and ticks. Messages from the newest
+// keyframe at or before --from-tick are held until the first one past it,
+// then everything is shown as it is read, up to --to-tick. The display's
+// error, if it fails.
+absl::Status ReplayEntries(const ReplayFlags& flags,
+                           record::RecordingReader& reader,
+                           PacedDisplay& display, ReplayEnd* how) {
+  const uint64_t from = flags.from_tick.value_or(0);
   std::deque<v1::StreamTicksResponse> held;
   bool started = false;
-  uint64_t last_tick = reader.header().start_tick();
-  std::optional<v1::RecordingEnd> end;
-  absl::Time next = absl::Now();
-  auto show = [&](const v1::StreamTicksResponse& msg) -> absl::Status {
-    if (msg.has_tick() && speed > 0 && msg.tick().tick() >= from) {
-      absl::SleepFor(next - absl::Now());
-      next = std::max(next, absl::Now() - absl::Seconds(1)) +
-             absl::Seconds(1.0 / speed);
-    }
-    return display.Take(msg);
-  };
+  how->last_tick = reader.header().start_tick();
   v1::RecordingEntry entry;
-  bool stopped = false;
-  while (!stopped && reader.Next(&entry)) {
-    if (entry.has_end()) end = entry.end();
+  while (!how->stopped && reader.Next(&entry)) {
+    if (entry.has_end()) how->end = entry.end();
     v1::StreamTicksResponse msg;
     if (entry.has_keyframe()) {
       if (!started && entry.keyframe().tick() <= from) held.clear();
       *msg.mutable_keyframe() = entry.keyframe();
     } else if (entry.has_tick()) {
-      last_tick = entry.tick().tick() + 1;
+      how->last_tick = entry.tick().tick() + 1;
       *msg.mutable_tick() = entry.tick();
     } else {
       continue;
@@ -232,49 +288,60 @@ int Show(const ReplayFlags& flags, record::RecordingReader& reader,
       if (!past) continue;
       started = true;
       for (const auto& m : held) {
-        if (auto s = show(m); !s.ok()) {
-          display.Close();
-          err << "umwelt: " << flags.file << ": " << s.message() << std::endl;
-          return kExitError;
-        }
+        if (auto s = display.Show(m); !s.ok()) return s;
       }
       held.clear();
-    } else if (auto s = show(msg); !s.ok()) {
-      display.Close();
-      err << "umwelt: " << flags.file << ": " << s.message() << std::endl;
-      return kExitError;
+    } else if (auto s = display.Show(msg); !s.ok()) {
+      return s;
     }
     if (flags.to_tick && entry.has_tick() &&
         entry.tick().tick() >= *flags.to_tick) {
-      stopped = true;
+      how->stopped = true;
     }
   }
-  for (const auto& m : held) (void)show(m);
+  for (const auto& m : held) (void)display.Show(m);
+  return absl::OkStatus();
+}
+
+// The end of stream a replay closes with: why it stopped where it did.
+v1::StreamTicksResponse ReplayEndMessage(const ReplayFlags& flags,
+                                         const record::RecordingReader& reader,
+                                         const ReplayEnd& how) {
   v1::StreamTicksResponse last;
   auto* e = last.mutable_end();
   e->set_reason(v1::StreamEnd::REASON_SESSION_ENDED);
-  if (stopped) {
+  if (how.stopped) {
     e->set_message(absl::StrCat("replay stopped after tick ", *flags.to_tick,
                                 " (--to-tick)"));
-  } else if (end && !reader.warning()) {
+  } else if (how.end && !reader.warning()) {
     e->set_message(absl::StrCat("recording of session ",
                                 reader.header().session_id(), " ends at tick ",
-                                last_tick, ": ", end->message()));
+                                how.last_tick, ": ", how.end->message()));
   } else {
     e->set_message(absl::StrCat("recording of session ",
                                 reader.header().session_id(),
-                                " ends early, at tick ", last_tick));
+                                " ends early, at tick ", how.last_tick));
   }
-  (void)display.Take(last);
-  display.Close();
-  out.flush();
-  Warnings(err, flags.file, reader);
-  if (!reader.status().ok()) {
-    err << "umwelt: " << flags.file << ": " << reader.status().message()
-        << std::endl;
+  return last;
+}
+
+int Show(const ReplayFlags& flags, record::RecordingReader& reader,
+         std::ostream& out, std::ostream& err) {
+  const bool frames = flags.terminal && !flags.lines;
+  TickDisplay display(ReplayDisplay(flags, reader.header()), &out, &err);
+  PacedDisplay paced(display,
+                     flags.speed ? *flags.speed : (frames ? 10.0 : 0.0),
+                     flags.from_tick.value_or(0));
+  ReplayEnd how;
+  if (absl::Status s = ReplayEntries(flags, reader, paced, &how); !s.ok()) {
+    display.Close();
+    err << "umwelt: " << flags.file << ": " << s.message() << std::endl;
     return kExitError;
   }
-  return kExitOk;
+  (void)display.Take(ReplayEndMessage(flags, reader, how));
+  display.Close();
+  out.flush();
+  return ReadingDone(flags.file, reader, err);
 }
 
 }  // namespace
@@ -338,6 +405,61 @@ int VerifyCommand(const std::string& file, std::ostream& out,
   return kExitOk;
 }
 
+namespace {
+
+// Re-simulates the recording `reader` reads up to the start of --at-tick,
+// into `sim`. The exit code when it cannot get there, else nullopt.
+std::optional<int> ResimulateTo(const ForkFlags& flags,
+                                record::RecordingReader& reader,
+                                record::Resimulator& sim, std::ostream& err) {
+  v1::RecordingEntry entry;
+  while (reader.Next(&entry)) {
+    // Stop before the input log of the tick: the joins while it was open
+    // belong to the state.
+    if (sim.tick() == flags.at_tick &&
+        (entry.has_inputs() || entry.has_tick() || entry.has_end())) {
+      break;
+    }
+    if (auto s = sim.Apply(entry); !s.ok()) {
+      return Unreadable(err, flags.file, s);
+    }
+    if (const auto& d = sim.divergence()) {
+      err << "umwelt: " << flags.file
+          << ": the recording does not re-simulate (" << d->what
+          << "); `umwelt verify` tells more" << std::endl;
+      return kExitError;
+    }
+  }
+  if (sim.tick() != flags.at_tick) {
+    err << "umwelt: " << flags.file << " holds ticks up to " << sim.tick()
+        << "; --at-tick " << flags.at_tick << " is past its end" << std::endl;
+    return kExitUsage;
+  }
+  if (!reader.status().ok()) {
+    return Unreadable(err, flags.file, reader.status());
+  }
+  return std::nullopt;
+}
+
+// The new session and the bodies its agents take over.
+void PrintFork(const ForkFlags& flags, const v1::ForkSessionRequest& req,
+               const v1::ForkSessionResponse& resp, std::ostream& out) {
+  if (flags.json) {
+    out << ToJson(resp.session());
+    return;
+  }
+  out << resp.session().session_id() << "\n";
+  out << "forked from " << flags.file << " at tick " << flags.at_tick
+      << "; agents join as usual and take over these bodies in order:\n";
+  for (const auto& b : req.state().bodies()) {
+    if (!b.active()) continue;
+    out << "  " << b.agent_id() << "  " << BodyName(b.spec()) << "\n";
+  }
+  out.flush();
+}
+
+}  // namespace
+
 int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
                 std::ostream& out, std::ostream& err) {
   auto reader = record::RecordingReader::OpenFile(flags.file);
@@ -356,31 +478,8 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
   }
   auto sim = record::Resimulator::Create(header);
   if (!sim.ok()) return Unreadable(err, flags.file, sim.status());
-  v1::RecordingEntry entry;
-  while ((*reader)->Next(&entry)) {
-    // Stop before the input log of the tick: the joins while it was open
-    // belong to the state.
-    if ((*sim)->tick() == flags.at_tick &&
-        (entry.has_inputs() || entry.has_tick() || entry.has_end())) {
-      break;
-    }
-    if (auto s = (*sim)->Apply(entry); !s.ok()) {
-      return Unreadable(err, flags.file, s);
-    }
-    if (const auto& d = (*sim)->divergence()) {
-      err << "umwelt: " << flags.file
-          << ": the recording does not re-simulate (" << d->what
-          << "); `umwelt verify` tells more" << std::endl;
-      return kExitError;
-    }
-  }
-  if ((*sim)->tick() != flags.at_tick) {
-    err << "umwelt: " << flags.file << " holds ticks up to " << (*sim)->tick()
-        << "; --at-tick " << flags.at_tick << " is past its end" << std::endl;
-    return kExitUsage;
-  }
-  if (!(*reader)->status().ok()) {
-    return Unreadable(err, flags.file, (*reader)->status());
+  if (std::optional<int> code = ResimulateTo(flags, **reader, **sim, err)) {
+    return *code;
   }
   v1::ForkSessionRequest req;
   *req.mutable_config() = header.config();
@@ -400,19 +499,7 @@ int ForkCommand(const ConnectOptions& connect, const ForkFlags& flags,
     err << "umwelt: " << DescribeStatus(forked.status()) << std::endl;
     return kExitError;
   }
-  const v1::ForkSessionResponse& resp = *forked;
-  if (flags.json) {
-    out << ToJson(resp.session());
-    return kExitOk;
-  }
-  out << resp.session().session_id() << "\n";
-  out << "forked from " << flags.file << " at tick " << flags.at_tick
-      << "; agents join as usual and take over these bodies in order:\n";
-  for (const auto& b : req.state().bodies()) {
-    if (!b.active()) continue;
-    out << "  " << b.agent_id() << "  " << BodyName(b.spec()) << "\n";
-  }
-  out.flush();
+  PrintFork(flags, req, *forked, out);
   return kExitOk;
 }
 
