@@ -1,8 +1,8 @@
 #include "tools/web/gateway.h"
 
 #include <algorithm>
-#include <initializer_list>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
@@ -63,7 +63,7 @@ void SendError(httplib::Response& res, const absl::Status& status) {
 
 // Only the query parameters in `allowed`, each at most once.
 absl::Status CheckParams(const httplib::Request& req,
-                         std::initializer_list<const char*> allowed) {
+                         const std::vector<const char*>& allowed) {
   for (const auto& [key, value] : req.params) {
     bool known = false;
     for (const char* a : allowed) known |= key == a;
@@ -81,6 +81,19 @@ absl::Status CheckParams(const httplib::Request& req,
     }
   }
   return absl::OkStatus();
+}
+
+// Serves GET `pattern` with `handle` once the query is found to hold no
+// parameter but those `allowed` (else 400, naming the one it should not).
+void GetApi(httplib::Server& s, const char* pattern,
+            std::vector<const char*> allowed, httplib::Server::Handler handle) {
+  s.Get(pattern, [allowed = std::move(allowed), handle = std::move(handle)](
+                     const httplib::Request& req, httplib::Response& res) {
+    if (absl::Status st = CheckParams(req, allowed); !st.ok()) {
+      return SendError(res, st);
+    }
+    handle(req, res);
+  });
 }
 
 absl::StatusOr<std::optional<uint64_t>> WholeParam(const httplib::Request& req,
@@ -320,62 +333,37 @@ void Gateway::Route() {
       SendJson(res, res.status, ErrorJson("INVALID_ARGUMENT", "bad request"));
     }
   });
-  s.Get("/api/info",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          Info(res);
-        });
-  s.Get("/api/sessions",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          Sessions(res);
-        });
-  s.Get(R"(/api/sessions/([^/]+))",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          Session(req, res);
-        });
-  s.Get(R"(/api/sessions/([^/]+)/stream)",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          SessionStream(req, res);
-        });
-  s.Get("/api/recordings",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          Recordings(res);
-        });
-  s.Get(R"(/api/recordings/([^/]+))",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {}); !st.ok()) {
-            return SendError(res, st);
-          }
-          RecordingSummary(req, res);
-        });
-  s.Get(R"(/api/recordings/([^/]+)/stream)",
-        [this](const httplib::Request& req, httplib::Response& res) {
-          if (absl::Status st = CheckParams(req, {"from", "next", "count"});
-              !st.ok()) {
-            return SendError(res, st);
-          }
-          RecordingStream(req, res);
-        });
-  s.Get(R"(/api/.*)", [](const httplib::Request& req, httplib::Response& res) {
-    SendError(res, absl::NotFoundError(absl::StrCat("no such API path: ",
-                                                    req.path.substr(0, 200))));
-  });
+  RouteApi();
   s.Get(R"(/.*)", [this](const httplib::Request& req, httplib::Response& res) {
     Static(req, res);
+  });
+}
+
+void Gateway::RouteApi() {
+  httplib::Server& s = *http_;
+  using Request = httplib::Request;
+  using Response = httplib::Response;
+  GetApi(s, "/api/info", {},
+         [this](const Request&, Response& res) { Info(res); });
+  GetApi(s, "/api/sessions", {},
+         [this](const Request&, Response& res) { Sessions(res); });
+  GetApi(s, R"(/api/sessions/([^/]+))", {},
+         [this](const Request& req, Response& res) { Session(req, res); });
+  GetApi(
+      s, R"(/api/sessions/([^/]+)/stream)", {},
+      [this](const Request& req, Response& res) { SessionStream(req, res); });
+  GetApi(s, "/api/recordings", {},
+         [this](const Request&, Response& res) { Recordings(res); });
+  GetApi(s, R"(/api/recordings/([^/]+))", {},
+         [this](const Request& req, Response& res) {
+           RecordingSummary(req, res);
+         });
+  GetApi(
+      s, R"(/api/recordings/([^/]+)/stream)", {"from", "next", "count"},
+      [this](const Request& req, Response& res) { RecordingStream(req, res); });
+  s.Get(R"(/api/.*)", [](const Request& req, Response& res) {
+    SendError(res, absl::NotFoundError(absl::StrCat("no such API path: ",
+                                                    req.path.substr(0, 200))));
   });
 }
 

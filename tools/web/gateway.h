@@ -77,7 +77,11 @@ class Gateway {
 
  private:
   Gateway() = default;
+  // Sets the handlers of the server: the checks every request passes, the
+  // API (RouteApi) and the page's files.
   void Route();
+  // The JSON API under /api/.
+  void RouteApi();
   bool Admit(const httplib::Request& req, httplib::Response& res);
   void Info(httplib::Response& res);
   void Sessions(httplib::Response& res);
