@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "server/record/recording.h"
+#include "tools/web/stream_check.h"
 
 namespace umwelt::web {
 namespace {
@@ -233,11 +234,7 @@ RecordingLibrary::LoadFromServer(const std::string& name,
   auto stub = v1::RecordingService::NewStub(conn_->channel());
   grpc::ClientContext ctx;
   client::SetDeadline(&ctx, absl::Minutes(5));
-  if (token.empty()) {
-    client::AddWatchToken(&ctx, conn_->options());
-  } else {
-    ctx.AddMetadata("authorization", "Bearer " + token);
-  }
+  AddStreamToken(&ctx, token, conn_->options());
   auto reader = stub->StreamRecording(&ctx, request);
   auto recording = std::shared_ptr<Recording>(
       new Recording(options_.window, options_.valences));
@@ -277,22 +274,9 @@ absl::Status RecordingLibrary::CheckServerToken(
   auto stub = v1::RecordingService::NewStub(conn_->channel());
   grpc::ClientContext ctx;
   client::SetDeadline(&ctx, absl::Seconds(10));
-  if (token.empty()) {
-    client::AddWatchToken(&ctx, conn_->options());
-  } else {
-    ctx.AddMetadata("authorization", "Bearer " + token);
-  }
+  AddStreamToken(&ctx, token, conn_->options());
   auto reader = stub->StreamRecording(&ctx, request);
-  v1::StreamRecordingResponse msg;
-  if (reader->Read(&msg)) {
-    ctx.TryCancel();
-    while (reader->Read(&msg)) {
-    }
-    static_cast<void>(reader->Finish());  // CANCELLED: we stopped it
-    return absl::OkStatus();
-  }
-  const grpc::Status status = reader->Finish();
-  return status.ok() ? absl::OkStatus() : conn_->Error(status);
+  return FirstMessageOrError<v1::StreamRecordingResponse>(ctx, *reader, *conn_);
 }
 
 void RecordingLibrary::Keep(const std::string& name, Cached cached) {
@@ -315,12 +299,9 @@ void RecordingLibrary::Keep(const std::string& name, Cached cached) {
   }
 }
 
-absl::StatusOr<std::shared_ptr<const Recording>> RecordingLibrary::Get(
-    const std::string& name, const std::string& token) {
-  if (absl::Status s = record::ValidateRecordingName(name); !s.ok()) return s;
-  uint64_t size = 0;
-  int64_t mtime = 0;
-  v1::RecordingSummary summary;
+absl::StatusOr<RecordingLibrary::Stamp> RecordingLibrary::StampOf(
+    const std::string& name) const {
+  Stamp stamp;
   if (conn_ == nullptr) {
     struct stat st {};
     const std::string path = absl::StrCat(dir_, "/", name);
@@ -328,33 +309,40 @@ absl::StatusOr<std::shared_ptr<const Recording>> RecordingLibrary::Get(
       return absl::NotFoundError(
           absl::StrCat("no recording ", name, " in ", dir_));
     }
-    size = static_cast<uint64_t>(st.st_size);
-    mtime = st.st_mtime;
-  } else {
-    auto list = conn_->ListRecordings();
-    if (!list.ok()) return list.status();
-    bool found = false;
-    for (const auto& r : list->recordings()) {
-      if (r.name() == name) {
-        summary = r;
-        found = true;
-      }
-    }
-    if (!found) {
-      return absl::NotFoundError(
-          absl::StrCat("the server has no recording ", name));
-    }
-    size = summary.size_bytes();
-    mtime = summary.modified_unix_s();
+    stamp.size = static_cast<uint64_t>(st.st_size);
+    stamp.mtime = st.st_mtime;
+    return stamp;
   }
-  const bool protected_session =
-      conn_ != nullptr &&
-      summary.config().watch_access() == v1::WATCH_ACCESS_TOKEN;
+  auto list = conn_->ListRecordings();
+  if (!list.ok()) return list.status();
+  bool found = false;
+  for (const auto& r : list->recordings()) {
+    if (r.name() == name) {
+      stamp.summary = r;
+      found = true;
+    }
+  }
+  if (!found) {
+    return absl::NotFoundError(
+        absl::StrCat("the server has no recording ", name));
+  }
+  stamp.size = stamp.summary.size_bytes();
+  stamp.mtime = stamp.summary.modified_unix_s();
+  stamp.protected_session =
+      stamp.summary.config().watch_access() == v1::WATCH_ACCESS_TOKEN;
+  return stamp;
+}
+
+absl::StatusOr<std::shared_ptr<const Recording>> RecordingLibrary::FromCache(
+    const std::string& name, const Stamp& stamp, const std::string& token) {
+  // Whether the cached copy is of the file as it is now.
+  const auto current = [&stamp](const Cached& c) {
+    return c.size == stamp.size && c.mtime == stamp.mtime;
+  };
   {
     absl::MutexLock lock(&mu_);
     auto it = cache_.find(name);
-    if (it != cache_.end() && it->second.size == size &&
-        it->second.mtime == mtime) {
+    if (it != cache_.end() && current(it->second)) {
       bool accepted = !it->second.protected_session;
       for (const auto& t : it->second.tokens) accepted |= t == token;
       if (accepted) {
@@ -363,32 +351,37 @@ absl::StatusOr<std::shared_ptr<const Recording>> RecordingLibrary::Get(
       }
     }
   }
-  if (protected_session) {
-    bool cached = false;
-    {
-      absl::MutexLock lock(&mu_);
-      auto it = cache_.find(name);
-      cached = it != cache_.end() && it->second.size == size &&
-               it->second.mtime == mtime;
-    }
-    if (cached) {
-      if (absl::Status s = CheckServerToken(name, token); !s.ok()) return s;
-      absl::MutexLock lock(&mu_);
-      auto it = cache_.find(name);
-      if (it != cache_.end()) {
-        it->second.tokens.push_back(token);
-        return it->second.recording;
-      }
-    }
+  if (!stamp.protected_session) return nullptr;
+  bool cached = false;
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = cache_.find(name);
+    cached = it != cache_.end() && current(it->second);
   }
-  auto loaded =
-      conn_ == nullptr ? LoadFile(name) : LoadFromServer(name, summary, token);
+  if (!cached) return nullptr;
+  if (absl::Status s = CheckServerToken(name, token); !s.ok()) return s;
+  absl::MutexLock lock(&mu_);
+  auto it = cache_.find(name);
+  if (it == cache_.end()) return nullptr;
+  it->second.tokens.push_back(token);
+  return it->second.recording;
+}
+
+absl::StatusOr<std::shared_ptr<const Recording>> RecordingLibrary::Get(
+    const std::string& name, const std::string& token) {
+  if (absl::Status s = record::ValidateRecordingName(name); !s.ok()) return s;
+  absl::StatusOr<Stamp> stamp = StampOf(name);
+  if (!stamp.ok()) return stamp.status();
+  auto cached = FromCache(name, *stamp, token);
+  if (!cached.ok() || *cached != nullptr) return cached;
+  auto loaded = conn_ == nullptr ? LoadFile(name)
+                                 : LoadFromServer(name, stamp->summary, token);
   if (!loaded.ok()) return loaded.status();
   Cached c;
   c.recording = *loaded;
-  c.size = size;
-  c.mtime = mtime;
-  c.protected_session = protected_session;
+  c.size = stamp->size;
+  c.mtime = stamp->mtime;
+  c.protected_session = stamp->protected_session;
   c.tokens.push_back(token);
   absl::MutexLock lock(&mu_);
   Keep(name, std::move(c));

@@ -111,6 +111,23 @@ class RecordingLibrary {
     std::vector<std::string> tokens;  // accepted by the server
     uint64_t last_used = 0;
   };
+  // What tells whether a cached copy is current: the file's size and
+  // modification time (the server's summary of it when there is a server),
+  // and whether the session is watched by token.
+  struct Stamp {
+    uint64_t size = 0;
+    int64_t mtime = 0;
+    v1::RecordingSummary summary;
+    bool protected_session = false;
+  };
+  // NOT_FOUND for an unknown recording.
+  absl::StatusOr<Stamp> StampOf(const std::string& name) const;
+  // The cached copy of `name` if it is current and `token` may read it
+  // (the session is not protected, the token has been accepted before, or
+  // the server accepts it now; its refusal otherwise); nullptr when the
+  // recording is to be loaded.
+  absl::StatusOr<std::shared_ptr<const Recording>> FromCache(
+      const std::string& name, const Stamp& stamp, const std::string& token);
   absl::StatusOr<std::shared_ptr<const Recording>> LoadFile(
       const std::string& name) const;
   absl::StatusOr<std::shared_ptr<const Recording>> LoadFromServer(

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "spdlog/spdlog.h"
+#include "tools/web/stream_check.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 #include "wire/convert.h"
 
@@ -23,18 +24,25 @@ bool SameToken(const std::string& a, const std::string& b) {
   return diff == 0;
 }
 
-void AddToken(grpc::ClientContext* ctx, const std::string& token,
-              const client::ConnectOptions& options) {
-  if (token.empty()) {
-    client::AddWatchToken(ctx, options);
-  } else {
-    ctx->AddMetadata("authorization", "Bearer " + token);
-  }
-}
-
 Event ErrorEvent(const absl::Status& status) {
   return MakeEvent("error", ErrorJson(absl::StatusCodeToString(status.code()),
                                       std::string(status.message())));
+}
+
+// The event viewers are sent for `msg`, rendered once for all of them;
+// null for a message they are not sent. The server's "too slow" end sets
+// `*reconnect` instead.
+Event Render(const v1::StreamTicksResponse& msg, bool* reconnect) {
+  if (msg.has_keyframe()) return MakeEvent("keyframe", ToJson(msg));
+  if (msg.has_tick()) return MakeEvent("tick", ToJson(msg));
+  if (msg.has_end()) {
+    if (msg.end().reason() == v1::StreamEnd::REASON_TOO_SLOW) {
+      *reconnect = true;
+      return nullptr;
+    }
+    return MakeEvent("end", ToJson(msg));
+  }
+  return nullptr;
 }
 
 }  // namespace
@@ -224,23 +232,26 @@ void SessionFeed::Run() {
   }
 }
 
-bool SessionFeed::ReadCall(bool from_start) {
+v1::StreamTicksRequest SessionFeed::NextRequest(bool from_start) {
   v1::StreamTicksRequest request;
   request.set_session_id(session_id_);
-  {
-    absl::MutexLock lock(&mu_);
-    // From tick 0 at first, so that the charts cover the whole session;
-    // after a reconnection, from where the view is.
-    if (from_start) {
-      request.set_from_tick(0);
-    } else if (view_.synced()) {
-      request.set_from_tick(view_.tick());
-    }
+  absl::MutexLock lock(&mu_);
+  // From tick 0 at first, so that the charts cover the whole session;
+  // after a reconnection, from where the view is.
+  if (from_start) {
+    request.set_from_tick(0);
+  } else if (view_.synced()) {
+    request.set_from_tick(view_.tick());
   }
+  return request;
+}
+
+bool SessionFeed::ReadCall(bool from_start) {
+  const v1::StreamTicksRequest request = NextRequest(from_start);
   auto stub = v1::SessionService::NewStub(conn_->channel());
   grpc::ClientContext ctx;
   client::SetDeadline(&ctx, options_.stream_deadline);
-  AddToken(&ctx, token_, conn_->options());
+  AddStreamToken(&ctx, token_, conn_->options());
   {
     absl::MutexLock lock(&mu_);
     if (stopping_) return false;
@@ -252,53 +263,49 @@ bool SessionFeed::ReadCall(bool from_start) {
   bool reconnect = false;
   while (reader->Read(&msg)) {
     received = true;
-    // Rendered once, outside the lock, for every viewer.
-    Event event;
-    if (msg.has_keyframe()) {
-      event = MakeEvent("keyframe", ToJson(msg));
-    } else if (msg.has_tick()) {
-      event = MakeEvent("tick", ToJson(msg));
-    } else if (msg.has_end()) {
-      if (msg.end().reason() == v1::StreamEnd::REASON_TOO_SLOW) {
-        reconnect = true;
-        continue;
-      }
-      event = MakeEvent("end", ToJson(msg));
-    } else {
-      continue;
-    }
+    Event event = Render(msg, &reconnect);
+    if (event == nullptr) continue;
     absl::MutexLock lock(&mu_);
-    snapshot_.clear();
-    if (msg.has_keyframe()) {
-      const v1::Keyframe& k = msg.keyframe();
-      if (absl::Status s = view_.Reset(k); !s.ok()) {
-        spdlog::warn("web: session {}: {}", session_id_,
-                     std::string(s.message()));
-        continue;
-      }
-      maze_text_ = k.maze_text();
-      state_hash_ = k.state_hash();
-      Publish(std::move(event), false);
-    } else if (msg.has_tick()) {
-      const v1::Tick& t = msg.tick();
-      if (!view_.synced() || t.tick() < view_.tick()) continue;  // a repeat
-      static_cast<void>(view_.Apply(t));  // DATA_LOSS: fixed by keyframes
-      state_hash_ = t.state_hash();
-      meter_.Add(t);
-      Publish(std::move(event), false);
-      Publish(MakeEvent("meter", meter_.Update()), false);
-    } else {
-      Finish(std::move(event));
-    }
+    Take(msg, std::move(event));
   }
   const grpc::Status status = reader->Finish();
   absl::MutexLock lock(&mu_);
   call_ = nullptr;
+  return CallAgain(status, from_start && !received, reconnect);
+}
+
+void SessionFeed::Take(const v1::StreamTicksResponse& msg, Event event) {
+  snapshot_.clear();
+  if (msg.has_keyframe()) {
+    const v1::Keyframe& k = msg.keyframe();
+    if (absl::Status s = view_.Reset(k); !s.ok()) {
+      spdlog::warn("web: session {}: {}", session_id_,
+                   std::string(s.message()));
+      return;
+    }
+    maze_text_ = k.maze_text();
+    state_hash_ = k.state_hash();
+    Publish(std::move(event), false);
+  } else if (msg.has_tick()) {
+    const v1::Tick& t = msg.tick();
+    if (!view_.synced() || t.tick() < view_.tick()) return;  // a repeat
+    static_cast<void>(view_.Apply(t));  // DATA_LOSS: fixed by keyframes
+    state_hash_ = t.state_hash();
+    meter_.Add(t);
+    Publish(std::move(event), false);
+    Publish(MakeEvent("meter", meter_.Update()), false);
+  } else {
+    Finish(std::move(event));
+  }
+}
+
+bool SessionFeed::CallAgain(const grpc::Status& status, bool first_call_empty,
+                            bool too_slow) {
   if (stopping_ || final_ != nullptr) return false;
-  if (reconnect || status.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
+  if (too_slow || status.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
     return true;
   }
-  if (from_start && !received &&
+  if (first_call_empty &&
       status.error_code() == grpc::StatusCode::FAILED_PRECONDITION) {
     // Tick 0 is no longer held: start from the current state instead (the
     // charts count from there, and say so).
@@ -409,21 +416,11 @@ absl::Status CheckWatchToken(const client::Connection& conn,
   auto stub = v1::SessionService::NewStub(conn.channel());
   grpc::ClientContext ctx;
   client::SetDeadline(&ctx, timeout);
-  AddToken(&ctx, token, conn.options());
+  AddStreamToken(&ctx, token, conn.options());
   v1::StreamTicksRequest request;
   request.set_session_id(session_id);
   auto reader = stub->StreamTicks(&ctx, request);
-  v1::StreamTicksResponse msg;
-  if (reader->Read(&msg)) {
-    ctx.TryCancel();
-    while (reader->Read(&msg)) {
-    }
-    static_cast<void>(reader->Finish());  // CANCELLED: we stopped it
-    return absl::OkStatus();
-  }
-  const grpc::Status status = reader->Finish();
-  if (status.ok()) return absl::OkStatus();  // ended at once: an old session
-  return conn.Error(status);
+  return FirstMessageOrError<v1::StreamTicksResponse>(ctx, *reader, conn);
 }
 
 }  // namespace umwelt::web

@@ -40,8 +40,10 @@
 #include "client/connection.h"
 #include "client/world_view.h"
 #include "grpcpp/client_context.h"
+#include "grpcpp/support/status.h"
 #include "tools/web/meter.h"
 #include "tools/web/sse.h"
+#include "umwelt/v1/umwelt.pb.h"
 
 namespace umwelt::web {
 
@@ -122,6 +124,19 @@ class SessionFeed : public std::enable_shared_from_this<SessionFeed> {
   void Run();
   // Reads one call; returns false when the feed is over.
   bool ReadCall(bool from_start);
+  // The request of a call: the first from tick 0, later ones from where
+  // the view is.
+  v1::StreamTicksRequest NextRequest(bool from_start);
+  // Brings the view and the meter up to `msg` and publishes `event`, its
+  // rendering.
+  void Take(const v1::StreamTicksResponse& msg, Event event)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // After a call ended with `status`: whether to make another (the server
+  // dropped a viewer too slow, the deadline passed, or tick 0 is no longer
+  // held: `first_call_empty`, the first call ended before its first
+  // message). Otherwise the feed ends, with an error unless it has ended.
+  bool CallAgain(const grpc::Status& status, bool first_call_empty,
+                 bool too_slow) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Publish(Event event, bool is_final) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Finish(Event event) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // A keyframe of the current state and the full meter.
