@@ -24,6 +24,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(UMWELT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(UMWELT_BUILD_TESTS "Build the tests" ON)
 option(UMWELT_BUILD_BENCH "Build the benchmarks" ON)
+option(UMWELT_TSAN "Build with -fsanitize=thread (clang; the tsan preset)" OFF)
 option(UMWELT_FUZZ "Build the libFuzzer targets (clang only; deploy/fuzz.sh)" OFF)
 option(UMWELT_PCH "Precompile the heavy third-party headers" ON)
 
@@ -34,6 +35,13 @@ target_compile_options(umwelt_warnings INTERFACE
 if(UMWELT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(UMWELT_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  # Instrumented programs start slowly: list their tests when CTest runs,
+  # not at build time (where DISCOVERY_TIMEOUT would fail the build).
+  set(CMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE PRE_TEST)
 endif()
 if(UMWELT_FUZZ)
   # Coverage and ASan in every library the fuzz targets link.
@@ -52,6 +60,16 @@ find_package(CLI11 CONFIG REQUIRED)
 # PROJECT_VERSION they make the generated umwelt/version.h.
 set(UMWELT_PROTOCOL "umwelt.v1")
 set(UMWELT_PROTOCOL_REVISION 1)
+
+# Under TSan every program links, first, the library that shows abseil's
+# (uninstrumented) locks to TSan (cmake/tsan_absl.cc).
+if(UMWELT_TSAN)
+  add_library(umwelt_tsan_absl SHARED cmake/tsan_absl.cc)
+  target_link_libraries(umwelt_tsan_absl PRIVATE absl::synchronization ${CMAKE_DL_LIBS})
+  set_target_properties(umwelt_tsan_absl PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+  link_libraries(umwelt_tsan_absl)
+endif()
 
 # Before any add_subdirectory: tests are registered in agents/ as well.
 if(UMWELT_BUILD_TESTS)
