@@ -112,6 +112,17 @@ int Run(int argc, char** argv) {
                  "before it stops (the file keeps what came before)")
       ->capture_default_str()
       ->check(CLI::Range(16u, 1u << 24));
+  std::string record_sync =
+      umwelt::service::RecordSyncName(config.record.sync_every_ticks);
+  app.add_option("--record-sync", record_sync,
+                 "when recordings are put on the disk (fdatasync): none "
+                 "(the operating system decides), tick (after every write "
+                 "of a tick) or N (every N ticks); docs/recordings.md")
+      ->capture_default_str()
+      ->check([](const std::string& v) {
+        auto n = umwelt::service::ParseRecordSync(v);
+        return n.ok() ? std::string() : std::string(n.status().message());
+      });
   // A standalone server limits each connection: generous for one agent
   // (a lockstep agent on loopback makes about 50 000 ticks/s), to be
   // raised for clients that batch many agents on one connection.
@@ -169,6 +180,8 @@ int Run(int argc, char** argv) {
       ->check(CLI::Range(0.0, 86400.0));
   CLI11_PARSE(app, argc, argv);
   if (no_record) config.record.dir.clear();
+  config.record.sync_every_ticks =
+      *umwelt::service::ParseRecordSync(record_sync);
   config.registry.session_ttl = absl::Seconds(ttl_s);
   if (cert->count() > 0) config.tls = tls;
   if (!admin_token_file.empty()) {
@@ -212,7 +225,9 @@ int Run(int argc, char** argv) {
   if (config.record.dir.empty()) {
     spdlog::info("recording nothing (--no-record)");
   } else {
-    spdlog::info("recording every session into {}", config.record.dir);
+    spdlog::info(
+        "recording every session into {} (--record-sync {})", config.record.dir,
+        umwelt::service::RecordSyncName(config.record.sync_every_ticks));
   }
 
   unsigned char sig = 0;

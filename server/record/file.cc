@@ -83,6 +83,13 @@ class PosixSink final : public Sink {
     buffer_.clear();
     return absl::OkStatus();
   }
+  absl::Status Sync() override {
+    if (auto s = Flush(); !s.ok()) return s;
+    while (fdatasync(fd_) != 0) {
+      if (errno != EINTR) return ErrnoError(errno, "fdatasync", path_);
+    }
+    return absl::OkStatus();
+  }
 
  private:
   const int fd_;

@@ -34,6 +34,10 @@ class Sink {
   // Hands what is held to the operating system (which keeps it if the
   // process is killed; no fsync).
   virtual absl::Status Flush() = 0;
+  // Flushes, then asks the operating system to put the bytes on the disk
+  // (fdatasync for files: they then survive a power loss). The default is
+  // Flush(): in-memory sinks have no disk.
+  virtual absl::Status Sync() { return Flush(); }
 };
 
 // A file opened for reading: NOT_FOUND, PERMISSION_DENIED or another code

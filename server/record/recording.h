@@ -63,6 +63,8 @@ class RecordingWriter {
   }
   // Hands buffered bytes to the operating system.
   absl::Status Flush() { return sink_->Flush(); }
+  // Flush, and on the disk (Sink::Sync).
+  absl::Status Sync() { return sink_->Sync(); }
   uint64_t bytes_written() const { return log_.offset(); }
 
  private:

@@ -13,6 +13,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "server/record/recording.h"
@@ -37,6 +38,7 @@ struct FileState {
   // The writer thread's alone.
   std::unique_ptr<record::RecordingWriter> writer;
   bool ended_written = false;
+  uint64_t unsynced_ticks = 0;  // written since the last fdatasync
 };
 
 absl::Status MakeDirs(const std::string& dir) {
@@ -234,7 +236,17 @@ void WriterLoop(std::shared_ptr<Recorder::State> state) {
         status = WriteItem(state->options, *f, item, &ticks, &name);
         if (!status.ok()) break;
       }
-      if (status.ok() && f->writer) status = f->writer->Flush();
+      if (status.ok() && f->writer) {
+        const uint32_t every = state->options.sync_every_ticks;
+        f->unsynced_ticks += ticks;
+        if (every > 0 && f->unsynced_ticks > 0 &&
+            (f->unsynced_ticks >= every || f->ended_written)) {
+          status = f->writer->Sync();
+          f->unsynced_ticks = 0;
+        } else {
+          status = f->writer->Flush();
+        }
+      }
       const uint64_t bytes = f->writer ? f->writer->bytes_written() : 0;
       const bool complete = f->ended_written;
       if (complete || !status.ok()) f->writer.reset();  // closes the file
@@ -273,6 +285,22 @@ void WriterLoop(std::shared_ptr<Recorder::State> state) {
 }
 
 }  // namespace
+
+absl::StatusOr<uint32_t> ParseRecordSync(const std::string& text) {
+  if (text == "none") return 0;
+  if (text == "tick") return 1;
+  uint32_t n = 0;
+  if (absl::SimpleAtoi(text, &n) && n >= 1 && n <= 1000000000) return n;
+  return absl::InvalidArgumentError(absl::StrCat(
+      "--record-sync '", text,
+      "': expected none, tick, or a number of ticks from 1 to 1000000000"));
+}
+
+std::string RecordSyncName(uint32_t sync_every_ticks) {
+  if (sync_every_ticks == 0) return "none";
+  if (sync_every_ticks == 1) return "tick";
+  return absl::StrCat(sync_every_ticks);
+}
 
 absl::StatusOr<std::shared_ptr<Recorder>> Recorder::Open(
     RecorderOptions options) {

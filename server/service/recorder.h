@@ -5,7 +5,9 @@
 // A session hands its SessionRecorder each event under its own lock; the
 // SessionRecorder only appends to a bounded queue. The writer thread
 // drains the queues of all sessions into their files and flushes after
-// each batch (the bytes then survive the process being killed). When a
+// each batch (the bytes then survive the process being killed), and, as
+// RecorderOptions::sync_every_ticks says, asks for them to be put on the
+// disk (fdatasync: they then survive a power loss). When a
 // session's queue is full — the disk does not keep up — its recording
 // stops there: the file keeps the consistent prefix already queued, ends
 // with a RecordingEnd saying so, the status turns FELL_BEHIND and the log
@@ -34,12 +36,25 @@ struct RecorderOptions {
   std::string dir;
   // Entries a session's queue may hold before its recording stops.
   uint32_t queue_entries = 65536;
+  // When the writer calls fdatasync on a file (--record-sync): 0 never
+  // (the operating system writes the bytes back when it likes, within
+  // about 30 s on Linux's defaults); N: once N ticks or more were written
+  // since the last sync, and when the recording ends. 1 is every batch
+  // that holds a tick. The sessions never wait for it either way.
+  uint32_t sync_every_ticks = kDefaultSyncEveryTicks;
+  static constexpr uint32_t kDefaultSyncEveryTicks = 0;
   // Creates a file; default: record::CreateSinkFile. Tests pass slow or
   // failing files.
   std::function<absl::StatusOr<std::unique_ptr<record::Sink>>(
       const std::string& path)>
       create_file;
 };
+
+// Parses --record-sync: "none" (0), "tick" (1) or a number of ticks
+// (1 … 1000000000). INVALID_ARGUMENT naming the value otherwise.
+absl::StatusOr<uint32_t> ParseRecordSync(const std::string& text);
+// The policy as --record-sync spells it.
+std::string RecordSyncName(uint32_t sync_every_ticks);
 
 class Recorder {
  public:
