@@ -63,8 +63,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   v1::ExperimentStreamRequest request;
   if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
-  auto session = service::Session::Create("s-fuzz", Config(), {},
-                                          &SharedTimers());
+  auto session =
+      service::Session::Create("s-fuzz", Config(), {}, &SharedTimers());
   if (!session.ok()) std::abort();
   std::vector<v1::JoinResponse> agents;
   for (int i = 0; i < 2; ++i) {
