@@ -6,6 +6,7 @@
 add_executable(record_test
   log_test.cc
   recording_test.cc
+  reliability_test.cc
   ${PROJECT_SOURCE_DIR}/tests/client/test_support.cc)
 target_link_libraries(record_test
   PRIVATE umwelt_record umwelt_service umwelt_client GTest::gtest_main
