@@ -9,19 +9,27 @@
 #   5. deploy/check-deploy.sh: the Dockerfile and the README use the same
 #      installer, and the container, compose, Kubernetes and Slurm files fit
 #      the binaries just built (no Docker daemon needed);
-#   6. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh);
-#   7. the unit and integration tests again in an ASan/UBSan build.
+#   6. the soak test's short form: 60 s of 256 sessions x 4 agents
+#      (tests/soak; deploy/soak.sh runs the 30 min form on demand);
+#   7. every parser of outside input under libFuzzer, 30 s each
+#      (deploy/fuzz.sh);
+#   8. the concurrency-heavy tests (server, recorder, service, faults) in a
+#      ThreadSanitizer build (the tsan preset);
+#   9. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
-#   deploy/run-tests.sh [--no-asan]
+#   deploy/run-tests.sh [--no-asan] [--no-tsan]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 asan=1
-case "${1:-}" in
-  "") ;;
-  --no-asan) asan=0 ;;
-  *) echo "run-tests.sh: unknown option '$1' (expected --no-asan)" >&2; exit 2 ;;
-esac
+tsan=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-asan) asan=0 ;;
+    --no-tsan) tsan=0 ;;
+    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --no-tsan)" >&2; exit 2 ;;
+  esac
+done
 
 step() { printf '\n== %s\n' "$*"; }
 
@@ -66,8 +74,19 @@ ctest --preset release
 step "deploy files"
 deploy/check-deploy.sh build
 
-step "fuzz the recording reader (30 s)"
+step "soak, short form (60 s)"
+build/bin/umwelt-soak --server-bin build/bin/umwelt-server --seconds 60
+
+step "fuzz every parser of outside input (30 s each)"
 deploy/fuzz.sh 30
+
+if [ "$tsan" = 1 ]; then
+  step "ThreadSanitizer build (the concurrency-heavy tests)"
+  cmake --preset tsan >/dev/null
+  cmake --build --preset tsan --target server_test record_test fault_test
+  step "tests (ThreadSanitizer)"
+  ctest --preset tsan -R '^(Session|Server|Record|StreamRecording|DiskFull|fault\.)'
+fi
 
 if [ "$asan" = 1 ]; then
   step "ASan/UBSan build"
