@@ -9,6 +9,7 @@
 // Whatever the input: every experiment is answered exactly once (with a
 // result or an error), a session closed afterwards answers everything
 // still pending, and nothing crashes, hangs or grows without bound.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <utility>
 
 #include "absl/strings/string_view.h"
 #include "experiments/spec.h"
