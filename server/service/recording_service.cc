@@ -134,11 +134,6 @@ class RecordingStreamReactor
           "recording ", name_, ": ", reader_->status().message()))));
       return;
     }
-    if (sent_end_) {
-      Finish(grpc::Status::OK);
-      return;
-    }
-    sent_end_ = true;
     auto* end = out_.mutable_end();
     end->set_reason(v1::StreamEnd::REASON_SESSION_ENDED);
     std::string how;
@@ -152,7 +147,11 @@ class RecordingStreamReactor
     end->set_message(absl::StrCat(
         "recording ", name_, " of session ", reader_->header().session_id(),
         " ends at tick ", last_tick_, " (", how, ")"));
-    StartWriteLast(&out_, grpc::WriteOptions());
+    // The end and the status in one operation. (StartWriteLast followed by
+    // Finish from OnWriteDone can hang: gRPC may hold a last write until
+    // the Finish that is to send it with the trailing metadata, so the
+    // write never completes and OnWriteDone never comes.)
+    StartWriteAndFinish(&out_, grpc::WriteOptions(), grpc::Status::OK);
   }
 
   std::unique_ptr<record::RecordingReader> reader_;
@@ -161,7 +160,6 @@ class RecordingStreamReactor
   std::optional<v1::RecordingEnd> last_end_;
   uint64_t last_tick_ = 0;
   bool at_end_ = false;
-  bool sent_end_ = false;
   v1::StreamRecordingResponse out_;  // owned by the write in progress
 };
 
