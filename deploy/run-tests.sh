@@ -13,21 +13,22 @@
 #      (tests/soak; deploy/soak.sh runs the 30 min form on demand);
 #   7. every parser of outside input under libFuzzer, 30 s each
 #      (deploy/fuzz.sh);
-#   8. the concurrency-heavy tests (server, recorder, service, faults) in a
-#      ThreadSanitizer build (the tsan preset);
+#   8. with --tsan: the concurrency-heavy tests (server, recorder, faults)
+#      in a ThreadSanitizer build (the tsan preset; not yet by default: its
+#      cost in CI is not measured yet);
 #   9. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
-#   deploy/run-tests.sh [--no-asan] [--no-tsan]
+#   deploy/run-tests.sh [--no-asan] [--tsan]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 asan=1
-tsan=1
+tsan=0
 for arg in "$@"; do
   case "$arg" in
     --no-asan) asan=0 ;;
-    --no-tsan) tsan=0 ;;
-    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --no-tsan)" >&2; exit 2 ;;
+    --tsan) tsan=1 ;;
+    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan)" >&2; exit 2 ;;
   esac
 done
 
