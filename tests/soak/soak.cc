@@ -84,8 +84,9 @@ struct ServerProcess {
             "--log-level", "warn", static_cast<char*>(nullptr));
       _exit(127);
     }
-    // "listening on ADDRESS" on stdout.
-    const auto limit = Clock::now() + std::chrono::seconds(30);
+    // "listening on ADDRESS" on stdout (a sanitizer build on a busy
+    // machine takes a while).
+    const auto limit = Clock::now() + std::chrono::seconds(120);
     while (Clock::now() < limit) {
       std::ifstream in(out);
       std::string line;
@@ -97,6 +98,9 @@ struct ServerProcess {
       if (waitpid(pid, &status, WNOHANG) == pid) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+    kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+    pid = -1;
     return false;
   }
 
