@@ -25,7 +25,7 @@ dockerfile=deploy/Dockerfile
 installer=deploy/install-deps.sh
 
 # --- one installer ----------------------------------------------------------
-grep -qE '^RUN deploy/install-deps\.sh( |$)' "$dockerfile" ||
+grep -qE '^(RUN| +&&) deploy/install-deps\.sh( |$)' "$dockerfile" ||
   fail "$dockerfile: the build stage does not RUN $installer"
 grep -qE '^RUN /tmp/install-deps\.sh --runtime' "$dockerfile" ||
   fail "$dockerfile: the runtime stage does not RUN install-deps.sh --runtime"
@@ -204,6 +204,36 @@ merge_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-merge.yaml | sed -nE 's/
 job_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-job.yaml | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
 [ "$merge_shards" = "$job_shards" ] ||
   fail "deploy/k8s: the sweep has SHARDS=$job_shards but the merge step SHARDS=$merge_shards"
+
+# --- the Kubernetes manifests through kubectl, offline ------------------------
+# (no API server to apply to): kubectl kustomize reads every object as the
+# API would (apiVersion, kind, name, no duplicates) and sets the image, and
+# every container must then run exactly the image deploy/container-test.sh
+# builds and tests (UMWELT_IMAGE, default umwelt:latest).
+image=${UMWELT_IMAGE:-umwelt:latest}
+if command -v kubectl >/dev/null 2>&1; then
+  kdir=$(mktemp -d)
+  {
+    echo "apiVersion: kustomize.config.k8s.io/v1beta1"
+    echo "kind: Kustomization"
+    echo "resources:"
+    for f in deploy/k8s/*.yaml; do echo "  - ${f##*/}"; done
+  } >"$kdir/kustomization.yaml"
+  cp deploy/k8s/*.yaml "$kdir/"
+  if KUBECONFIG=/dev/null kubectl kustomize "$kdir" >"$kdir/all.yaml" 2>"$kdir/err"; then
+    objects=$(grep -c '^kind: ' "$kdir/all.yaml" || true)
+    while read -r used; do
+      [ "$used" = "$image" ] || fail "deploy/k8s: a container runs image '$used', not $image (the image deploy/container-test.sh builds)"
+    done < <(sed -nE 's/^ *image: *"?([^" ]+)"?.*/\1/p' "$kdir/all.yaml" | sort -u)
+    echo "check-deploy: kubectl kustomize (offline) read the $objects objects of deploy/k8s"
+  else
+    cat "$kdir/err" >&2
+    fail "deploy/k8s: kubectl kustomize cannot read the manifests (above)"
+  fi
+  rm -rf "$kdir"
+else
+  fail "no kubectl to read deploy/k8s with (apt-get install kubernetes-client, or deploy/install-deps.sh --tests)"
+fi
 
 # --- runtime libraries --------------------------------------------------------
 if [ -x "$server_bin" ] && command -v apt-cache >/dev/null && command -v dpkg >/dev/null; then
