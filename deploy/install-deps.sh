@@ -37,8 +37,14 @@ build_pkgs=(
   gnuplot-nox openssl
   shellcheck yamllint python3-yaml iproute2
 )
-# Only the tests need these: the web viewer's tests drive Debian's chromium.
-test_pkgs=(chromium)
+# Only the tests need these: the web viewer's tests drive Debian's chromium;
+# deploy/container-test.sh builds and runs the image with Debian's Docker
+# and compose (and debootstrap where the base image cannot be pulled);
+# deploy/slurm-test.sh runs a one-node Slurm cluster (slurm-wlm, munge);
+# check-deploy.sh reads the Kubernetes manifests with kubectl.
+test_pkgs=(chromium docker.io docker-compose debootstrap slurm-wlm munge)
+# kubectl may come from elsewhere (a cloud SDK's package); Debian's would conflict.
+if ! command -v kubectl >/dev/null 2>&1; then test_pkgs+=(kubernetes-client); fi
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.
 if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi
 case "$mode" in
