@@ -2,16 +2,19 @@
 # named volume), one EL and one RL agent sharing a lockstep session, and a
 # watcher printing one line per tick.
 #
-#   docker compose -f deploy/compose.yaml up --build
-#   docker compose -f deploy/compose.yaml logs -f watcher
+#   docker compose -p umwelt -f deploy/compose.yaml up --build
+#   docker compose -p umwelt -f deploy/compose.yaml logs -f watcher
+#
+# (Debian 12's docker-compose 1.29 reads it too; it knows no top-level
+# `name:`, hence -p.) UMWELT_PORT sets the published port (default 50051),
+# UMWELT_IMAGE the image (default umwelt:latest; `up --no-build` runs one
+# built before).
 #
 # The services talk over the project's private network, in plaintext
 # (--insecure-listen); the server's port is published on 127.0.0.1 only.
 # For other machines use TLS and an admin token (docs/operations.md).
-name: umwelt
-
 x-umwelt: &umwelt
-  image: umwelt:latest
+  image: ${UMWELT_IMAGE:-umwelt:latest}
   build:
     context: ..
     dockerfile: deploy/Dockerfile
@@ -25,7 +28,7 @@ services:
       - --record-dir=/var/lib/umwelt/recordings
       - --drain-timeout=20
     ports:
-      - "127.0.0.1:50051:50051"
+      - "127.0.0.1:${UMWELT_PORT:-50051}:50051"
     volumes:
       - recordings:/var/lib/umwelt/recordings
     stop_grace_period: 30s
