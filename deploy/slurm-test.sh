@@ -197,9 +197,12 @@ start=$(date +%s)
 whole_s=$(($(date +%s) - start))
 say "the unsharded run: $whole_s s"
 
-without_wall() {  # CSV: the file without its wall_s column
+# An unsharded run writes its rows as trials finish (several run at once);
+# the merge sorts them by trial (then window). Compared in that order.
+without_wall() {  # CSV: the file without its wall_s column, rows by trial
   awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "wall_s") w = i }
-    { sep = ""; for (i = 1; i <= NF; i++) if (i != w) { printf "%s%s", sep, $i; sep = "," } print "" }' "$1"
+    { sep = ""; for (i = 1; i <= NF; i++) if (i != w) { printf "%s%s", sep, $i; sep = "," } print "" }' "$1" |
+    { IFS= read -r header; printf '%s\n' "$header"; sort -t, -k1,1n -k2,2n; }
 }
 for f in trials.csv windows.csv; do
   [ -f "$out/merged/$f" ] || die "the merge wrote no $f"
