@@ -8,7 +8,11 @@
 #   4. the release build (warnings as errors) and every test under CTest;
 #   5. deploy/check-deploy.sh: the Dockerfile and the README use the same
 #      installer, and the container, compose, Kubernetes and Slurm files fit
-#      the binaries just built (no Docker daemon needed);
+#      the binaries just built (kubectl reads the manifests offline); then
+#      deploy/container-test.sh builds the image and runs it, its Kubernetes
+#      Jobs' commands and compose, and deploy/slurm-test.sh runs the Slurm
+#      scripts on a one-node cluster (each skipped, exit 77, with the reason,
+#      where the machine cannot run a Docker daemon or a cluster);
 #   6. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh);
 #   7. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
@@ -65,6 +69,24 @@ ctest --preset release
 
 step "deploy files"
 deploy/check-deploy.sh build
+
+# Exit 77: skipped, with the reason printed (no Docker daemon can start,
+# no root for a Slurm cluster); anything else non-zero fails the run.
+skippable() {
+  local rc=0
+  "$@" || rc=$?
+  if [ "$rc" = 77 ]; then
+    echo "(skipped: $1, reason above)"
+  elif [ "$rc" != 0 ]; then
+    exit "$rc"
+  fi
+}
+
+step "the image, its Kubernetes Jobs and compose (deploy/container-test.sh)"
+skippable deploy/container-test.sh build
+
+step "the Slurm scripts on a one-node cluster (deploy/slurm-test.sh)"
+skippable deploy/slurm-test.sh build
 
 step "fuzz the recording reader (30 s)"
 deploy/fuzz.sh 30
