@@ -73,6 +73,76 @@ char StartChar(Heading h) {
   return 'S';
 }
 
+// The line of `text` that starts at `*pos`, without its '\n' or a '\r'
+// before it; `*pos` moves to the next line.
+std::string_view NextLine(std::string_view text, size_t* pos) {
+  size_t end = text.find('\n', *pos);
+  if (end == std::string_view::npos) end = text.size();
+  std::string_view line = text.substr(*pos, end - *pos);
+  *pos = end + 1;
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  return line;
+}
+
+// The first row sets the width: no wider than a side may be.
+absl::Status CheckFirstRowSide(std::string_view line, int64_t line_number,
+                               const MazeLimits& limits) {
+  if (line.size() <= static_cast<size_t>(limits.max_side)) {
+    return absl::OkStatus();
+  }
+  return absl::ResourceExhaustedError(absl::StrCat(
+      "maze line ", line_number, ": row has ", line.size(),
+      " cells, more than the limit of ", limits.max_side, " per side"));
+}
+
+absl::Status CheckCharacters(std::string_view line, int64_t line_number) {
+  for (size_t i = 0; i < line.size(); ++i) {
+    switch (line[i]) {
+      case '#':
+      case '.':
+      case 'f':
+      case 'S':
+      case '^':
+      case '>':
+      case 'v':
+      case '<':
+        break;
+      default:
+        return absl::InvalidArgumentError(
+            absl::StrCat("maze line ", line_number, ", column ", i + 1,
+                         ": unexpected character '",
+                         Printable(static_cast<unsigned char>(line[i])),
+                         "' (expected one of # . f S ^ > v <)"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Whether `line`, after `rows` rows of `width` cells, may be the next row:
+// as wide as the first (the column named is the first where they differ:
+// a missing cell or an extra one), and within the limits.
+absl::Status CheckRowFits(std::string_view line, int64_t line_number,
+                          int32_t rows, int32_t width,
+                          const MazeLimits& limits) {
+  if (line.size() != static_cast<size_t>(width)) {
+    const size_t column = std::min(line.size(), static_cast<size_t>(width)) + 1;
+    return absl::InvalidArgumentError(absl::StrCat(
+        "maze line ", line_number, ", column ", column, ": row has ",
+        line.size(), " cells, but row 1 has ", width));
+  }
+  if (rows >= limits.max_side) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("maze line ", line_number, ": more than ",
+                     limits.max_side, " rows, the limit per side"));
+  }
+  if (int64_t{width} * (rows + 1) > limits.max_cells) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("maze line ", line_number, ": more than ",
+                     limits.max_cells, " cells, the limit"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 Heading TurnLeft(Heading h) {
@@ -126,15 +196,10 @@ absl::StatusOr<std::shared_ptr<const Maze>> Maze::Parse(
 
   int64_t line_number = 0;
   int64_t first_empty_line = 0;  // an empty line not yet known to trail
-  int32_t rows = 0;
   size_t pos = 0;
   while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
+    const std::string_view line = NextLine(text, &pos);
     ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     if (!line.empty() && line.front() == ';') continue;
     if (line.empty()) {
       if (first_empty_line == 0) first_empty_line = line_number;
@@ -145,79 +210,57 @@ absl::StatusOr<std::shared_ptr<const Maze>> Maze::Parse(
           absl::StrCat("maze line ", first_empty_line,
                        ": empty row (only trailing empty lines are ignored)"));
     }
-    if (rows == 0 && line.size() > static_cast<size_t>(limits.max_side)) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "maze line ", line_number, ": row has ", line.size(),
-          " cells, more than the limit of ", limits.max_side, " per side"));
-    }
-    for (size_t i = 0; i < line.size(); ++i) {
-      switch (line[i]) {
-        case '#':
-        case '.':
-        case 'f':
-        case 'S':
-        case '^':
-        case '>':
-        case 'v':
-        case '<':
-          break;
-        default:
-          return absl::InvalidArgumentError(
-              absl::StrCat("maze line ", line_number, ", column ", i + 1,
-                           ": unexpected character '",
-                           Printable(static_cast<unsigned char>(line[i])),
-                           "' (expected one of # . f S ^ > v <)"));
-      }
-    }
+    const int32_t rows = maze->height_;
     if (rows == 0) {
-      maze->width_ = static_cast<int32_t>(line.size());
-    } else if (line.size() != static_cast<size_t>(maze->width_)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("maze line ", line_number, ": row has ", line.size(),
-                       " cells, but row 1 has ", maze->width_));
-    }
-    if (rows >= limits.max_side) {
-      return absl::ResourceExhaustedError(
-          absl::StrCat("maze line ", line_number, ": more than ",
-                       limits.max_side, " rows, the limit per side"));
-    }
-    ++rows;
-    if (int64_t{maze->width_} * rows > limits.max_cells) {
-      return absl::ResourceExhaustedError(
-          absl::StrCat("maze line ", line_number, ": more than ",
-                       limits.max_cells, " cells, the limit"));
-    }
-    const int32_t y = rows - 1;
-    for (int32_t x = 0; x < maze->width_; ++x) {
-      const char c = line[static_cast<size_t>(x)];
-      maze->walls_.push_back(c == '#' ? 1 : 0);
-      if (c == '#') continue;
-      const Cell cell{x, y};
-      maze->free_cells_.push_back(cell);
-      switch (c) {
-        case 'f':
-          maze->initial_food_.push_back(cell);
-          break;
-        case 'S':
-        case '>':
-          maze->starts_.push_back({cell, Heading::kEast});
-          break;
-        case '^':
-          maze->starts_.push_back({cell, Heading::kNorth});
-          break;
-        case 'v':
-          maze->starts_.push_back({cell, Heading::kSouth});
-          break;
-        case '<':
-          maze->starts_.push_back({cell, Heading::kWest});
-          break;
-        default:
-          break;
+      if (auto s = CheckFirstRowSide(line, line_number, limits); !s.ok()) {
+        return s;
       }
+    }
+    if (auto s = CheckCharacters(line, line_number); !s.ok()) return s;
+    if (rows == 0) maze->width_ = static_cast<int32_t>(line.size());
+    if (auto s = CheckRowFits(line, line_number, rows, maze->width_, limits);
+        !s.ok()) {
+      return s;
+    }
+    maze->AppendRow(line);
+  }
+  return Finish(std::move(maze));
+}
+
+void Maze::AppendRow(std::string_view line) {
+  const int32_t y = height_++;
+  for (int32_t x = 0; x < width_; ++x) {
+    const char c = line[static_cast<size_t>(x)];
+    walls_.push_back(c == '#' ? 1 : 0);
+    if (c == '#') continue;
+    const Cell cell{x, y};
+    free_cells_.push_back(cell);
+    switch (c) {
+      case 'f':
+        initial_food_.push_back(cell);
+        break;
+      case 'S':
+      case '>':
+        starts_.push_back({cell, Heading::kEast});
+        break;
+      case '^':
+        starts_.push_back({cell, Heading::kNorth});
+        break;
+      case 'v':
+        starts_.push_back({cell, Heading::kSouth});
+        break;
+      case '<':
+        starts_.push_back({cell, Heading::kWest});
+        break;
+      default:
+        break;
     }
   }
-  maze->height_ = rows;
-  if (rows == 0) return absl::InvalidArgumentError("maze has no rows");
+}
+
+absl::StatusOr<std::shared_ptr<const Maze>> Maze::Finish(
+    std::shared_ptr<Maze> maze) {
+  if (maze->height_ == 0) return absl::InvalidArgumentError("maze has no rows");
   if (maze->free_cells_.empty()) {
     return absl::InvalidArgumentError("maze has no free cell");
   }

@@ -61,7 +61,7 @@ class Maze {
   // and column (1-based) of the first problem, e.g.
   // clang-format off
   //   "maze line 3, column 7: unexpected character 'x' (expected one of # . f S ^ > v <)"
-  //   "maze line 4: row has 9 cells, but row 1 has 10"
+  //   "maze line 4, column 10: row has 9 cells, but row 1 has 10"
   //   "maze line 5: empty row (only trailing empty lines are ignored)"
   //   "maze has no rows"
   //   "maze has no free cell"
@@ -127,6 +127,11 @@ class Maze {
 
  private:
   Maze() = default;
+  // Parse's steps: one row of a checked line (height_ grows by one), and
+  // the checks and defaults once every row is in.
+  void AppendRow(std::string_view line);
+  static absl::StatusOr<std::shared_ptr<const Maze>> Finish(
+      std::shared_ptr<Maze> maze);
   std::string name_;
   int32_t width_ = 0;
   int32_t height_ = 0;

@@ -177,13 +177,18 @@ TEST(MazeParse, RowWidthMismatch) {
       "; comment\n"
       ".........\n",
       absl::StatusCode::kInvalidArgument,
-      "maze line 4: row has 9 cells, but row 1 has 10");
+      "maze line 4, column 10: row has 9 cells, but row 1 has 10");
   ExpectError(
       "; the first row is on line 2\n"
       "...\n"
       "....\n",
       absl::StatusCode::kInvalidArgument,
-      "maze line 3: row has 4 cells, but row 1 has 3");
+      "maze line 3, column 4: row has 4 cells, but row 1 has 3");
+  // The column is where the rows part: a missing cell, or the first extra.
+  ExpectError("##\n#\n", absl::StatusCode::kInvalidArgument,
+              "maze line 2, column 2: row has 1 cells, but row 1 has 2");
+  ExpectError("..\n.....\n", absl::StatusCode::kInvalidArgument,
+              "maze line 2, column 3: row has 5 cells, but row 1 has 2");
 }
 
 TEST(MazeParse, EmptyRowBetweenRows) {
