@@ -59,7 +59,8 @@ absl::StatusOr<std::unique_ptr<Resimulator>> Resimulator::Create(
     body.heading = *heading;
     body.active = b.active();
     body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
-                  b.score().idles(), b.score().reward()};
+                  b.score().idles(),
+                  b.has_reward_sum() ? b.reward_sum() : b.score().reward()};
     snap.bodies.push_back(body);
     r->agents_.push_back({b.agent_id(), b.spec()});
   }
@@ -202,6 +203,12 @@ v1::Keyframe Resimulator::State() const {
     bs->set_heading(wire::ToProto(b.heading));
     bs->mutable_score()->set_agent_id(agents_[i].id);
     wire::ToProto(b.score, bs->mutable_score());
+    // As a live keyframe: an enactive body receives no reward, but the
+    // world's sum, which the hash covers, travels in reward_sum.
+    if (agents_[i].body.kind_case() != v1::BodySpec::kScoped) {
+      bs->mutable_score()->set_reward(0);
+    }
+    bs->set_reward_sum(b.score.reward);
     bs->set_active(b.active);
     *bs->mutable_spec() = agents_[i].body;
   }

@@ -53,9 +53,10 @@ class Resimulator {
   uint64_t ticks_checked() const { return ticks_checked_; }
   const world::World& world() const { return *world_; }
 
-  // The current state as ForkSessionRequest.state wants it: bodies
-  // agent-1, agent-2, … with their specs, and scores whose reward is the
-  // world's own sum for every body (the state hash covers it).
+  // The current state as ForkSessionRequest.state wants it, as a live
+  // keyframe has it: bodies agent-1, agent-2, … with their specs, scores
+  // (reward 0 for enactive bodies) and reward_sum, the world's own sum for
+  // every body (the state hash covers it).
   v1::Keyframe State() const;
 
  private:

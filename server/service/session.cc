@@ -6,11 +6,29 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/service/gate.h"
 #include "wire/convert.h"
 
 namespace umwelt::service {
+namespace {
+
+// A state that does not hash to its own state_hash would diverge from the
+// session it came from at once (a changed keyframe, another maze, or a
+// body's reward_sum missing).
+absl::Status CheckStateHash(const world::World& world,
+                            const v1::Keyframe& state) {
+  const uint64_t hash = world.StateHash();
+  if (hash == state.state_hash()) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrFormat(
+      "state.state_hash is %016x, but the state given (with config.maze) "
+      "hashes to %016x; give a keyframe as the server or `umwelt fork` made "
+      "it, unchanged",
+      state.state_hash(), hash));
+}
+
+}  // namespace
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(
     std::string id, wire::ResolvedConfig config, SessionOptions options,
@@ -58,7 +76,8 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     body.heading = *heading;
     body.active = b.active();
     body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
-                  b.score().idles(), b.score().reward()};
+                  b.score().idles(),
+                  b.has_reward_sum() ? b.reward_sum() : b.score().reward()};
     snap.bodies.push_back(body);
     active += b.active() ? 1 : 0;
   }
@@ -83,6 +102,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     return absl::InvalidArgumentError(
         absl::StrCat("state: ", world.status().message()));
   }
+  if (auto st = CheckStateHash(**world, state); !st.ok()) return st;
   std::shared_ptr<Session> s(new Session(std::move(id), std::move(config),
                                          options, timers, *std::move(world),
                                          std::move(recorder), state));

@@ -68,8 +68,9 @@ class Session : public std::enable_shared_from_this<Session> {
   // `state`, whose bodies agent-1, agent-2, … wait to be taken over by
   // joining agents with the same body spec; the first tick opens when
   // every active one is. INVALID_ARGUMENT when the state does not fit the
-  // config (World::Restore), the bodies are not named agent-1, agent-2, …,
-  // a body spec is bad, or no body is active.
+  // config (World::Restore) or does not hash to its state_hash, the bodies
+  // are not named agent-1, agent-2, …, a body spec is bad, or no body is
+  // active; RESOURCE_EXHAUSTED for more bodies than max_agents.
   static absl::StatusOr<std::shared_ptr<Session>> CreateFromState(
       std::string id, wire::ResolvedConfig config, const v1::Keyframe& state,
       SessionOptions options, Timers* timers,

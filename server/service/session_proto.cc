@@ -57,6 +57,7 @@ std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
     *bs->mutable_position() = wire::ToProto(b.cell);
     bs->set_heading(wire::ToProto(b.heading));
     ScoreToProto(a, b.score, bs->mutable_score());
+    bs->set_reward_sum(b.score.reward);  // the hash covers it for every body
     bs->set_active(a.active);
     *bs->mutable_spec() = a.body;
   }

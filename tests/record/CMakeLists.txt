@@ -16,6 +16,7 @@ target_compile_definitions(record_test PRIVATE
   UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>"
   UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
   UMWELT_RL_PATH="$<TARGET_FILE:umwelt-rl>"
-  READ_RECORDING_PY="${CMAKE_CURRENT_SOURCE_DIR}/read_recording.py")
+  READ_RECORDING_PY="${CMAKE_CURRENT_SOURCE_DIR}/read_recording.py"
+  UMWELT_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/fuzz/corpus")
 add_dependencies(record_test umwelt umwelt-server umwelt-el umwelt-rl)
 gtest_discover_tests(record_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

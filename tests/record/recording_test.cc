@@ -3,6 +3,7 @@
 // end to end against real servers, agents and files.
 #include "server/record/recording.h"
 
+#include <dirent.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <sys/stat.h>
@@ -30,6 +31,7 @@
 #include "server/record/resimulator.h"
 #include "server/service/recorder.h"
 #include "tests/client/test_support.h"
+#include "tests/server/test_support.h"
 #include "umwelt/v1/recording.grpc.pb.h"
 #include "world/rng.h"
 
@@ -40,6 +42,7 @@ using client::testing::RunCli;
 using client::testing::RunResult;
 using client::testing::Subprocess;
 using client::testing::TestServer;
+using service::Exp;
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -793,6 +796,142 @@ TEST_F(CommandsTest, AForkFedTheRecordedInputsReproducesTheOriginal) {
   r = RunCli({"--server", server.address(), "fork", path, "--at-tick", "120"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("tick limit"), std::string::npos) << r.err;
+}
+
+// A keyframe published by a live session (StreamTicks) restores the world
+// exactly, enactive body included: the fork's first keyframe has the
+// source's hash, and the same experiments give the same tick hashes.
+// A state that does not hash to its state_hash is refused.
+TEST(ForkFromKeyframe, AStreamedKeyframeForksASessionThatContinuesIdentically) {
+  TestServer server;
+  const uint64_t ticks = 120, fork_tick = 50;
+  auto info = server.Create(TwoAgentConfig(ticks));
+  auto source = *server.server().registry().Get(info.session_id());
+  auto agents = JoinTwo(*source);  // agent-1 enactive, agent-2 scoped
+  std::vector<std::vector<v1::ExperimentType>> chosen;
+  Play(*source, agents, 0, ticks, 5, &chosen);
+  ASSERT_TRUE(source->ended());
+  std::map<uint64_t, uint64_t> hashes;
+  for (const auto& m : server.StreamAll(source->id(), 0)) {
+    if (m.has_tick()) hashes[m.tick().tick()] = m.tick().state_hash();
+  }
+  const auto from = server.StreamAll(source->id(), fork_tick);
+  ASSERT_TRUE(!from.empty() && from[0].has_keyframe());
+  const v1::Keyframe kf = from[0].keyframe();
+  ASSERT_EQ(kf.tick(), fork_tick);
+  // The enactive body's internal reward sum travels in reward_sum.
+  EXPECT_EQ(kf.bodies(0).score().reward(), 0.0);
+  ASSERT_TRUE(kf.bodies(0).has_reward_sum());
+  EXPECT_NE(kf.bodies(0).reward_sum(), 0.0);
+
+  v1::ForkSessionRequest req;
+  *req.mutable_config() = info.config();
+  *req.mutable_state() = kf;
+  auto fork = server.server().registry().Fork(req);
+  ASSERT_TRUE(fork.ok()) << fork.status();
+  EXPECT_EQ(server.CurrentKeyframe((*fork)->id()).state_hash(),
+            kf.state_hash());
+  auto forked = JoinTwo(**fork);
+  for (uint64_t t = fork_tick; t < ticks; ++t) {
+    for (size_t i = 0; i < forked.size(); ++i) {
+      (*fork)->Submit(Exp(forked[i], t, t + 1, chosen[t][i]),
+                      [](absl::StatusOr<const v1::Result*> r) {
+                        ASSERT_TRUE(r.ok()) << r.status();
+                      });
+    }
+  }
+  ASSERT_TRUE((*fork)->ended());
+  uint64_t compared = 0;
+  for (const auto& m : server.StreamAll((*fork)->id(), fork_tick)) {
+    if (!m.has_tick()) continue;
+    EXPECT_EQ(m.tick().state_hash(), hashes[m.tick().tick()])
+        << "tick " << m.tick().tick();
+    ++compared;
+  }
+  EXPECT_EQ(compared, ticks - fork_tick);
+
+  // What the hash covers, changed or missing: refused, naming state_hash.
+  auto refused = [&](v1::Keyframe state) {
+    *req.mutable_state() = std::move(state);
+    auto r = server.server().registry().Fork(req);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument)
+        << r.status();
+    EXPECT_NE(r.status().message().find("state_hash"), std::string::npos)
+        << r.status();
+  };
+  v1::Keyframe old_style = kf;  // as keyframes were before reward_sum
+  old_style.mutable_bodies(0)->clear_reward_sum();
+  refused(old_style);
+  v1::Keyframe moved = kf;
+  moved.mutable_bodies(1)->mutable_score()->set_food(kf.bodies(1).score().food() + 1);
+  refused(moved);
+  v1::Keyframe other_rng = kf;
+  other_rng.set_rng_state(0, kf.rng_state(0) ^ 1);
+  refused(other_rng);
+}
+
+// ForkSession makes a session, so it meets the same limits and drain as
+// CreateSession: RESOURCE_EXHAUSTED at max_sessions, UNAVAILABLE while the
+// server drains.
+TEST(ForkFromKeyframe, ForkingAtTheSessionLimitOrWhileDrainingIsRefused) {
+  service::ServerConfig config;
+  config.registry.limits.max_sessions = 1;
+  TestServer server(config);
+  auto info = server.Create(TwoAgentConfig(50));  // the one session
+  v1::ForkSessionRequest req;
+  *req.mutable_config() = info.config();
+  *req.mutable_state() = server.CurrentKeyframe(info.session_id());
+  auto channel =
+      grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::RecordingService::NewStub(channel);
+  auto fork = [&] {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(10));
+    v1::ForkSessionResponse resp;
+    return stub->ForkSession(&ctx, req, &resp);
+  };
+  grpc::Status full = fork();
+  EXPECT_EQ(full.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
+      << full.error_message();
+  EXPECT_NE(full.error_message().find("max_sessions=1"), std::string::npos)
+      << full.error_message();
+
+  // Once the running session is closed there is room again.
+  (*server.server().registry().Get(info.session_id()))->Close("test");
+  grpc::Status room = fork();
+  EXPECT_TRUE(room.ok()) << room.error_message();
+  (*server.server().registry().List().back()).Close("test");
+
+  server.server().StartDrain();
+  grpc::Status draining = fork();
+  EXPECT_EQ(draining.error_code(), grpc::StatusCode::UNAVAILABLE)
+      << draining.error_message();
+  EXPECT_NE(draining.error_message().find("draining"), std::string::npos)
+      << draining.error_message();
+}
+
+// The real recordings kept in fuzz/corpus, made by earlier versions of the
+// server, still verify: a cheap check that the format and the world's
+// rules stay compatible across versions. (A torn one verifies up to its
+// last whole record, with a warning.)
+TEST(Corpus, EveryRecordingInTheFuzzCorpusVerifies) {
+  DIR* dir = opendir(UMWELT_FUZZ_CORPUS);
+  ASSERT_NE(dir, nullptr) << UMWELT_FUZZ_CORPUS;
+  std::vector<std::string> files;
+  while (dirent* e = readdir(dir)) {
+    const std::string name = e->d_name;
+    if (absl::EndsWith(name, ".umwrec")) files.push_back(name);
+  }
+  closedir(dir);
+  ASSERT_FALSE(files.empty());
+  for (const std::string& name : files) {
+    const std::string path = absl::StrCat(UMWELT_FUZZ_CORPUS, "/", name);
+    RunResult r = RunCli({"verify", path});
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err << r.out;
+    EXPECT_NE(r.out.find("ticks re-simulated"), std::string::npos)
+        << name << ": " << r.out;
+    EXPECT_EQ(r.out.find("diverge"), std::string::npos) << name << ": " << r.out;
+  }
 }
 
 TEST_F(CommandsTest, APythonScriptReadsARecordingWithItsEmbeddedSchema) {
