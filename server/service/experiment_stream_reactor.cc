@@ -39,6 +39,7 @@ class ExperimentStreamReactor final
         max_batch_(max_batch) {
     next_ = std::make_shared<Batch>(this, kFirstBlock);
     StartRead(next_->request);
+    stop_handle_ = gate_->RegisterStream([this] { Stop(); });
   }
 
   void OnReadDone(bool ok) override {
@@ -111,7 +112,10 @@ class ExperimentStreamReactor final
     MaybeFinishLocked();
   }
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    gate_->UnregisterStream(stop_handle_);
+    delete this;
+  }
 
  private:
   static constexpr size_t kMaxInflight = 256;
@@ -247,9 +251,25 @@ class ExperimentStreamReactor final
     if (finish) Finish(status);
   }
 
+  // The server is stopping (Gate::Stop, after every session was closed):
+  // once the answers of what was sent are written, the stream ends with
+  // UNAVAILABLE, the code on which agents reconnect, rather than being
+  // cancelled when the server's grace runs out. Runs outside reactions;
+  // OnDone waits for it in UnregisterStream.
+  void Stop() {
+    grpc::Status status;
+    bool finish = false;
+    {
+      absl::MutexLock lock(&mu_);
+      stopping_ = true;
+      finish = MaybeFinishLocked(&status);
+    }
+    if (finish) Finish(status);
+  }
+
   // Starts writing the oldest batch if it is complete.
   void WriteReadyLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    if (writing_ || broken_ || batches_.empty() ||
+    if (writing_ || broken_ || finished_ || batches_.empty() ||
         batches_.front()->remaining > 0) {
       return;
     }
@@ -270,6 +290,13 @@ class ExperimentStreamReactor final
     if (reads_done_ && batches_.empty()) {
       finished_ = true;
       *status = grpc::Status::OK;
+      return true;
+    }
+    if (stopping_ && batches_.empty()) {
+      finished_ = true;
+      *status = grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                             "the server is shutting down; reconnect to a "
+                             "running server");
       return true;
     }
     return false;
@@ -298,6 +325,8 @@ class ExperimentStreamReactor final
   bool read_paused_ ABSL_GUARDED_BY(mu_) = false;
   bool broken_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  uint64_t stop_handle_ = 0;  // set in the constructor, read in OnDone
 };
 
 }  // namespace

@@ -162,4 +162,28 @@ absl::Status Gate::AdmitExperiments(const std::string& connection, int n) {
       rates_.rate(), "; slow down and send again"));
 }
 
+uint64_t Gate::RegisterStream(std::function<void()> stop) {
+  absl::MutexLock lock(&streams_mu_);
+  const uint64_t handle = ++next_stream_;
+  if (stopped_) {
+    stop();
+  } else {
+    streams_.emplace(handle, std::move(stop));
+  }
+  return handle;
+}
+
+void Gate::UnregisterStream(uint64_t handle) {
+  absl::MutexLock lock(&streams_mu_);
+  streams_.erase(handle);
+}
+
+void Gate::Stop() {
+  absl::MutexLock lock(&streams_mu_);
+  if (stopped_) return;
+  stopped_ = true;
+  for (auto& [_, stop] : streams_) stop();
+  streams_.clear();
+}
+
 }  // namespace umwelt::service

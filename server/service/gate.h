@@ -12,6 +12,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -122,10 +123,26 @@ class Gate {
   void StartDrain() { draining_.store(true); }
   bool draining() const { return draining_.load(); }
 
+  // Calls that stay open across sessions (ExperimentStream) register here
+  // to be told when the server stops, so that they end themselves with
+  // UNAVAILABLE before the gRPC server's grace runs out and cancels them.
+  // `stop` runs once, from Stop(), or at once when Stop() has already run;
+  // it runs under the gate's stream lock, which Unregister also takes, so
+  // a call that unregisters (before it is deleted) never sees it run later.
+  uint64_t RegisterStream(std::function<void()> stop);
+  void UnregisterStream(uint64_t handle);
+  // Runs every registered `stop`. Idempotent.
+  void Stop();
+
  private:
   const std::string admin_token_;
   ConnectionRates rates_;
   std::atomic<bool> draining_{false};
+  absl::Mutex streams_mu_;
+  bool stopped_ ABSL_GUARDED_BY(streams_mu_) = false;
+  uint64_t next_stream_ ABSL_GUARDED_BY(streams_mu_) = 0;
+  absl::flat_hash_map<uint64_t, std::function<void()>> streams_
+      ABSL_GUARDED_BY(streams_mu_);
 };
 
 }  // namespace umwelt::service

@@ -183,6 +183,7 @@ void Server::Shutdown(absl::Duration grace) {
   }
   StartDrain();
   registry_->CloseAll("the server is shutting down");
+  gate_->Stop();  // open experiment streams end with UNAVAILABLE
   server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
   server_->Wait();
 }

@@ -141,18 +141,33 @@ Session::Session(std::string id, wire::ResolvedConfig config,
 
 Session::~Session() = default;
 
+size_t Session::PendingExperiments() const {
+  absl::MutexLock lock(&mu_);
+  return pending_;
+}
+
 size_t Session::ActiveAgents() const {
   size_t n = 0;
   for (const auto& a : agents_) n += a.active && a.claimed ? 1 : 0;
   return n;
 }
 
+absl::Status Session::EndedError(absl::string_view what_next) const {
+  if (closed_by_server_) {
+    return absl::UnavailableError(
+        absl::StrCat("the server is shutting down (session ", id_,
+                     " was closed at tick ", world_->tick(),
+                     "); reconnect to a running server"));
+  }
+  return absl::FailedPreconditionError(absl::StrCat(
+      "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
+      " at tick ", world_->tick(), "); ", what_next));
+}
+
 absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
   if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
       status_ == v1::EPISODE_STATUS_CLOSED) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
-        " at tick ", world_->tick(), "); create a new one"));
+    return EndedError("create a new one");
   }
   // A forked session's bodies are taken over first, by spec.
   std::string waiting;
@@ -255,6 +270,7 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
     absl::MutexLock lock(&mu_);
     auto agent = Authenticate(agent_id, token);
     if (!agent.ok()) return agent.status();
+    if (closed_by_server_) return EndedError("");
     Agent& a = **agent;
     if (!a.active) {
       return absl::FailedPreconditionError(
@@ -305,9 +321,7 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
       done.emplace_back(std::move(done_cb), a.last_result);
     } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
                status_ == v1::EPISODE_STATUS_CLOSED) {
-      fail(absl::FailedPreconditionError(absl::StrCat(
-          "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
-          " at tick ", world_->tick(), "); no more experiments are accepted")));
+      fail(EndedError("no more experiments are accepted"));
     } else if (e.tick() != world_->tick()) {
       fail(absl::FailedPreconditionError(absl::StrCat(
           "experiment for tick ", e.tick(), " but the open tick of session ",
@@ -513,6 +527,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
 void Session::End(v1::EpisodeStatus status, absl::string_view why,
                   Completions& done, Wakes& wakes, bool server_stopping) {
   status_ = status;
+  closed_by_server_ = server_stopping;
   ended_at_ = absl::Now();
   for (auto& a : agents_) {
     if (!a.pending) continue;

@@ -82,7 +82,8 @@ class Session : public std::enable_shared_from_this<Session> {
   // WATCH_ACCESS_TOKEN (128 random bits); empty for a public session.
   const std::string& watch_token() const { return watch_token_; }
 
-  // Places a body. Errors: FAILED_PRECONDITION after the end,
+  // Places a body. Errors: FAILED_PRECONDITION after the end (UNAVAILABLE
+  // when the server closed the session on its way down),
   // RESOURCE_EXHAUSTED at max_agents or with no free cell left,
   // INVALID_ARGUMENT for a bad body or name.
   absl::StatusOr<v1::JoinResponse> Join(const v1::JoinRequest& request);
@@ -93,7 +94,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Submits one experiment. `done` is called exactly once: at once for an
   // error or a repeat of an already answered experiment, otherwise when the
-  // tick resolves (or the session closes: FAILED_PRECONDITION).
+  // tick resolves (or the session closes: FAILED_PRECONDITION; UNAVAILABLE
+  // when the server is stopping, then and for every experiment after).
   void Submit(const v1::Experiment& experiment, ResultCallback done);
 
   // Starts watching from the newest keyframe at or before `from_tick`
@@ -110,6 +112,9 @@ class Session : public std::enable_shared_from_this<Session> {
 
   v1::SessionInfo Info() const;
   bool ended() const;
+  // Experiments waiting for the open tick (one per agent at most): lets a
+  // test wait until what it sent has arrived.
+  size_t PendingExperiments() const;
   // When the session ended; InfiniteFuture while it runs.
   absl::Time ended_at() const;
 
@@ -194,6 +199,11 @@ class Session : public std::enable_shared_from_this<Session> {
   absl::StatusOr<Agent*> Authenticate(const std::string& agent_id,
                                       const std::string& token)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // The refusal of a call to the ended session: FAILED_PRECONDITION
+  // naming how it ended and `what_next`, or UNAVAILABLE after the server
+  // closed it on its way down.
+  absl::Status EndedError(absl::string_view what_next) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   static void ScoreToProto(const Agent& agent, const world::Score& score,
                            v1::AgentScore* out);
   static void Finish(Completions& done, Wakes& wakes);
@@ -213,6 +223,9 @@ class Session : public std::enable_shared_from_this<Session> {
   mutable absl::Mutex mu_;
   std::unique_ptr<world::World> world_ ABSL_GUARDED_BY(mu_);
   v1::EpisodeStatus status_ ABSL_GUARDED_BY(mu_) = v1::EPISODE_STATUS_WAITING;
+  // Closed because the server is stopping: what comes after is told
+  // UNAVAILABLE (reconnect elsewhere), not that the session has ended.
+  bool closed_by_server_ ABSL_GUARDED_BY(mu_) = false;
   absl::Time ended_at_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
   std::vector<Agent> agents_ ABSL_GUARDED_BY(mu_);  // by world body index
   absl::flat_hash_map<std::string, int> agent_index_ ABSL_GUARDED_BY(mu_);

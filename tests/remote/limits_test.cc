@@ -8,7 +8,10 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <atomic>
 #include <future>
+#include <thread>
+#include <vector>
 #include <string>
 
 #include "agents/harness/run.h"
@@ -390,6 +393,86 @@ TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
   v1::CloseSessionResponse closed;
   ASSERT_TRUE(sessions->CloseSession(Ctx().get(), close, &closed).ok());
   EXPECT_EQ(server.WaitExit(absl::Seconds(5)), 0);
+}
+
+// The drain runs out while a session still runs: the server stops after
+// --drain-timeout; an agent sending experiments back to back on its stream
+// is answered UNAVAILABLE (never CANCELLED, never FAILED_PRECONDITION), and
+// a watcher is told the server is stopping.
+TEST(Drain, TheTimeoutRunsOutAndTheBusyAgentAndWatcherAreToldWhy) {
+  ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "2",
+                        "--max-experiments-per-second", "0", "--log-level",
+                        "warn", "--no-record"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = OwnChannel(server.address());
+  auto sessions = v1::SessionService::NewStub(channel);
+  auto agents = v1::AgentService::NewStub(channel);
+  v1::CreateSessionRequest create;
+  create.mutable_config()->set_tick_limit(10'000'000);
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(sessions->CreateSession(Ctx().get(), create, &created).ok());
+  v1::JoinRequest join;
+  join.set_session_id(created.session().session_id());
+  v1::JoinResponse j;
+  ASSERT_TRUE(agents->Join(Ctx().get(), join, &j).ok());
+
+  std::promise<v1::StreamEnd> watcher_end;
+  std::thread watcher([&] {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(60));
+    v1::StreamTicksRequest req;
+    req.set_session_id(j.session_id());
+    auto stream = sessions->StreamTicks(&ctx, req);
+    v1::StreamTicksResponse msg;
+    v1::StreamEnd end;
+    while (stream->Read(&msg)) {
+      if (msg.has_end()) end = msg.end();
+    }
+    EXPECT_TRUE(stream->Finish().ok());
+    watcher_end.set_value(end);
+  });
+
+  std::atomic<uint64_t> ticks{0};
+  std::vector<grpc::StatusCode> errors;  // every error the agent saw
+  std::thread agent([&] {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(60));
+    auto stream = agents->ExperimentStream(&ctx);
+    for (uint64_t tick = 0;; ++tick) {
+      v1::ExperimentStreamRequest req;
+      *req.add_experiments() = Step(j, tick);
+      v1::ExperimentStreamResponse resp;
+      if (!stream->Write(req) || !stream->Read(&resp)) break;
+      if (resp.outcomes(0).has_error()) {
+        errors.push_back(
+            static_cast<grpc::StatusCode>(resp.outcomes(0).error().code()));
+      } else {
+        ticks = tick + 1;
+      }
+    }
+    errors.push_back(stream->Finish().error_code());
+  });
+
+  // Signal once the agent plays; the session outlives the drain.
+  const absl::Time playing_by = absl::Now() + absl::Seconds(30);
+  while (ticks < 20 && absl::Now() < playing_by) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  ASSERT_GE(ticks.load(), 20u);
+  const absl::Time signalled = absl::Now();
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.WaitExit(absl::Seconds(20)), 0);
+  EXPECT_GE(absl::Now() - signalled, absl::Seconds(2));  // the whole drain
+  agent.join();
+  watcher.join();
+  ASSERT_FALSE(errors.empty());
+  for (grpc::StatusCode code : errors) {
+    EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
+        << "the agent saw code " << code << " after " << ticks << " ticks";
+  }
+  const v1::StreamEnd end = watcher_end.get_future().get();
+  EXPECT_EQ(end.reason(), v1::StreamEnd::REASON_SERVER_STOPPING)
+      << end.ShortDebugString();
 }
 
 TEST(Drain, ServerFlagsAreChecked) {

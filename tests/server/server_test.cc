@@ -6,8 +6,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
+#include <optional>
 #include <thread>
+#include <vector>
 
 #include "google/protobuf/text_format.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -100,6 +103,18 @@ class ServerTest : public ::testing::Test {
     stream->WritesDone();
     EXPECT_TRUE(stream->Finish().ok());
     return results;
+  }
+
+  // Waits (up to a generous bound) until `n` experiments of the session
+  // wait for its open tick: what the test sent has arrived.
+  void WaitForPending(const std::string& session_id, size_t n) {
+    auto s = server_->registry().Get(session_id);
+    ASSERT_TRUE(s.ok()) << s.status();
+    const absl::Time until = absl::Now() + absl::Seconds(30);
+    while ((*s)->PendingExperiments() < n && absl::Now() < until) {
+      absl::SleepFor(absl::Milliseconds(1));
+    }
+    ASSERT_EQ((*s)->PendingExperiments(), n);
   }
 
   std::unique_ptr<Server> server_;
@@ -290,10 +305,17 @@ TEST_F(ServerTest, AgentThatStopsAnsweringIdlesAtTheDeadline) {
   EXPECT_EQ(info.session().tick(), 2u);
   EXPECT_TRUE(info.session().agents(1).lagging());
   EXPECT_EQ(info.session().agents(1).score().idles(), 2u);
-  // The lagging agent catches up at the open tick.
-  std::thread ta([&] { EXPECT_TRUE(Unary(Exp(a, 2, 3)).ok()); });
-  EXPECT_TRUE(Unary(Exp(b, 2, 1)).ok());
-  ta.join();
+  // The lagging agent catches up at the open tick: its experiment is
+  // held until a's arrives, and both are answered by the same tick.
+  grpc::Status caught_up;
+  v1::Result rb;
+  std::thread tb([&] { caught_up = Unary(Exp(b, 2, 1), &rb); });
+  WaitForPending(s.session_id(), 1);
+  EXPECT_TRUE(Unary(Exp(a, 2, 3), &r).ok());
+  tb.join();
+  EXPECT_TRUE(caught_up.ok()) << caught_up.error_message();
+  EXPECT_EQ(rb.tick(), 2u);
+  EXPECT_EQ(r.tick(), 2u);
 }
 
 TEST_F(ServerTest, ReconnectWithTokenResumes) {
@@ -395,7 +417,7 @@ TEST_F(ServerTest, CloseSessionEndsItsStreams) {
   Join(s.session_id());
   grpc::Status pending;
   std::thread t([&] { pending = Unary(Exp(a, 0, 1)); });
-  absl::SleepFor(absl::Milliseconds(100));
+  WaitForPending(s.session_id(), 1);  // it is held for the tick
   v1::CloseSessionRequest cr;
   cr.set_session_id(s.session_id());
   v1::CloseSessionResponse cresp;
@@ -403,6 +425,11 @@ TEST_F(ServerTest, CloseSessionEndsItsStreams) {
   t.join();
   EXPECT_EQ(pending.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_EQ(cresp.session().status(), v1::EPISODE_STATUS_CLOSED);
+  // What comes after is told the session has ended.
+  grpc::Status after = Unary(Exp(a, 0, 2));
+  EXPECT_EQ(after.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(after.error_message().find("has ended (CLOSED"), std::string::npos)
+      << after.error_message();
 }
 
 TEST_F(ServerTest, ShutdownEndsPendingCallsPromptly) {
@@ -411,12 +438,83 @@ TEST_F(ServerTest, ShutdownEndsPendingCallsPromptly) {
   Join(s.session_id());
   grpc::Status pending;
   std::thread t([&] { pending = Unary(Exp(a, 0, 1), nullptr, 30); });
-  absl::SleepFor(absl::Milliseconds(100));
+  WaitForPending(s.session_id(), 1);  // it is held for the tick
   const absl::Time start = absl::Now();
   server_->Shutdown(absl::Seconds(2));
   t.join();
   EXPECT_LT(absl::Now() - start, absl::Seconds(3));
   EXPECT_EQ(pending.error_code(), grpc::StatusCode::UNAVAILABLE);
+}
+
+// An agent sending back to back when the server shuts down: whatever it
+// sends is answered UNAVAILABLE (the code on which agents reconnect),
+// never CANCELLED or FAILED_PRECONDITION, and so is its stream. In
+// process, the session is closed by Shutdown with experiments before,
+// during and after it; a few rounds vary where the shutdown lands.
+TEST(ServerShutdown, ABusyAgentIsAnsweredUnavailable) {
+  for (int round = 0; round < 5; ++round) {
+    ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    auto server = Server::Start(config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    auto channel = grpc::CreateChannel((*server)->address(),
+                                       grpc::InsecureChannelCredentials());
+    auto agents = v1::AgentService::NewStub(channel);
+    v1::SessionConfig c;
+    c.set_tick_limit(10'000'000);
+    auto session = (*server)->registry().Create(c);
+    ASSERT_TRUE(session.ok()) << session.status();
+    v1::JoinRequest jr;
+    jr.set_session_id((*session)->id());
+    v1::JoinResponse j;
+    ASSERT_TRUE(agents->Join(Ctx().get(), jr, &j).ok());
+
+    std::atomic<uint64_t> played{0};
+    std::vector<grpc::StatusCode> errors;
+    std::thread agent([&] {
+      auto ctx = Ctx(30);
+      auto stream = agents->ExperimentStream(ctx.get());
+      for (uint64_t t = 0;; ++t) {
+        v1::ExperimentStreamRequest req;
+        *req.add_experiments() = Exp(j, t, t + 1, v1::EXPERIMENT_TYPE_TURN_LEFT);
+        v1::ExperimentStreamResponse resp;
+        if (!stream->Write(req) || !stream->Read(&resp)) break;
+        if (resp.outcomes(0).has_error()) {
+          errors.push_back(
+              static_cast<grpc::StatusCode>(resp.outcomes(0).error().code()));
+        } else {
+          played = t + 1;
+        }
+      }
+      errors.push_back(stream->Finish().error_code());
+    });
+    const absl::Time until = absl::Now() + absl::Seconds(30);
+    while (played < 10u * (round + 1) && absl::Now() < until) {
+      absl::SleepFor(absl::Milliseconds(1));
+    }
+    const uint64_t before = played;
+    (*server)->Shutdown(absl::Seconds(5));
+    agent.join();
+    ASSERT_GE(before, 10u * (round + 1));
+    ASSERT_FALSE(errors.empty());
+    for (grpc::StatusCode code : errors) {
+      EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
+          << "round " << round << ", after " << played << " ticks";
+    }
+    // The session closed by the shutdown answers UNAVAILABLE, in process
+    // too.
+    std::optional<absl::Status> late;
+    (*session)->Submit(Exp(j, played, played + 1),
+                       [&](absl::StatusOr<const v1::Result*> r) {
+                         late = r.status();
+                       });
+    ASSERT_TRUE(late.has_value());
+    EXPECT_EQ(late->code(), absl::StatusCode::kUnavailable) << *late;
+    v1::JoinRequest again;
+    again.set_session_id((*session)->id());
+    EXPECT_EQ((*session)->Join(again).status().code(),
+              absl::StatusCode::kUnavailable);
+  }
 }
 
 TEST(ServerStart, BadListenAddressesAreRefused) {
