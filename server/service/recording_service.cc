@@ -4,6 +4,8 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -11,6 +13,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "server/record/recording.h"
 #include "spdlog/spdlog.h"
 #include "wire/status.h"
@@ -26,14 +29,38 @@ absl::Status RequireRecording(const std::string& dir) {
   return absl::OkStatus();
 }
 
+// A message about the file at `path` as a client may read it: the
+// recording named, never the server's file system.
+std::string ForClient(absl::string_view message, const std::string& path,
+                      const std::string& name) {
+  if (path.empty()) return std::string(message);
+  return absl::StrReplaceAll(message,
+                             {{path, absl::StrCat("recording ", name)}});
+}
+
+absl::Status ForClient(const absl::Status& s, const std::string& path,
+                       const std::string& name) {
+  if (absl::IsNotFound(s)) {
+    return absl::NotFoundError(absl::StrCat(
+        "no recording ", name,
+        " on this server (ListRecordings names those it holds; a session's "
+        "recording appears once the session has started)"));
+  }
+  return absl::Status(s.code(), ForClient(s.message(), path, name));
+}
+
 // Streams a recording's Tick and Keyframe entries, then a StreamEnd.
 class RecordingStreamReactor
     : public grpc::ServerWriteReactor<v1::StreamRecordingResponse> {
  public:
+  // `path` is the file's path on the server, kept out of what the client
+  // is told.
   void Begin(absl::StatusOr<std::unique_ptr<record::RecordingReader>> reader,
-             const std::string& name, std::optional<uint64_t> from_tick) {
+             const std::string& name, const std::string& path,
+             std::optional<uint64_t> from_tick) {
+    path_ = path;
     if (!reader.ok()) {
-      absl::Status s = reader.status();
+      absl::Status s = ForClient(reader.status(), path, name);
       if (!absl::IsNotFound(s) && !absl::IsInvalidArgument(s) &&
           !absl::IsUnauthenticated(s) && !absl::IsPermissionDenied(s)) {
         s = absl::FailedPreconditionError(s.message());
@@ -97,7 +124,8 @@ class RecordingStreamReactor
       if (past) return absl::OkStatus();
     }
     if (!reader_->status().ok()) {
-      return absl::FailedPreconditionError(reader_->status().message());
+      return absl::FailedPreconditionError(
+          ForClient(reader_->status().message(), path_, name_));
     }
     if (!found) {
       return absl::FailedPreconditionError(absl::StrCat(
@@ -131,7 +159,8 @@ class RecordingStreamReactor
     }
     if (!reader_->status().ok()) {
       Finish(wire::ToGrpc(absl::DataLossError(absl::StrCat(
-          "recording ", name_, ": ", reader_->status().message()))));
+          "recording ", name_, ": ",
+          ForClient(reader_->status().message(), path_, name_)))));
       return;
     }
     if (sent_end_) {
@@ -156,6 +185,7 @@ class RecordingStreamReactor
   }
 
   std::unique_ptr<record::RecordingReader> reader_;
+  std::string path_;
   std::string name_;
   std::deque<v1::StreamRecordingResponse> buffer_;
   std::optional<v1::RecordingEnd> last_end_;
@@ -175,9 +205,12 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
   }
   DIR* dir = opendir(record_dir_.c_str());
   if (dir == nullptr) {
+    spdlog::warn("ListRecordings: cannot read {}: {}", record_dir_,
+                 std::strerror(errno));
     return wire::FinishNow(
-        ctx, absl::UnavailableError(absl::StrCat(
-                 "cannot read the record directory ", record_dir_)));
+        ctx, absl::UnavailableError(
+                 "cannot read the server's record directory (its log says "
+                 "why)"));
   }
   std::vector<std::string> names;
   while (dirent* e = readdir(dir)) {
@@ -197,7 +230,7 @@ grpc::ServerUnaryReactor* RecordingServiceImpl::ListRecordings(
     r->set_modified_unix_s(st.st_mtime);
     auto reader = record::RecordingReader::OpenFile(path);
     if (!reader.ok()) {
-      r->set_error(std::string(reader.status().message()));
+      r->set_error(ForClient(reader.status().message(), path, name));
       continue;
     }
     r->set_session_id((*reader)->header().session_id());
@@ -215,20 +248,20 @@ RecordingServiceImpl::StreamRecording(grpc::CallbackServerContext* ctx,
   absl::Status s = RequireRecording(record_dir_);
   if (s.ok()) s = record::ValidateRecordingName(req->name());
   if (!s.ok()) {
-    reactor->Begin(s, req->name(), from);
+    reactor->Begin(s, req->name(), "", from);
     return reactor;
   }
-  auto reader = record::RecordingReader::OpenFile(
-      absl::StrCat(record_dir_, "/", req->name()));
+  const std::string path = absl::StrCat(record_dir_, "/", req->name());
+  auto reader = record::RecordingReader::OpenFile(path);
   if (reader.ok() &&
       (*reader)->header().config().watch_access() == v1::WATCH_ACCESS_TOKEN) {
     s = gate_->CheckProtectedRecording(*ctx, (*reader)->header().session_id());
     if (!s.ok()) {
-      reactor->Begin(s, req->name(), from);
+      reactor->Begin(s, req->name(), path, from);
       return reactor;
     }
   }
-  reactor->Begin(std::move(reader), req->name(), from);
+  reactor->Begin(std::move(reader), req->name(), path, from);
   return reactor;
 }
 

@@ -447,9 +447,19 @@ TEST_F(RecorderTest, RecordingNamesFromClientsAreChecked) {
   auto stream = stub->StreamRecording(&ctx, req);
   v1::StreamRecordingResponse msg;
   EXPECT_FALSE(stream->Read(&msg));
-  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::NOT_FOUND);
+  const grpc::Status missing = stream->Finish();
+  EXPECT_EQ(missing.error_code(), grpc::StatusCode::NOT_FOUND);
+  // The recording is named; the server's file system is not.
+  EXPECT_NE(missing.error_message().find("s-9999-000000.umwrec"),
+            std::string::npos)
+      << missing.error_message();
+  EXPECT_EQ(missing.error_message().find(dir_), std::string::npos)
+      << missing.error_message();
+  EXPECT_EQ(missing.error_message().find('/'), std::string::npos)
+      << missing.error_message();
 
-  // A damaged file in the directory is listed with its error.
+  // A damaged file in the directory is listed with its error, which names
+  // the recording, not its path.
   WriteFile(dir_ + "/junk.umwrec", "not a recording");
   grpc::ClientContext list_ctx;
   client::SetDeadline(&list_ctx, absl::Seconds(10));
@@ -460,6 +470,22 @@ TEST_F(RecorderTest, RecordingNamesFromClientsAreChecked) {
   EXPECT_EQ(list.recordings(0).name(), "junk.umwrec");
   EXPECT_NE(list.recordings(0).error().find("not an Umwelt recording"),
             std::string::npos);
+  EXPECT_EQ(list.recordings(0).error().find(dir_), std::string::npos)
+      << list.recordings(0).error();
+  EXPECT_NE(list.recordings(0).error().find("recording junk.umwrec"),
+            std::string::npos)
+      << list.recordings(0).error();
+
+  // So does an unreadable one streamed.
+  grpc::ClientContext junk_ctx;
+  client::SetDeadline(&junk_ctx, absl::Seconds(10));
+  req.set_name("junk.umwrec");
+  auto junk = stub->StreamRecording(&junk_ctx, req);
+  EXPECT_FALSE(junk->Read(&msg));
+  const grpc::Status bad = junk->Finish();
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(bad.error_message().find(dir_), std::string::npos)
+      << bad.error_message();
 }
 
 TEST(RecorderOff, AServerWithoutRecordingSaysSo) {
