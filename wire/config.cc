@@ -23,6 +23,19 @@ absl::Status CheckFinite(absl::string_view field, double v) {
   return absl::OkStatus();
 }
 
+// A maze error under `field`; one over a size limit names the server's
+// limits as GetServerInfo reports them.
+absl::Status MazeError(absl::string_view field, const absl::Status& s,
+                       const Limits& limits) {
+  std::string message = absl::StrCat(field, ": ", s.message());
+  if (absl::IsResourceExhausted(s)) {
+    absl::StrAppend(&message, " (server limits max_maze_side=",
+                    limits.maze.max_side,
+                    ", max_maze_cells=", limits.maze.max_cells, ")");
+  }
+  return absl::Status(s.code(), message);
+}
+
 absl::StatusOr<std::shared_ptr<const world::Maze>> ResolveMaze(
     v1::MazeSource* maze, const Limits& limits) {
   absl::StatusOr<std::shared_ptr<const world::Maze>> m;
@@ -39,11 +52,7 @@ absl::StatusOr<std::shared_ptr<const world::Maze>> ResolveMaze(
       return m;
     case v1::MazeSource::kText:
       m = world::Maze::Parse(maze->text(), "inline", limits.maze);
-      if (!m.ok()) {
-        return absl::Status(
-            m.status().code(),
-            absl::StrCat("config.maze.text: ", m.status().message()));
-      }
+      if (!m.ok()) return MazeError("config.maze.text", m.status(), limits);
       return m;
     case v1::MazeSource::kGenerated: {
       auto* g = maze->mutable_generated();
@@ -58,9 +67,7 @@ absl::StatusOr<std::shared_ptr<const world::Maze>> ResolveMaze(
                                 static_cast<int32_t>(g->height()), g->seed(),
                                 g->wall_density(), limits.maze);
       if (!m.ok()) {
-        return absl::Status(
-            m.status().code(),
-            absl::StrCat("config.maze.generated: ", m.status().message()));
+        return MazeError("config.maze.generated", m.status(), limits);
       }
       return m;
     }
@@ -171,10 +178,19 @@ absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,
   r.max_watchers = limits_cfg->max_watchers();
 
   if (!c.has_agents()) c.set_agents(1);
-  if (c.agents() < 1 || c.agents() > r.max_agents) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config.agents is ", c.agents(), "; it must be 1 … ",
-                     r.max_agents, " (config.limits.max_agents)"));
+  if (c.agents() < 1) {
+    return absl::InvalidArgumentError("config.agents must be at least 1");
+  }
+  // Over the server's limit: RESOURCE_EXHAUSTED; over the config's own
+  // limits.max_agents: the config is at odds with itself.
+  if (c.agents() > r.max_agents && !in.limits().has_max_agents()) {
+    return Exhausted("config.agents", c.agents(), "max_agents_per_session",
+                     limits.max_agents_per_session);
+  }
+  if (c.agents() > r.max_agents) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "config.agents is ", c.agents(), ", more than the config's own "
+        "limits.max_agents=", r.max_agents));
   }
   r.agents = c.agents();
 

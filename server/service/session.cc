@@ -86,9 +86,10 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
         "state has no active body; a forked session needs at least one");
   }
   if (state.bodies_size() > static_cast<int>(config.max_agents)) {
-    return absl::InvalidArgumentError(absl::StrCat(
+    return absl::ResourceExhaustedError(absl::StrCat(
         "state has ", state.bodies_size(),
-        " bodies, more than the session's max_agents=", config.max_agents));
+        " bodies, more than the session's max_agents=", config.max_agents,
+        " (the server's max_agents_per_session unless the config sets it)"));
   }
   for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
   if (state.rng_state_size() != 4) {

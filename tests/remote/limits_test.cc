@@ -135,6 +135,10 @@ TEST_F(LimitsTest, EveryLimitIsAnsweredWithResourceExhausted) {
                   "more than the limit of 200");
   BystanderPlays();
   ExpectExhausted(Create("tick_limit: 1001"), "max_tick_limit=1000");
+  // One rule for agents too, however the config asks for them.
+  ExpectExhausted(Create("agents: 3"), "max_agents_per_session=2");
+  ExpectExhausted(Create("limits { max_agents: 3 }"),
+                  "max_agents_per_session=2");
   BystanderPlays();
   ExpectExhausted(Create("name: '" + std::string(150, 'n') +
                          "' maze { text: '" + std::string(5000, '.') + "' }"),

@@ -52,6 +52,8 @@ TEST_P(ResolveConfigErrors, NamesTheField) {
   Limits limits;
   limits.max_tick_limit = 5000;
   limits.max_agents_per_session = 4;
+  limits.maze.max_side = 5;
+  limits.maze.max_cells = 20;
   auto r = Resolve(Text(GetParam().text), limits, 1);
   ASSERT_FALSE(r.ok()) << GetParam().text;
   EXPECT_EQ(r.status().code(), GetParam().code) << r.status();
@@ -75,8 +77,19 @@ INSTANTIATE_TEST_SUITE_P(
                   "max_tick_limit=5000"},
         BadConfig{"clock { deadline_ms: 0 }",
                   absl::StatusCode::kInvalidArgument, "deadline_ms"},
-        BadConfig{"agents: 5", absl::StatusCode::kInvalidArgument,
+        // One rule: over a server limit RESOURCE_EXHAUSTED naming it; at
+        // odds with the config itself, or never allowed, INVALID_ARGUMENT.
+        BadConfig{"agents: 5", absl::StatusCode::kResourceExhausted,
+                  "max_agents_per_session=4"},
+        BadConfig{"agents: 3 limits { max_agents: 2 }",
+                  absl::StatusCode::kInvalidArgument,
+                  "limits.max_agents=2"},
+        BadConfig{"agents: 0", absl::StatusCode::kInvalidArgument,
                   "config.agents"},
+        BadConfig{"maze { text: \"......\" }",
+                  absl::StatusCode::kResourceExhausted, "max_maze_side=5"},
+        BadConfig{"maze { generated { width: 5 height: 5 seed: 1 } }",
+                  absl::StatusCode::kResourceExhausted, "max_maze_cells=20"},
         BadConfig{"limits { max_agents: 9 }",
                   absl::StatusCode::kResourceExhausted,
                   "max_agents_per_session=4"},
