@@ -3,7 +3,7 @@
 //   umwelt-server [--listen 127.0.0.1:50051] [--log-level info]
 //                 [--record-dir umwelt-recordings | --no-record] [limits…]
 //                 [--tls-cert FILE --tls-key FILE [--tls-client-ca FILE]]
-//                 [--insecure-listen] [--admin-token-file FILE]
+//                 [--insecure-listen] [--admin-token-file FILE | --open-admin]
 //
 // The first line on stdout is "listening on HOST:PORT". SIGINT and SIGTERM
 // stop it cleanly: health goes NOT_SERVING and new sessions are refused at
@@ -33,10 +33,11 @@ void OnSignal(int sig) {
   (void)!write(signal_pipe[1], &byte, 1);
 }
 
-int Run(int argc, char** argv) {
-  using umwelt::service::ServerConfig;
+using umwelt::service::ServerConfig;
+
+// Every flag, as parsed; Configure turns them into a ServerConfig.
+struct Flags {
   ServerConfig config;
-  auto& limits = config.registry.limits;
   std::string log_level = "info";
   double ttl_s = 600;
   umwelt::service::TlsConfig tls;
@@ -44,17 +45,11 @@ int Run(int argc, char** argv) {
   double keepalive_s = 60, keepalive_timeout_s = 20;
   double max_age_s = 0, max_age_grace_s = 30;
   double drain_s = 0;
+  bool no_record = false;
+};
 
-  CLI::App app{"umwelt-server: the authoritative Umwelt maze server"};
-  app.set_version_flag("--version", umwelt::kVersion);
-  app.add_option("--listen", config.listen,
-                 "HOST:PORT to listen on; port 0 picks a free one")
-      ->capture_default_str();
-  app.add_option("--log-level", log_level,
-                 "trace, debug, info, warn, error, critical or off")
-      ->capture_default_str()
-      ->check(CLI::IsMember(
-          {"trace", "debug", "info", "warn", "error", "critical", "off"}));
+void AddLimitOptions(CLI::App& app, Flags& f) {
+  auto& limits = f.config.registry.limits;
   app.add_option("--max-sessions", limits.max_sessions,
                  "sessions running at once")
       ->capture_default_str()
@@ -85,33 +80,6 @@ int Run(int argc, char** argv) {
                  "experiments in one ExperimentStream request")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 20));
-  app.add_option("--session-ttl", ttl_s,
-                 "seconds an ended session stays readable before it is reaped")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e7));
-  app.add_option("--tick-history", config.registry.session.tick_history,
-                 "ticks each session keeps for late watchers")
-      ->capture_default_str()
-      ->check(CLI::Range(1u, 1u << 24));
-  app.add_option("--watcher-buffer", config.registry.session.watcher_buffer,
-                 "messages a watcher may fall behind before it is dropped")
-      ->capture_default_str()
-      ->check(CLI::Range(1u, 1u << 24));
-  config.record.dir = "umwelt-recordings";
-  bool no_record = false;
-  auto* record_dir_opt =
-      app.add_option("--record-dir", config.record.dir,
-                     "records every session into this directory, one file "
-                     "per session named SESSION_ID.umwrec (created if "
-                     "missing; relative to the working directory)")
-          ->capture_default_str();
-  app.add_flag("--no-record", no_record, "record nothing")
-      ->excludes(record_dir_opt);
-  app.add_option("--record-queue", config.record.queue_entries,
-                 "entries a session's recording may fall behind the disk "
-                 "before it stops (the file keeps what came before)")
-      ->capture_default_str()
-      ->check(CLI::Range(16u, 1u << 24));
   // A standalone server limits each connection: generous for one agent
   // (a lockstep agent on loopback makes about 50 000 ticks/s), to be
   // raised for clients that batch many agents on one connection.
@@ -122,118 +90,196 @@ int Run(int argc, char** argv) {
                  "of one second's worth); 0: no limit")
       ->capture_default_str()
       ->check(CLI::Range(0u, 100'000'000u));
+}
 
-  auto* cert = app.add_option("--tls-cert", tls.cert_file,
+void AddSessionOptions(CLI::App& app, Flags& f) {
+  app.add_option("--session-ttl", f.ttl_s,
+                 "seconds an ended session stays readable before it is reaped")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--tick-history", f.config.registry.session.tick_history,
+                 "ticks each session keeps for late watchers")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1u << 24));
+  app.add_option("--watcher-buffer", f.config.registry.session.watcher_buffer,
+                 "messages a watcher may fall behind before it is dropped")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1u << 24));
+  f.config.record.dir = "umwelt-recordings";
+  auto* record_dir_opt =
+      app.add_option("--record-dir", f.config.record.dir,
+                     "records every session into this directory, one file "
+                     "per session named SESSION_ID.umwrec (created if "
+                     "missing; relative to the working directory)")
+          ->capture_default_str();
+  app.add_flag("--no-record", f.no_record, "record nothing")
+      ->excludes(record_dir_opt);
+  app.add_option("--record-queue", f.config.record.queue_entries,
+                 "entries a session's recording may fall behind the disk "
+                 "before it stops (the file keeps what came before)")
+      ->capture_default_str()
+      ->check(CLI::Range(16u, 1u << 24));
+}
+
+void AddSecurityOptions(CLI::App& app, Flags& f) {
+  auto* cert = app.add_option("--tls-cert", f.tls.cert_file,
                               "PEM certificate chain: serve TLS")
                    ->check(CLI::ExistingFile);
-  auto* key =
-      app.add_option("--tls-key", tls.key_file, "PEM private key of --tls-cert")
-          ->check(CLI::ExistingFile);
+  auto* key = app.add_option("--tls-key", f.tls.key_file,
+                             "PEM private key of --tls-cert")
+                  ->check(CLI::ExistingFile);
   auto* client_ca =
-      app.add_option("--tls-client-ca", tls.client_ca_file,
+      app.add_option("--tls-client-ca", f.tls.client_ca_file,
                      "PEM CA bundle: mutual TLS, clients must present a "
                      "certificate signed by one of these")
           ->check(CLI::ExistingFile);
   cert->needs(key);
   key->needs(cert);
   client_ca->needs(cert);
-  app.add_flag("--insecure-listen", config.insecure_listen,
+  app.add_flag("--insecure-listen", f.config.insecure_listen,
                "allow plaintext on an address other than loopback (a "
                "private network only)");
-  app.add_option("--admin-token-file", admin_token_file,
-                 "file holding the admin token that CreateSession and "
-                 "CloseSession need (at least 16 characters); unset: open")
+  app.add_option("--admin-token-file", f.admin_token_file,
+                 "file holding the admin token that CreateSession, "
+                 "CloseSession and ForkSession need (at least 16 "
+                 "characters); unset: open to every caller, which with TLS "
+                 "off loopback needs --open-admin")
       ->check(CLI::ExistingFile);
-  app.add_option("--keepalive-time", keepalive_s,
+  app.add_flag("--open-admin", f.config.open_admin,
+               "with TLS on an address other than loopback, serve without "
+               "--admin-token-file or --tls-client-ca: anyone who reaches "
+               "the server may create, close and fork sessions");
+}
+
+void AddConnectionOptions(CLI::App& app, Flags& f) {
+  app.add_option("--keepalive-time", f.keepalive_s,
                  "seconds between keepalive pings to an idle connection")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 86400.0));
-  app.add_option("--keepalive-timeout", keepalive_timeout_s,
+  app.add_option("--keepalive-timeout", f.keepalive_timeout_s,
                  "seconds to wait for a ping's answer before dropping the "
                  "connection")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 3600.0));
-  app.add_option("--max-connection-age", max_age_s,
+  app.add_option("--max-connection-age", f.max_age_s,
                  "seconds after which a connection is asked to reconnect "
                  "(clients resume); 0: never")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1e7));
-  app.add_option("--max-connection-age-grace", max_age_grace_s,
+  app.add_option("--max-connection-age-grace", f.max_age_grace_s,
                  "seconds calls on an aged connection may still take")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1e7));
-  app.add_option("--drain-timeout", drain_s,
+  app.add_option("--drain-timeout", f.drain_s,
                  "on SIGTERM, seconds running sessions may go on (health "
                  "NOT_SERVING, no new sessions) before they are closed")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
-  CLI11_PARSE(app, argc, argv);
-  if (no_record) config.record.dir.clear();
-  config.registry.session_ttl = absl::Seconds(ttl_s);
-  if (cert->count() > 0) config.tls = tls;
-  if (!admin_token_file.empty()) {
-    auto token = umwelt::service::ReadAdminToken(admin_token_file);
+}
+
+// The parsed flags into f.config; false (having said why) when the admin
+// token file is not fit.
+bool Configure(Flags& f) {
+  ServerConfig& config = f.config;
+  if (f.no_record) config.record.dir.clear();
+  config.registry.session_ttl = absl::Seconds(f.ttl_s);
+  if (!f.tls.cert_file.empty()) config.tls = f.tls;
+  if (!f.admin_token_file.empty()) {
+    auto token = umwelt::service::ReadAdminToken(f.admin_token_file);
     if (!token.ok()) {
       std::cerr << "umwelt-server: " << token.status().message() << "\n";
-      return 2;
+      return false;
     }
     config.admin_token = *std::move(token);
   }
-  config.keepalive_time = absl::Seconds(keepalive_s);
-  config.keepalive_timeout = absl::Seconds(keepalive_timeout_s);
-  if (max_age_s > 0) config.max_connection_age = absl::Seconds(max_age_s);
-  config.max_connection_age_grace = absl::Seconds(max_age_grace_s);
+  config.keepalive_time = absl::Seconds(f.keepalive_s);
+  config.keepalive_timeout = absl::Seconds(f.keepalive_timeout_s);
+  if (f.max_age_s > 0) config.max_connection_age = absl::Seconds(f.max_age_s);
+  config.max_connection_age_grace = absl::Seconds(f.max_age_grace_s);
+  return true;
+}
 
-  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt-server"));
-  spdlog::set_level(spdlog::level::from_str(log_level));
-
-  // The handler only writes the signal's number to a pipe (a thread of a
-  // library may be the one the signal is delivered to); the shutdown runs
-  // as ordinary code in main, which waits on the pipe.
-  if (pipe(signal_pipe) != 0) {
-    std::cerr << "umwelt-server: cannot create a pipe for signals\n";
-    return 1;
-  }
+// The handler only writes the signal's number to a pipe (a thread of a
+// library may be the one the signal is delivered to); the shutdown runs
+// as ordinary code in main, which waits on the pipe.
+bool CatchSignals() {
+  if (pipe(signal_pipe) != 0) return false;
   struct sigaction action = {};
   action.sa_handler = OnSignal;
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  return true;
+}
 
-  auto server = umwelt::service::Server::Start(config);
-  if (!server.ok()) {
-    std::cerr << "umwelt-server: " << server.status().message() << "\n";
-    return 1;
-  }
-  std::cout << "listening on " << (*server)->address() << std::endl;
+void LogStarted(umwelt::service::Server& server, const Flags& f) {
+  std::cout << "listening on " << server.address() << std::endl;
   spdlog::info("umwelt-server {} listening on {} ({}{})", umwelt::kVersion,
-               (*server)->address(), (*server)->tls() ? "TLS" : "plaintext",
-               tls.client_ca_file.empty() ? "" : ", client certificates");
-  if (config.record.dir.empty()) {
+               server.address(), server.tls() ? "TLS" : "plaintext",
+               f.tls.client_ca_file.empty() ? "" : ", client certificates");
+  if (f.config.record.dir.empty()) {
     spdlog::info("recording nothing (--no-record)");
   } else {
-    spdlog::info("recording every session into {}", config.record.dir);
+    spdlog::info("recording every session into {}", f.config.record.dir);
   }
+}
 
+// Waits for SIGINT or SIGTERM, drains for up to `drain_s` (a second
+// signal cuts it short), and shuts the server down.
+void ServeUntilSignalled(umwelt::service::Server& server, double drain_s) {
   unsigned char sig = 0;
   while (read(signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
   }
   const char* name = sig == SIGINT ? "SIGINT" : "SIGTERM";
-  (*server)->StartDrain();
-  if (drain_s > 0 && (*server)->RunningSessions() > 0) {
+  server.StartDrain();
+  if (drain_s > 0 && server.RunningSessions() > 0) {
     spdlog::info(
         "received {}: health NOT_SERVING; {} running session(s) may go on "
         "for up to {} s (signal again to stop now)",
-        name, (*server)->RunningSessions(), drain_s);
+        name, server.RunningSessions(), drain_s);
     const absl::Time until = absl::Now() + absl::Seconds(drain_s);
     struct pollfd fd = {.fd = signal_pipe[0], .events = POLLIN, .revents = 0};
-    while ((*server)->RunningSessions() > 0 && absl::Now() < until) {
+    while (server.RunningSessions() > 0 && absl::Now() < until) {
       if (poll(&fd, 1, 100) > 0) break;  // a second signal
     }
   }
   spdlog::info("received {}, shutting down", name);
-  (*server)->Shutdown(absl::Seconds(2));
+  server.Shutdown(absl::Seconds(2));
   spdlog::info("stopped");
+}
+
+int Run(int argc, char** argv) {
+  Flags flags;
+  CLI::App app{"umwelt-server: the authoritative Umwelt maze server"};
+  app.set_version_flag("--version", umwelt::kVersion);
+  app.add_option("--listen", flags.config.listen,
+                 "HOST:PORT to listen on; port 0 picks a free one")
+      ->capture_default_str();
+  app.add_option("--log-level", flags.log_level,
+                 "trace, debug, info, warn, error, critical or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember(
+          {"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  AddLimitOptions(app, flags);
+  AddSessionOptions(app, flags);
+  AddSecurityOptions(app, flags);
+  AddConnectionOptions(app, flags);
+  CLI11_PARSE(app, argc, argv);
+  if (!Configure(flags)) return 2;
+
+  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt-server"));
+  spdlog::set_level(spdlog::level::from_str(flags.log_level));
+  if (!CatchSignals()) {
+    std::cerr << "umwelt-server: cannot create a pipe for signals\n";
+    return 1;
+  }
+  auto server = umwelt::service::Server::Start(flags.config);
+  if (!server.ok()) {
+    std::cerr << "umwelt-server: " << server.status().message() << "\n";
+    return 1;
+  }
+  LogStarted(**server, flags);
+  ServeUntilSignalled(**server, flags.drain_s);
   return 0;
 }
 

@@ -57,33 +57,103 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
   return grpc::SslServerCredentials(options);
 }
 
-}  // namespace
+// HOST:PORT split: the host without brackets, the text before the port
+// (for address()), the port asked for.
+struct ListenAddress {
+  std::string host;
+  std::string host_as_given;
+  int port = -1;
+};
 
-absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
-  const std::string& listen = config.listen;
+absl::StatusOr<ListenAddress> ParseListen(const std::string& listen) {
   const size_t colon = listen.rfind(':');
-  int requested_port = -1;
+  ListenAddress a;
   if (colon == std::string::npos || colon == 0 ||
-      !absl::SimpleAtoi(listen.substr(colon + 1), &requested_port) ||
-      requested_port < 0 || requested_port > 65535) {
+      !absl::SimpleAtoi(listen.substr(colon + 1), &a.port) || a.port < 0 ||
+      a.port > 65535) {
     return absl::InvalidArgumentError(
         absl::StrCat("listen address '", listen,
                      "' is not HOST:PORT (e.g. 127.0.0.1:50051, [::1]:0)"));
   }
-  std::string host = listen.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
-    host = host.substr(1, host.size() - 2);
+  a.host_as_given = listen.substr(0, colon);
+  a.host = a.host_as_given;
+  if (a.host.size() >= 2 && a.host.front() == '[' && a.host.back() == ']') {
+    a.host = a.host.substr(1, a.host.size() - 2);
   }
-  if (!config.tls.has_value() && !config.insecure_listen && !IsLoopback(host)) {
+  return a;
+}
+
+// Off loopback the server must be secure unless told otherwise: TLS (or
+// insecure_listen), and someone must hold the keys to the sessions — an
+// admin token or client certificates (or open_admin). Plaintext with
+// insecure_listen is a private network's choice, and keeps its old rule.
+absl::Status CheckExposure(const ServerConfig& config,
+                           const ListenAddress& address) {
+  if (IsLoopback(address.host)) return absl::OkStatus();
+  if (!config.tls.has_value() && !config.insecure_listen) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "refusing to listen on ", listen,
+        "refusing to listen on ", config.listen,
         " without TLS: other machines could reach the server in plaintext. "
         "Give --tls-cert and --tls-key, or --insecure-listen if the network "
         "is private"));
   }
-  auto credentials = Credentials(config);
-  if (!credentials.ok()) return credentials.status();
+  if (config.tls.has_value() && config.admin_token.empty() &&
+      config.tls->client_ca_file.empty() && !config.open_admin) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "refusing to listen on ", config.listen,
+        " with no admin token: anyone who reaches the server could create, "
+        "close and fork every session and list every recording. Give "
+        "--admin-token-file (or --tls-client-ca, for client certificates), "
+        "or --open-admin to allow it"));
+  }
+  return absl::OkStatus();
+}
 
+// The recorder of record.dir, unless the registry has one or there is no
+// directory.
+absl::Status OpenRecorder(ServerConfig* config) {
+  if (config->record.dir.empty() || config->registry.recorder) {
+    return absl::OkStatus();
+  }
+  auto recorder = Recorder::Open(config->record);
+  if (!recorder.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(recorder.status().message(),
+                     " (choose another with --record-dir, or --no-record)"));
+  }
+  config->registry.recorder = *std::move(recorder);
+  return absl::OkStatus();
+}
+
+// The transport's settings: keepalive, connection age, message size.
+void SetChannelArguments(const ServerConfig& config, uint32_t max_message,
+                         grpc::ServerBuilder* builder) {
+  // Keepalive: ping idle connections, drop those that do not answer; let
+  // clients ping as often as every 10 s (the agents' channels do not).
+  builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                              Milliseconds(config.keepalive_time));
+  builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                              Milliseconds(config.keepalive_timeout));
+  builder->AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder->AddChannelArgument(
+      GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  if (config.max_connection_age != absl::InfiniteDuration()) {
+    builder->AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS,
+                                Milliseconds(config.max_connection_age));
+    builder->AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                                Milliseconds(config.max_connection_age_grace));
+  }
+  builder->SetMaxReceiveMessageSize(static_cast<int>(max_message));
+  // Without this a second server could bind the same port and share it.
+  builder->AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  // Reflection is a synchronous service; its pollers notice a shutdown
+  // only when their wait times out, so keep that wait short.
+  builder->SetSyncServerOption(
+      grpc::ServerBuilder::SyncServerOption::CQ_TIMEOUT_MSEC, 100);
+}
+
+// Process-wide settings every server needs, done before the first builds.
+void PrepareProcess() {
   // Linking the health proto's descriptor into this binary lets reflection
   // describe the health service.
   (void)grpc::health::v1::HealthCheckRequest::descriptor();
@@ -92,59 +162,26 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
   absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+}
 
-  if (!config.record.dir.empty() && !config.registry.recorder) {
-    auto recorder = Recorder::Open(config.record);
-    if (!recorder.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(recorder.status().message(),
-                       " (choose another with --record-dir, or --no-record)"));
-    }
-    config.registry.recorder = *std::move(recorder);
-  }
-  const std::string record_dir =
-      config.registry.recorder ? config.registry.recorder->dir() : "";
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
+  auto address = ParseListen(config.listen);
+  if (!address.ok()) return address.status();
+  if (auto s = CheckExposure(config, *address); !s.ok()) return s;
+  auto credentials = Credentials(config);
+  if (!credentials.ok()) return credentials.status();
+  PrepareProcess();
+  if (auto s = OpenRecorder(&config); !s.ok()) return s;
 
   std::unique_ptr<Server> s(new Server());
+  const std::string listen = config.listen;
   const uint32_t max_message = config.registry.limits.max_message_bytes;
-  s->registry_ = std::make_unique<Registry>(std::move(config.registry));
-  s->gate_ = std::make_unique<Gate>(GateOptions{
-      .admin_token = std::move(config.admin_token),
-      .max_experiments_per_second =
-          s->registry_->options().limits.max_experiments_per_second});
-  s->tls_ = config.tls.has_value();
-  s->server_service_ = std::make_unique<ServerServiceImpl>(s->registry_.get());
-  s->session_service_ =
-      std::make_unique<SessionServiceImpl>(s->registry_.get(), s->gate_.get());
-  s->agent_service_ =
-      std::make_unique<AgentServiceImpl>(s->registry_.get(), s->gate_.get());
-  s->recording_service_ = std::make_unique<RecordingServiceImpl>(
-      s->registry_.get(), record_dir, s->gate_.get());
-
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, *credentials, &s->port_);
-  // Keepalive: ping idle connections, drop those that do not answer; let
-  // clients ping as often as every 10 s (the agents' channels do not).
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
-                             Milliseconds(config.keepalive_time));
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
-                             Milliseconds(config.keepalive_timeout));
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
-  builder.AddChannelArgument(
-      GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
-  if (config.max_connection_age != absl::InfiniteDuration()) {
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS,
-                               Milliseconds(config.max_connection_age));
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
-                               Milliseconds(config.max_connection_age_grace));
-  }
-  builder.SetMaxReceiveMessageSize(static_cast<int>(max_message));
-  // Without this a second server could bind the same port and share it.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  // Reflection is a synchronous service; its pollers notice a shutdown
-  // only when their wait times out, so keep that wait short.
-  builder.SetSyncServerOption(
-      grpc::ServerBuilder::SyncServerOption::CQ_TIMEOUT_MSEC, 100);
+  SetChannelArguments(config, max_message, &builder);
+  s->MakeServices(std::move(config));
   builder.RegisterService(s->server_service_.get());
   builder.RegisterService(s->session_service_.get());
   builder.RegisterService(s->agent_service_.get());
@@ -155,8 +192,26 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(ServerConfig config) {
         absl::StrCat("could not listen on ", listen,
                      " (address in use, or not an address of this machine)"));
   }
-  s->address_ = absl::StrCat(listen.substr(0, colon), ":", s->port_);
+  s->address_ = absl::StrCat(address->host_as_given, ":", s->port_);
   return s;
+}
+
+void Server::MakeServices(ServerConfig config) {
+  const std::string record_dir =
+      config.registry.recorder ? config.registry.recorder->dir() : "";
+  registry_ = std::make_unique<Registry>(std::move(config.registry));
+  gate_ = std::make_unique<Gate>(GateOptions{
+      .admin_token = std::move(config.admin_token),
+      .max_experiments_per_second =
+          registry_->options().limits.max_experiments_per_second});
+  tls_ = config.tls.has_value();
+  server_service_ = std::make_unique<ServerServiceImpl>(registry_.get());
+  session_service_ =
+      std::make_unique<SessionServiceImpl>(registry_.get(), gate_.get());
+  agent_service_ =
+      std::make_unique<AgentServiceImpl>(registry_.get(), gate_.get());
+  recording_service_ = std::make_unique<RecordingServiceImpl>(
+      registry_.get(), record_dir, gate_.get());
 }
 
 Server::~Server() { Shutdown(absl::ZeroDuration()); }

@@ -38,7 +38,10 @@ struct ServerConfig {
   std::optional<TlsConfig> tls;
   bool insecure_listen = false;
   // Set: CreateSession and CloseSession need it (see Gate). Never logged.
+  // With TLS on an address other than loopback, Start requires it (or
+  // client certificates, tls->client_ca_file) unless open_admin is set.
   std::string admin_token;
+  bool open_admin = false;
   // HTTP/2 keepalive pings to idle clients, and how long to wait for the
   // answer before dropping the connection.
   absl::Duration keepalive_time = absl::Seconds(60);
@@ -57,8 +60,10 @@ class Server {
  public:
   // Starts listening. UNAVAILABLE naming the address when it cannot bind;
   // INVALID_ARGUMENT for an address without a port, for TLS files that
-  // cannot be read or do not fit (naming the file), and for plaintext on
-  // an address other than loopback without insecure_listen.
+  // cannot be read or do not fit (naming the file), for plaintext on an
+  // address other than loopback without insecure_listen, and for TLS there
+  // with neither an admin token nor client certificates without
+  // open_admin.
   static absl::StatusOr<std::unique_ptr<Server>> Start(ServerConfig config);
   // Shuts down if still running.
   ~Server();
@@ -86,6 +91,8 @@ class Server {
 
  private:
   Server() = default;
+  // Start's step: the registry, the gate and the services over them.
+  void MakeServices(ServerConfig config);
   std::unique_ptr<Registry> registry_;
   std::unique_ptr<Gate> gate_;
   std::unique_ptr<ServerServiceImpl> server_service_;

@@ -487,6 +487,15 @@ TEST(Drain, ServerFlagsAreChecked) {
             1);
   EXPECT_THAT(out, HasSubstr("--insecure-listen"));
   TempDir dir;
+  // TLS off loopback without an admin token: refused unless --open-admin.
+  Pki pki;
+  const std::string tls = " --tls-cert " + pki.file("server.crt") +
+                          " --tls-key " + pki.file("server.key");
+  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
+                      " --listen 0.0.0.0:0 --log-level off --no-record" + tls,
+                  &out),
+            1);
+  EXPECT_THAT(out, HasSubstr("--open-admin"));
   EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) + " --admin-token-file " +
                       dir.Write("short", "abc"),
                   &out),

@@ -45,13 +45,34 @@ TEST(ServerListen, RefusesPlaintextOffLoopbackUnlessInsecureListen) {
   EXPECT_FALSE((*server)->tls());
 }
 
-TEST(ServerListen, TlsMayListenOnEveryAddress) {
+// Secure by default: off loopback, TLS alone is not enough; someone must
+// hold the keys to the sessions (an admin token or client certificates),
+// unless open_admin (--open-admin) says otherwise.
+TEST(ServerListen, TlsOffLoopbackNeedsAnAdminTokenOrClientCertificates) {
   Pki pki;
-  service::ServerConfig config = TlsConfig(pki, false);
-  config.listen = "0.0.0.0:0";
-  auto server = service::Server::Start(config);
-  ASSERT_TRUE(server.ok()) << server.status();
-  EXPECT_TRUE((*server)->tls());
+  service::ServerConfig open = TlsConfig(pki, false);
+  open.listen = "0.0.0.0:0";
+  auto refused = service::Server::Start(open);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(Message(refused.status()), HasSubstr("no admin token"));
+  EXPECT_THAT(Message(refused.status()), HasSubstr("--admin-token-file"));
+  EXPECT_THAT(Message(refused.status()), HasSubstr("--open-admin"));
+  // On loopback nothing changes.
+  service::ServerConfig local = TlsConfig(pki, false);
+  EXPECT_TRUE(service::Server::Start(local).ok());
+
+  service::ServerConfig with_token = open;
+  with_token.admin_token = "0123456789abcdef0123456789abcdef";
+  service::ServerConfig mutual = TlsConfig(pki, true);
+  mutual.listen = "0.0.0.0:0";
+  service::ServerConfig said_so = open;
+  said_so.open_admin = true;
+  for (auto* config : {&with_token, &mutual, &said_so}) {
+    auto server = service::Server::Start(*config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    EXPECT_TRUE((*server)->tls());
+  }
 }
 
 TEST(ServerListen, BadTlsFilesAreNamed) {
