@@ -66,6 +66,12 @@ class Resimulator {
   };
   Resimulator() = default;
   absl::StatusOr<int> Find(const std::string& agent_id) const;
+  // Apply, by kind of entry.
+  absl::Status ApplyJoined(const v1::RecordedAgent& agent);
+  absl::Status ApplyLeft(const std::string& agent_id);
+  absl::Status ApplyInputs(const v1::TickInputs& inputs);
+  absl::Status ApplyTick(const v1::Tick& tick);
+  absl::Status ApplyKeyframe(const v1::Keyframe& keyframe);
 
   std::unique_ptr<world::World> world_;
   std::vector<Agent> agents_;
