@@ -2,6 +2,7 @@
 // exit codes, messages, and a small reproduction with its report, figures
 // and claims table.
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <fstream>
 #include <string>
@@ -88,8 +89,16 @@ TEST(SweepCliTest, InterruptedSweepSaysHowToResume) {
       ".txtpb",
       "ticks: 20 concurrency: 1 arms { agent: AGENT_KIND_COMMAND command: "
       "\"sleep 20\" alpha { values: [0, 0.5, 1] } }\n");
-  auto child = StartCli({"sweep", spec, "--out", Dir("interrupted")});
-  absl::SleepFor(absl::Milliseconds(700));
+  const std::string out = Dir("interrupted");
+  auto child = StartCli({"sweep", spec, "--out", out});
+  // Interrupt once the first trial's agent runs: the sweep has caught
+  // SIGINT by then (before it, the signal would kill the process).
+  const absl::Time until = absl::Now() + absl::Seconds(60);
+  struct stat st {};
+  while (stat((out + "/logs").c_str(), &st) != 0 && absl::Now() < until) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  ASSERT_EQ(stat((out + "/logs").c_str(), &st), 0) << "no trial started";
   kill(child->pid(), SIGINT);
   RunResult r = child->Wait(absl::Seconds(15));
   EXPECT_FALSE(r.timed_out);

@@ -6,6 +6,7 @@
 #include "experiments/runner.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <atomic>
 #include <string>
 #include <thread>
@@ -156,20 +157,27 @@ TEST(RunnerTest, ResumeAfterAnInterruptionGivesTheUninterruptedRows) {
   const std::string whole = TempDir("whole"), parts = TempDir("parts");
   RunOk(sweep, Options(whole));
 
+  // Interrupt from the runner's own progress report, the moment it says
+  // three trials are done (a progress stream that counts, fopencookie):
+  // no race with a thread that polls the results.
   std::atomic<bool> interrupted{false};
   RunOptions options = Options(parts);
   options.interrupted = &interrupted;
-  std::thread stopper([&] {
-    // Stop once some trials are written.
-    for (int i = 0; i < 2000 && !interrupted; ++i) {
-      auto rows = ReadTable(parts + "/trials.csv", "");
-      if (rows.ok() && rows->rows.size() >= 3) interrupted = true;
-      absl::SleepFor(absl::Milliseconds(2));
+  cookie_io_functions_t io = {};
+  io.write = [](void* cookie, const char* buf, size_t size) -> ssize_t {
+    unsigned done = 0;
+    const std::string line(buf, size);
+    if (std::sscanf(line.c_str(), "sweep: %u/", &done) == 1 && done >= 3) {
+      static_cast<std::atomic<bool>*>(cookie)->store(true);
     }
-    interrupted = true;
-  });
+    return static_cast<ssize_t>(size);
+  };
+  FILE* progress = fopencookie(&interrupted, "w", io);
+  ASSERT_NE(progress, nullptr);
+  setvbuf(progress, nullptr, _IOLBF, 0);
+  options.progress = progress;
   auto first = RunSweep(sweep, options);
-  stopper.join();
+  fclose(progress);
   ASSERT_TRUE(first.ok()) << first.status();
   EXPECT_TRUE(first->interrupted);
   EXPECT_TRUE(first->failures.empty());

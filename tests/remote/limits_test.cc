@@ -208,30 +208,49 @@ TEST_F(LimitsTest, ExperimentsPerSecondPerConnection) {
   req.mutable_experiment()->set_session_id("s-none");
   int not_found = 0;
   grpc::Status s;
-  for (int i = 0; i < 40; ++i) {
+  // The bucket refills by one every 50 ms: unary calls faster than that
+  // empty it, and the bound is generous for a slow machine.
+  for (int i = 0; i < 400; ++i) {
     v1::ExperimentResponse resp;
     s = agents_->Experiment(Ctx().get(), req, &resp);
     if (s.error_code() != grpc::StatusCode::NOT_FOUND) break;
     ++not_found;
   }
   EXPECT_GE(not_found, 20);
-  EXPECT_LT(not_found, 40);
+  EXPECT_LT(not_found, 400);
   ExpectExhausted(s, "max_experiments_per_second=20");
   // Another connection has a bucket of its own.
   BystanderPlays();
 
-  // Streamed experiments count against the same connection.
+  // Streamed experiments count against the same connection. The bucket
+  // may have refilled a little while the bystander played (one token per
+  // 50 ms), so send more than it can hold at once, pipelined (the test's
+  // max_batch is 4): some of them are refused, however slow the machine.
   auto ctx = Ctx();
   auto stream = agents_->ExperimentStream(ctx.get());
   v1::ExperimentStreamRequest batch;
-  *batch.add_experiments() = req.experiment();
-  ASSERT_TRUE(stream->Write(batch));
-  v1::ExperimentStreamResponse resp;
-  ASSERT_TRUE(stream->Read(&resp));
-  EXPECT_EQ(resp.outcomes(0).error().code(),
-            static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
-  EXPECT_THAT(resp.outcomes(0).error().message(),
-              HasSubstr("max_experiments_per_second=20"));
+  for (int i = 0; i < 4; ++i) *batch.add_experiments() = req.experiment();
+  constexpr int kBatches = 10;  // 40 experiments, twice the bucket
+  for (int i = 0; i < kBatches; ++i) ASSERT_TRUE(stream->Write(batch));
+  int refused = 0, passed = 0;
+  for (int i = 0; i < kBatches; ++i) {
+    v1::ExperimentStreamResponse resp;
+    ASSERT_TRUE(stream->Read(&resp));
+    for (const auto& o : resp.outcomes()) {
+      if (o.error().code() ==
+          static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED)) {
+        EXPECT_THAT(o.error().message(),
+                    HasSubstr("max_experiments_per_second=20"));
+        ++refused;
+      } else {
+        EXPECT_EQ(o.error().code(),
+                  static_cast<int>(grpc::StatusCode::NOT_FOUND));
+        ++passed;
+      }
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_LE(passed, 20);
   stream->WritesDone();
   EXPECT_TRUE(stream->Finish().ok());
 

@@ -290,14 +290,17 @@ TEST_F(ServerTest, LateWatcherSeesKeyframeThenTicksToTheEnd) {
 }
 
 TEST_F(ServerTest, AgentThatStopsAnsweringIdlesAtTheDeadline) {
-  auto s = Create("agents: 2 clock { deadline_ms: 100 }");
-  auto a = Join(s.session_id()), b = Join(s.session_id());
+  // The deadline is long enough for the catching up below to arrive
+  // within it on a loaded machine; the lower bound holds however slow.
+  auto s = Create("agents: 2 clock { deadline_ms: 500 }");
+  auto a = Join(s.session_id());
+  // The first tick opens, and its deadline starts, when b joins.
+  const absl::Time start = absl::Now();
+  auto b = Join(s.session_id());
   v1::Result r;
-  const auto start = std::chrono::steady_clock::now();
   ASSERT_TRUE(Unary(Exp(a, 0, 1), &r).ok());
   ASSERT_TRUE(Unary(Exp(a, 1, 2), &r).ok());
-  EXPECT_GE(std::chrono::steady_clock::now() - start,
-            std::chrono::milliseconds(190));
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(1000));
   v1::GetSessionRequest req;
   req.set_session_id(s.session_id());
   v1::GetSessionResponse info;

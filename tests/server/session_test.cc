@@ -187,12 +187,20 @@ TEST_F(SessionTest, ExperimentErrorsNameTheProblem) {
 }
 
 TEST_F(SessionTest, AbsentAgentIdlesAtTheDeadlineAndIsLagging) {
-  auto s = Make("agents: 2 clock { deadline_ms: 50 }");
-  auto a = Join(*s), b = Join(*s);
+  auto s = Make("agents: 2 clock { deadline_ms: 300 }");
+  auto a = Join(*s);
+  // The tick opens, and its deadline is set, when b joins: no sooner than
+  // `start`, so the tick resolves no sooner than start + 300 ms, however
+  // slow the machine.
   const absl::Time start = absl::Now();
-  auto r = Send(*s, Exp(a, 0, 1)).get();  // b never answers
+  auto b = Join(*s);
+  auto fa = Send(*s, Exp(a, 0, 1));  // b never answers
+  if (absl::Now() - start < absl::Milliseconds(300)) {
+    EXPECT_FALSE(Ready(fa));  // a alone does not resolve the tick
+  }
+  auto r = fa.get();
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_GE(absl::Now() - start, absl::Milliseconds(45));
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(300));
   auto info = s->Info();
   EXPECT_EQ(info.tick(), 1u);
   EXPECT_FALSE(info.agents(0).lagging());
