@@ -285,6 +285,54 @@ TEST(RlPlannerTest, FoodJustOutsideThePerceptIsNotPlannedFor) {
   }
 }
 
+// A step beyond the scope reaches the frontier: r_free, then the frontier
+// value forever after. With the paper's rewards the default value equals
+// the lower bound, so the value is checked against a frontier value of its
+// own as well: treating the frontier as a wall (a bump) or as unknown
+// (the lower bound) would fail here.
+TEST(RlPlannerTest, AStepBeyondTheScopeIsWorthTheFrontierValue) {
+  const std::vector<std::string> maze = {
+      ".........",  //
+      "....>....",  //
+      ".........",
+  };
+  for (const std::optional<double> frontier :
+       {std::optional<double>(), std::optional<double>(10.0),
+        std::optional<double>(-50.0)}) {
+    MiniWorld w(maze);
+    PlannerOptions o;
+    o.frontier_value = frontier;
+    absl::StatusOr<Planner> planner = Planner::Create(o);
+    ASSERT_TRUE(planner.ok());
+    ASSERT_TRUE(planner->Update(w.Perceive(2)).ok());
+    const double g = o.gamma;
+    const world::RewardTable& r = o.rewards;
+    const double value = frontier.value_or(r.free / (1 - g));
+    // (6, 1) is at the scope's edge; east of it, (7, 1), is in the grid
+    // but beyond δ = 2: the frontier.
+    const auto q = planner->ActionValues(Cell{6, 1}, Heading::kEast);
+    ASSERT_TRUE(q.has_value());
+    EXPECT_NEAR((*q)[0], r.free + g * value, planner->tie_tolerance())
+        << "frontier value " << value;
+    // Not a bump into a wall there.
+    const double stay = *planner->Value(Cell{6, 1}, Heading::kEast);
+    EXPECT_GT(std::abs((*q)[0] - (r.obstacle + g * stay)),
+              planner->tie_tolerance());
+    if (frontier == 10.0) {
+      // A frontier worth more than the floor draws the body to it.
+      EXPECT_GT(*planner->Value(w.cell, w.heading),
+                planner->lower_bound() + 1);
+      EXPECT_EQ(*planner->Greedy(Cell{6, 1}, Heading::kEast),
+                Experiment::kStep);
+    }
+    if (frontier == -50.0) {
+      // One worth less repels it: at the edge it turns away.
+      EXPECT_NE(*planner->Greedy(Cell{6, 1}, Heading::kEast),
+                Experiment::kStep);
+    }
+  }
+}
+
 TEST(RlPlannerTest, NeverPlansThroughUnperceivedCells) {
   // The food (2, 0) is within δ = 2 of the body (2, 2), behind a wall; the
   // way round it passes (4, 1), (4, 0), (3, 0), all beyond δ = 2. With

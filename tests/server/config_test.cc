@@ -1,4 +1,5 @@
 #include "wire/config.h"
+#include "wire/convert.h"
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
@@ -101,6 +102,86 @@ INSTANTIATE_TEST_SUITE_P(
                   absl::StatusCode::kInvalidArgument, "config.maze.generated"},
         BadConfig{"maze { generated { width: 5000 height: 5 seed: 1 } }",
                   absl::StatusCode::kResourceExhausted, "max_maze_side"}));
+
+// wire/convert: every cell kind both ways; what a kind or heading the
+// protocol does not define becomes.
+TEST(Convert, CellKindsRoundTrip) {
+  for (auto k : {world::CellKind::kFree, world::CellKind::kWall,
+                 world::CellKind::kFood, world::CellKind::kBody}) {
+    EXPECT_EQ(FromProto(ToProto(k)), k) << static_cast<int>(k);
+  }
+  EXPECT_EQ(ToProto(world::CellKind::kFree), v1::CELL_KIND_FREE);
+  EXPECT_EQ(ToProto(world::CellKind::kWall), v1::CELL_KIND_WALL);
+  EXPECT_EQ(ToProto(world::CellKind::kFood), v1::CELL_KIND_FOOD);
+  EXPECT_EQ(ToProto(world::CellKind::kBody), v1::CELL_KIND_BODY);
+  // Unspecified or unknown (a newer peer's kind): read as free floor.
+  EXPECT_EQ(FromProto(v1::CELL_KIND_UNSPECIFIED), world::CellKind::kFree);
+  EXPECT_EQ(FromProto(static_cast<v1::CellKind>(99)), world::CellKind::kFree);
+}
+
+TEST(Convert, HeadingsAndExperiments) {
+  for (auto h : {world::Heading::kNorth, world::Heading::kEast,
+                 world::Heading::kSouth, world::Heading::kWest}) {
+    auto back = FromProto(ToProto(h));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, h);
+  }
+  EXPECT_EQ(FromProto(v1::HEADING_UNSPECIFIED).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  auto unknown = FromProto(static_cast<v1::Heading>(9));
+  EXPECT_EQ(unknown.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(unknown.status().message().find("heading 9"), std::string::npos);
+  for (auto e : {world::Experiment::kStep, world::Experiment::kTurnLeft,
+                 world::Experiment::kTurnRight}) {
+    auto back = FromProto(ToProto(e));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, e);
+  }
+  EXPECT_NE(FromProto(v1::EXPERIMENT_TYPE_UNSPECIFIED)
+                .status()
+                .message()
+                .find("UNSPECIFIED"),
+            std::string::npos);
+  EXPECT_NE(FromProto(static_cast<v1::ExperimentType>(42))
+                .status()
+                .message()
+                .find("42"),
+            std::string::npos);
+  EXPECT_EQ(EpisodeStatusName(v1::EPISODE_STATUS_RUNNING), "RUNNING");
+  EXPECT_EQ(EpisodeStatusName(static_cast<v1::EpisodeStatus>(77)),
+            "status 77");
+}
+
+TEST(Convert, PerceptRoundTripAndHeadingDefault) {
+  world::Percept p;
+  p.scope = 2.5;
+  p.cell = {3, 4};
+  p.heading = world::Heading::kSouth;
+  p.cells = {{{2, 4}, world::CellKind::kWall},
+             {{3, 4}, world::CellKind::kFree},
+             {{4, 4}, world::CellKind::kFood},
+             {{3, 5}, world::CellKind::kBody}};
+  v1::Percept wire;
+  ToProto(p, &wire);
+  world::Percept back = FromProto(wire);
+  EXPECT_EQ(back.scope, p.scope);
+  EXPECT_EQ(back.cell, p.cell);
+  EXPECT_EQ(back.heading, p.heading);
+  ASSERT_EQ(back.cells.size(), p.cells.size());
+  for (size_t i = 0; i < p.cells.size(); ++i) {
+    EXPECT_EQ(back.cells[i].cell, p.cells[i].cell) << i;
+    EXPECT_EQ(back.cells[i].kind, p.cells[i].kind) << i;
+  }
+  // A percept refilled with fewer cells keeps none of the old ones.
+  p.cells.resize(1);
+  ToProto(p, &wire);
+  EXPECT_EQ(FromProto(wire).cells.size(), 1u);
+  // A percept without a heading (or with an unknown one) faces east.
+  v1::Percept bare;
+  EXPECT_EQ(FromProto(bare).heading, world::Heading::kEast);
+  bare.set_heading(static_cast<v1::Heading>(9));
+  EXPECT_EQ(FromProto(bare).heading, world::Heading::kEast);
+}
 
 TEST(ValidateBody, ScopeMustBePositiveAndFinite) {
   v1::BodySpec b;

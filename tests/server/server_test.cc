@@ -207,6 +207,99 @@ TEST_F(ServerTest, OneStreamBatchesManySessionsWithPipelining) {
   EXPECT_TRUE(stream->Finish().ok());
 }
 
+// The batched path gives the same world as the others: one seeded
+// session played with the same experiments in process (Session::Submit),
+// by unary calls, and over one ExperimentStream whose every request
+// carries the experiments of both agents of the session, has the same
+// state hash after every tick.
+TEST_F(ServerTest, BatchedUnaryAndInProcessPlayGiveTheSameHashes) {
+  constexpr uint64_t kTicks = 60;
+  const std::string config =
+      "agents: 2 seed: 42 tick_limit: 60 food { period: 15 batch: 3 }";
+  auto type = [](uint64_t t, int agent) {
+    const uint64_t k = (t * 7 + static_cast<uint64_t>(agent) * 3) % 5;
+    return k < 3 ? v1::EXPERIMENT_TYPE_STEP
+                 : (k == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
+                           : v1::EXPERIMENT_TYPE_TURN_RIGHT);
+  };
+  auto hashes = [&](const std::string& session_id) {
+    v1::StreamTicksRequest req;
+    req.set_session_id(session_id);
+    req.set_from_tick(0);
+    auto ctx = Ctx(30);
+    auto reader = sessions_->StreamTicks(ctx.get(), req);
+    std::vector<uint64_t> out;
+    v1::StreamTicksResponse msg;
+    while (reader->Read(&msg)) {
+      if (msg.has_tick()) out.push_back(msg.tick().state_hash());
+    }
+    EXPECT_TRUE(reader->Finish().ok());
+    return out;
+  };
+
+  // In process.
+  auto in_process = Create(config);
+  auto session = *server_->registry().Get(in_process.session_id());
+  v1::JoinRequest jr;
+  jr.set_session_id(in_process.session_id());
+  auto a0 = session->Join(jr);
+  jr.mutable_body()->mutable_scoped()->set_scope(3);
+  auto b0 = session->Join(jr);
+  ASSERT_TRUE(a0.ok() && b0.ok());
+  for (uint64_t t = 0; t < kTicks; ++t) {
+    int answered = 0;
+    for (const auto* j : {&*a0, &*b0}) {
+      const int i = j == &*a0 ? 0 : 1;
+      session->Submit(Exp(*j, t, t + 1, type(t, i)),
+                      [&](absl::StatusOr<const v1::Result*> r) {
+                        EXPECT_TRUE(r.ok()) << r.status();
+                        ++answered;
+                      });
+    }
+    ASSERT_EQ(answered, 2) << "tick " << t;
+  }
+  const std::vector<uint64_t> expected = hashes(in_process.session_id());
+  ASSERT_EQ(expected.size(), kTicks);
+
+  // Unary, each agent on its own thread.
+  auto unary = Create(config);
+  auto a1 = Join(unary.session_id()), b1 = Join(unary.session_id(), 3);
+  auto play = [&](const v1::JoinResponse& j, int i) {
+    for (uint64_t t = 0; t < kTicks; ++t) {
+      grpc::Status st = Unary(Exp(j, t, t + 1, type(t, i)));
+      ASSERT_TRUE(st.ok()) << st.error_message();
+    }
+  };
+  std::thread ta([&] { play(a1, 0); });
+  play(b1, 1);
+  ta.join();
+  EXPECT_EQ(hashes(unary.session_id()), expected);
+
+  // Batched: both agents of the session in every request.
+  auto batched = Create(config);
+  auto a2 = Join(batched.session_id()), b2 = Join(batched.session_id(), 3);
+  {
+    auto ctx = Ctx(30);
+    auto stream = agents_->ExperimentStream(ctx.get());
+    for (uint64_t t = 0; t < kTicks; ++t) {
+      v1::ExperimentStreamRequest req;
+      *req.add_experiments() = Exp(a2, t, t + 1, type(t, 0));
+      *req.add_experiments() = Exp(b2, t, t + 1, type(t, 1));
+      ASSERT_TRUE(stream->Write(req));
+      v1::ExperimentStreamResponse resp;
+      ASSERT_TRUE(stream->Read(&resp));
+      ASSERT_EQ(resp.outcomes_size(), 2);
+      for (const auto& o : resp.outcomes()) {
+        ASSERT_TRUE(o.has_result()) << o.error().message();
+        EXPECT_EQ(o.result().tick(), t);
+      }
+    }
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
+  }
+  EXPECT_EQ(hashes(batched.session_id()), expected);
+}
+
 TEST_F(ServerTest, ErrorsInABatchLeaveTheStreamAndTheOthersAlone) {
   auto good = Join(Create("").session_id());
   auto ctx = Ctx();

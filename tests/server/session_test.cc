@@ -265,6 +265,81 @@ TEST_F(SessionTest, RealtimeClockTicksWithoutExperiments) {
   EXPECT_EQ(s->Info().status(), v1::EPISODE_STATUS_TRUNCATED);
 }
 
+// Realtime ticks come every period_ms, no sooner, from when the session
+// starts.
+TEST_F(SessionTest, RealtimeTicksComeEveryPeriod) {
+  auto s =
+      Make("clock { mode: CLOCK_MODE_REALTIME period_ms: 150 } tick_limit: 4");
+  const absl::Time start = absl::Now();  // before the first tick opens
+  Join(*s);
+  const absl::Time deadline = absl::Now() + absl::Seconds(30);
+  while (!s->ended() && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  ASSERT_TRUE(s->ended());
+  EXPECT_EQ(s->Info().tick(), 4u);
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(4 * 150));
+}
+
+// In realtime, every agent having sent its experiment does not resolve the
+// tick early (lockstep would): the clock does, at the period.
+TEST_F(SessionTest, RealtimeTickWaitsForItsPeriodWhenAllHaveSent) {
+  auto s = Make(
+      "agents: 2 clock { mode: CLOCK_MODE_REALTIME period_ms: 60000 } "
+      "tick_limit: 5");
+  auto a = Join(*s), b = Join(*s);
+  auto fa = Send(*s, Exp(a, 0, 1));
+  auto fb = Send(*s, Exp(b, 0, 1));
+  // A minute's period cannot have passed: both are held, nothing resolved.
+  EXPECT_FALSE(Ready(fa));
+  EXPECT_FALSE(Ready(fb));
+  EXPECT_EQ(s->PendingExperiments(), 2u);
+  EXPECT_EQ(s->Info().tick(), 0u);
+  s->Close("test");
+  EXPECT_EQ(fa.get().status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(fb.get().status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->Info().tick(), 0u);
+
+  // With a short period the held experiments are applied at the tick.
+  auto t = Make(
+      "agents: 2 clock { mode: CLOCK_MODE_REALTIME period_ms: 200 } "
+      "tick_limit: 5");
+  auto c = Join(*t);
+  const absl::Time opened = absl::Now();
+  auto d = Join(*t);
+  auto fc = Send(*t, Exp(c, 0, 1));
+  auto fd = Send(*t, Exp(d, 0, 1, EXPERIMENT_TYPE_TURN_LEFT));
+  if (absl::Now() - opened < absl::Milliseconds(200)) {
+    EXPECT_FALSE(Ready(fc));
+  }
+  auto rc = fc.get(), rd = fd.get();
+  ASSERT_TRUE(rc.ok()) << rc.status();
+  ASSERT_TRUE(rd.ok()) << rd.status();
+  EXPECT_GE(absl::Now() - opened, absl::Milliseconds(200));
+  EXPECT_EQ(rc->tick(), 0u);
+  EXPECT_EQ(rd->tick(), 0u);
+  EXPECT_EQ(rd->experiment(), EXPERIMENT_TYPE_TURN_LEFT);
+}
+
+// A session the server closed on its way down tells those who come after
+// that the server is stopping (UNAVAILABLE: reconnect), not that it ended.
+TEST_F(SessionTest, AfterAShutdownCloseCallsAreUnavailable) {
+  auto s = Make("agents: 2");
+  auto a = Join(*s);
+  Join(*s);
+  auto pending = Send(*s, Exp(a, 0, 1));
+  s->Close("the server is shutting down", /*server_stopping=*/true);
+  EXPECT_EQ(pending.get().status().code(), absl::StatusCode::kUnavailable);
+  auto after = Send(*s, Exp(a, 0, 2)).get();
+  EXPECT_EQ(after.status().code(), absl::StatusCode::kUnavailable)
+      << after.status();
+  EXPECT_NE(after.status().message().find("shutting down"), std::string::npos);
+  EXPECT_EQ(s->Join(v1::JoinRequest()).status().code(),
+            absl::StatusCode::kUnavailable);
+  EXPECT_EQ(s->Leave(a.agent_id(), a.agent_token()).status().code(),
+            absl::StatusCode::kUnavailable);
+}
+
 TEST_F(SessionTest, MaxAgentsIsEnforced) {
   auto s = Make("limits { max_agents: 1 }");
   Join(*s);
