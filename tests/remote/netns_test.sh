@@ -35,24 +35,31 @@ cleanup() {
   if [ -n "$server_pid" ]; then kill "$server_pid" 2>/dev/null || true; wait "$server_pid" 2>/dev/null || true; fi
   ip netns del "$ns_srv" 2>/dev/null || true
   ip netns del "$ns_cli" 2>/dev/null || true
+  ip link del "$veth_srv" 2>/dev/null || true  # left behind by a failed step
   rm -rf "$work"
 }
 trap cleanup EXIT
 
-if ! ip netns add "$ns_srv" 2>"$work/err"; then
-  skip "cannot create a network namespace: $(cat "$work/err")"
-fi
-ip netns add "$ns_cli"
-if ! ip link add "$veth_srv" type veth peer name "$veth_cli" 2>"$work/err"; then
-  skip "cannot create a veth pair: $(cat "$work/err")"
-fi
-ip link set "$veth_srv" netns "$ns_srv"
-ip link set "$veth_cli" netns "$ns_cli"
-ip -n "$ns_srv" addr add "$srv_ip/24" dev "$veth_srv"
-ip -n "$ns_cli" addr add "$cli_ip/24" dev "$veth_cli"
-for ns in "$ns_srv" "$ns_cli"; do ip -n "$ns" link set lo up; done
-ip -n "$ns_srv" link set "$veth_srv" up
-ip -n "$ns_cli" link set "$veth_cli" up
+# Every step of making the two hosts is guarded: where one fails (no
+# CAP_SYS_ADMIN or CAP_NET_ADMIN, a chroot where the second "ip netns add"
+# cannot "mount --make-rslave /", no veth driver) the test is skipped with
+# the failing step and its error.
+step() {
+  if ! "$@" 2>"$work/err"; then
+    skip "cannot set up the network namespaces: '$*' failed: $(tr '\n' ' ' <"$work/err")"
+  fi
+}
+step ip netns add "$ns_srv"
+step ip netns add "$ns_cli"
+step ip link add "$veth_srv" type veth peer name "$veth_cli"
+step ip link set "$veth_srv" netns "$ns_srv"
+step ip link set "$veth_cli" netns "$ns_cli"
+step ip -n "$ns_srv" addr add "$srv_ip/24" dev "$veth_srv"
+step ip -n "$ns_cli" addr add "$cli_ip/24" dev "$veth_cli"
+for ns in "$ns_srv" "$ns_cli"; do step ip -n "$ns" link set lo up; done
+step ip -n "$ns_srv" link set "$veth_srv" up
+step ip -n "$ns_cli" link set "$veth_cli" up
+step ip netns exec "$ns_srv" true
 
 "$make_pki" "$work/pki" "$srv_ip" >/dev/null
 pki=$work/pki
