@@ -3,7 +3,11 @@ add_executable(world_test
   rng_test.cc
   maze_test.cc
   world_test.cc
-  conformance_test.cc)
+  conformance_test.cc
+  golden_test.cc)
 target_link_libraries(world_test
-  PRIVATE umwelt_world GTest::gtest_main umwelt_warnings)
+  PRIVATE umwelt_world absl::str_format GTest::gtest_main umwelt_warnings)
+# The independent Python reference behind the RNG and maze goldens.
+target_compile_definitions(world_test PRIVATE
+  UMWELT_RNG_GOLDEN_PY="${CMAKE_CURRENT_SOURCE_DIR}/rng_golden.py")
 gtest_discover_tests(world_test DISCOVERY_TIMEOUT 60)

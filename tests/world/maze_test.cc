@@ -254,6 +254,10 @@ TEST(MazeBuiltin, PaperIsTenColumnsByEightRowsWithObstacles) {
   // Obstacles inside, and every free cell reachable from every other.
   EXPECT_GT(WallCount(m), 0);
   EXPECT_EQ(Reachable(m), m.free_cells().size());
+  // Its fingerprint, which every state hash of a paper session covers,
+  // pinned (from tests/world/rng_golden.py): a changed layout changes every
+  // recorded hash, and must not pass unnoticed.
+  EXPECT_EQ(m.Fingerprint(), 0x04842a95633ffe4aULL);
 }
 
 TEST(MazeBuiltin, OpenHasNoWallsAndStartsTopLeft) {

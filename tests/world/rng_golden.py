@@ -151,6 +151,19 @@ def self_check():
                    1216172134540287360, 607988272756665600], got
 
 
+# The built-in paper-8x10 maze as Maze::ToText() writes it (no comment
+# line); its fingerprint identifies it in every state hash.
+PAPER_8X10 = (
+    "S...#.....\n"
+    ".##.#..#..\n"
+    "....#..#..\n"
+    ".#......#.\n"
+    ".#..##..#.\n"
+    ".#...#....\n"
+    "...#.#.##.\n"
+    "...#......\n")
+
+
 def h(x):
     return "0x%016xULL" % x
 
@@ -210,6 +223,8 @@ def main():
         print(args, h(fnv1a64(text.encode())), text.count("#"))
     print("// Maze::Generate(16, 16, 5, 0.3).ToText()")
     print(generate_maze(16, 16, 5, 0.3), end="")
+    print("// Maze::Builtin(\"paper-8x10\"): fingerprint of its ToText()")
+    print(h(fnv1a64(PAPER_8X10.encode())))
 
 
 if __name__ == "__main__":
