@@ -904,6 +904,7 @@ TEST(ForkFromKeyframe, ForkingAtTheSessionLimitOrWhileDrainingIsRefused) {
   config.registry.limits.max_sessions = 1;
   TestServer server(config);
   auto info = server.Create(TwoAgentConfig(50));  // the one session
+  JoinTwo(**server.server().registry().Get(info.session_id()));
   v1::ForkSessionRequest req;
   *req.mutable_config() = info.config();
   *req.mutable_state() = server.CurrentKeyframe(info.session_id());
