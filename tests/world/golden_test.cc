@@ -61,7 +61,7 @@ std::string Expected() {
   for (uint64_t seed : {uint64_t{0}, uint64_t{1}, uint64_t{42},
                         uint64_t{0xDEADBEEF}}) {
     Rng r(seed);
-    const auto& st = r.state();
+    const auto st = r.state();  // a copy: the draws below move it
     std::vector<uint64_t> next;
     for (int i = 0; i < 6; ++i) next.push_back(r.Next());
     line(absl::StrCat("seed ", seed, ": state {",
