@@ -53,9 +53,10 @@ class Resimulator {
   uint64_t ticks_checked() const { return ticks_checked_; }
   const world::World& world() const { return *world_; }
 
-  // The current state as ForkSessionRequest.state wants it: bodies
-  // agent-1, agent-2, … with their specs, and scores whose reward is the
-  // world's own sum for every body (the state hash covers it).
+  // The current state as ForkSessionRequest.state wants it, as a live
+  // keyframe has it: bodies agent-1, agent-2, … with their specs, scores
+  // (reward 0 for enactive bodies) and reward_sum, the world's own sum for
+  // every body (the state hash covers it).
   v1::Keyframe State() const;
 
  private:
@@ -65,6 +66,12 @@ class Resimulator {
   };
   Resimulator() = default;
   absl::StatusOr<int> Find(const std::string& agent_id) const;
+  // Apply, by kind of entry.
+  absl::Status ApplyJoined(const v1::RecordedAgent& agent);
+  absl::Status ApplyLeft(const std::string& agent_id);
+  absl::Status ApplyInputs(const v1::TickInputs& inputs);
+  absl::Status ApplyTick(const v1::Tick& tick);
+  absl::Status ApplyKeyframe(const v1::Keyframe& keyframe);
 
   std::unique_ptr<world::World> world_;
   std::vector<Agent> agents_;

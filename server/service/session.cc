@@ -6,11 +6,29 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/service/gate.h"
 #include "wire/convert.h"
 
 namespace umwelt::service {
+namespace {
+
+// A state that does not hash to its own state_hash would diverge from the
+// session it came from at once (a changed keyframe, another maze, or a
+// body's reward_sum missing).
+absl::Status CheckStateHash(const world::World& world,
+                            const v1::Keyframe& state) {
+  const uint64_t hash = world.StateHash();
+  if (hash == state.state_hash()) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrFormat(
+      "state.state_hash is %016x, but the state given (with config.maze) "
+      "hashes to %016x; give a keyframe as the server or `umwelt fork` made "
+      "it, unchanged",
+      state.state_hash(), hash));
+}
+
+}  // namespace
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(
     std::string id, wire::ResolvedConfig config, SessionOptions options,
@@ -58,7 +76,8 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     body.heading = *heading;
     body.active = b.active();
     body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
-                  b.score().idles(), b.score().reward()};
+                  b.score().idles(),
+                  b.has_reward_sum() ? b.reward_sum() : b.score().reward()};
     snap.bodies.push_back(body);
     active += b.active() ? 1 : 0;
   }
@@ -67,9 +86,10 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
         "state has no active body; a forked session needs at least one");
   }
   if (state.bodies_size() > static_cast<int>(config.max_agents)) {
-    return absl::InvalidArgumentError(absl::StrCat(
+    return absl::ResourceExhaustedError(absl::StrCat(
         "state has ", state.bodies_size(),
-        " bodies, more than the session's max_agents=", config.max_agents));
+        " bodies, more than the session's max_agents=", config.max_agents,
+        " (the server's max_agents_per_session unless the config sets it)"));
   }
   for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
   if (state.rng_state_size() != 4) {
@@ -83,6 +103,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     return absl::InvalidArgumentError(
         absl::StrCat("state: ", world.status().message()));
   }
+  if (auto st = CheckStateHash(**world, state); !st.ok()) return st;
   std::shared_ptr<Session> s(new Session(std::move(id), std::move(config),
                                          options, timers, *std::move(world),
                                          std::move(recorder), state));
@@ -121,14 +142,28 @@ Session::Session(std::string id, wire::ResolvedConfig config,
 
 Session::~Session() = default;
 
+size_t Session::PendingExperiments() const {
+  absl::MutexLock lock(&mu_);
+  return pending_;
+}
+
 size_t Session::ActiveAgents() const { return active_agents_; }
+
+absl::Status Session::EndedError(absl::string_view what_next) const {
+  if (closed_by_server_) {
+    return absl::UnavailableError(absl::StrCat(
+        "the server is shutting down (session ", id_, " was closed at tick ",
+        world_->tick(), "); reconnect to a running server"));
+  }
+  return absl::FailedPreconditionError(absl::StrCat(
+      "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
+      " at tick ", world_->tick(), "); ", what_next));
+}
 
 absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
   if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
       status_ == v1::EPISODE_STATUS_CLOSED) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
-        " at tick ", world_->tick(), "); create a new one"));
+    return EndedError("create a new one");
   }
   // A forked session's bodies are taken over first, by spec.
   std::string waiting;
@@ -233,6 +268,7 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
     absl::MutexLock lock(&mu_);
     auto agent = Authenticate(agent_id, token);
     if (!agent.ok()) return agent.status();
+    if (closed_by_server_) return EndedError("");
     Agent& a = **agent;
     if (!a.active) {
       return absl::FailedPreconditionError(
@@ -284,9 +320,7 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
       done.emplace_back(std::move(done_cb), a.last_result);
     } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
                status_ == v1::EPISODE_STATUS_CLOSED) {
-      fail(absl::FailedPreconditionError(absl::StrCat(
-          "session ", id_, " has ended (", wire::EpisodeStatusName(status_),
-          " at tick ", world_->tick(), "); no more experiments are accepted")));
+      fail(EndedError("no more experiments are accepted"));
     } else if (e.tick() != world_->tick()) {
       fail(absl::FailedPreconditionError(absl::StrCat(
           "experiment for tick ", e.tick(), " but the open tick of session ",
@@ -497,6 +531,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
 void Session::End(v1::EpisodeStatus status, absl::string_view why,
                   Completions& done, Wakes& wakes, bool server_stopping) {
   status_ = status;
+  closed_by_server_ = server_stopping;
   ended_at_ = absl::Now();
   for (auto& a : agents_) {
     if (!a.pending) continue;

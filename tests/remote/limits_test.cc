@@ -8,7 +8,10 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <atomic>
 #include <future>
+#include <thread>
+#include <vector>
 #include <string>
 
 #include "agents/harness/run.h"
@@ -132,6 +135,10 @@ TEST_F(LimitsTest, EveryLimitIsAnsweredWithResourceExhausted) {
                   "more than the limit of 200");
   BystanderPlays();
   ExpectExhausted(Create("tick_limit: 1001"), "max_tick_limit=1000");
+  // One rule for agents too, however the config asks for them.
+  ExpectExhausted(Create("agents: 3"), "max_agents_per_session=2");
+  ExpectExhausted(Create("limits { max_agents: 3 }"),
+                  "max_agents_per_session=2");
   BystanderPlays();
   ExpectExhausted(Create("name: '" + std::string(150, 'n') +
                          "' maze { text: '" + std::string(5000, '.') + "' }"),
@@ -201,30 +208,49 @@ TEST_F(LimitsTest, ExperimentsPerSecondPerConnection) {
   req.mutable_experiment()->set_session_id("s-none");
   int not_found = 0;
   grpc::Status s;
-  for (int i = 0; i < 40; ++i) {
+  // The bucket refills by one every 50 ms: unary calls faster than that
+  // empty it, and the bound is generous for a slow machine.
+  for (int i = 0; i < 400; ++i) {
     v1::ExperimentResponse resp;
     s = agents_->Experiment(Ctx().get(), req, &resp);
     if (s.error_code() != grpc::StatusCode::NOT_FOUND) break;
     ++not_found;
   }
   EXPECT_GE(not_found, 20);
-  EXPECT_LT(not_found, 40);
+  EXPECT_LT(not_found, 400);
   ExpectExhausted(s, "max_experiments_per_second=20");
   // Another connection has a bucket of its own.
   BystanderPlays();
 
-  // Streamed experiments count against the same connection.
+  // Streamed experiments count against the same connection. The bucket
+  // may have refilled a little while the bystander played (one token per
+  // 50 ms), so send more than it can hold at once, pipelined (the test's
+  // max_batch is 4): some of them are refused, however slow the machine.
   auto ctx = Ctx();
   auto stream = agents_->ExperimentStream(ctx.get());
   v1::ExperimentStreamRequest batch;
-  *batch.add_experiments() = req.experiment();
-  ASSERT_TRUE(stream->Write(batch));
-  v1::ExperimentStreamResponse resp;
-  ASSERT_TRUE(stream->Read(&resp));
-  EXPECT_EQ(resp.outcomes(0).error().code(),
-            static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
-  EXPECT_THAT(resp.outcomes(0).error().message(),
-              HasSubstr("max_experiments_per_second=20"));
+  for (int i = 0; i < 4; ++i) *batch.add_experiments() = req.experiment();
+  constexpr int kBatches = 10;  // 40 experiments, twice the bucket
+  for (int i = 0; i < kBatches; ++i) ASSERT_TRUE(stream->Write(batch));
+  int refused = 0, passed = 0;
+  for (int i = 0; i < kBatches; ++i) {
+    v1::ExperimentStreamResponse resp;
+    ASSERT_TRUE(stream->Read(&resp));
+    for (const auto& o : resp.outcomes()) {
+      if (o.error().code() ==
+          static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED)) {
+        EXPECT_THAT(o.error().message(),
+                    HasSubstr("max_experiments_per_second=20"));
+        ++refused;
+      } else {
+        EXPECT_EQ(o.error().code(),
+                  static_cast<int>(grpc::StatusCode::NOT_FOUND));
+        ++passed;
+      }
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_LE(passed, 20);
   stream->WritesDone();
   EXPECT_TRUE(stream->Finish().ok());
 
@@ -392,6 +418,86 @@ TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
   EXPECT_EQ(server.WaitExit(absl::Seconds(5)), 0);
 }
 
+// The drain runs out while a session still runs: the server stops after
+// --drain-timeout; an agent sending experiments back to back on its stream
+// is answered UNAVAILABLE (never CANCELLED, never FAILED_PRECONDITION), and
+// a watcher is told the server is stopping.
+TEST(Drain, TheTimeoutRunsOutAndTheBusyAgentAndWatcherAreToldWhy) {
+  ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "2",
+                        "--max-experiments-per-second", "0", "--log-level",
+                        "warn", "--no-record"});
+  ASSERT_FALSE(server.address().empty());
+  auto channel = OwnChannel(server.address());
+  auto sessions = v1::SessionService::NewStub(channel);
+  auto agents = v1::AgentService::NewStub(channel);
+  v1::CreateSessionRequest create;
+  create.mutable_config()->set_tick_limit(10'000'000);
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(sessions->CreateSession(Ctx().get(), create, &created).ok());
+  v1::JoinRequest join;
+  join.set_session_id(created.session().session_id());
+  v1::JoinResponse j;
+  ASSERT_TRUE(agents->Join(Ctx().get(), join, &j).ok());
+
+  std::promise<v1::StreamEnd> watcher_end;
+  std::thread watcher([&] {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(60));
+    v1::StreamTicksRequest req;
+    req.set_session_id(j.session_id());
+    auto stream = sessions->StreamTicks(&ctx, req);
+    v1::StreamTicksResponse msg;
+    v1::StreamEnd end;
+    while (stream->Read(&msg)) {
+      if (msg.has_end()) end = msg.end();
+    }
+    EXPECT_TRUE(stream->Finish().ok());
+    watcher_end.set_value(end);
+  });
+
+  std::atomic<uint64_t> ticks{0};
+  std::vector<grpc::StatusCode> errors;  // every error the agent saw
+  std::thread agent([&] {
+    grpc::ClientContext ctx;
+    client::SetDeadline(&ctx, absl::Seconds(60));
+    auto stream = agents->ExperimentStream(&ctx);
+    for (uint64_t tick = 0;; ++tick) {
+      v1::ExperimentStreamRequest req;
+      *req.add_experiments() = Step(j, tick);
+      v1::ExperimentStreamResponse resp;
+      if (!stream->Write(req) || !stream->Read(&resp)) break;
+      if (resp.outcomes(0).has_error()) {
+        errors.push_back(
+            static_cast<grpc::StatusCode>(resp.outcomes(0).error().code()));
+      } else {
+        ticks = tick + 1;
+      }
+    }
+    errors.push_back(stream->Finish().error_code());
+  });
+
+  // Signal once the agent plays; the session outlives the drain.
+  const absl::Time playing_by = absl::Now() + absl::Seconds(30);
+  while (ticks < 20 && absl::Now() < playing_by) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  ASSERT_GE(ticks.load(), 20u);
+  const absl::Time signalled = absl::Now();
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.WaitExit(absl::Seconds(20)), 0);
+  EXPECT_GE(absl::Now() - signalled, absl::Seconds(2));  // the whole drain
+  agent.join();
+  watcher.join();
+  ASSERT_FALSE(errors.empty());
+  for (grpc::StatusCode code : errors) {
+    EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
+        << "the agent saw code " << code << " after " << ticks << " ticks";
+  }
+  const v1::StreamEnd end = watcher_end.get_future().get();
+  EXPECT_EQ(end.reason(), v1::StreamEnd::REASON_SERVER_STOPPING)
+      << end.ShortDebugString();
+}
+
 TEST(Drain, ServerFlagsAreChecked) {
   std::string out;
   EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
@@ -400,6 +506,15 @@ TEST(Drain, ServerFlagsAreChecked) {
             1);
   EXPECT_THAT(out, HasSubstr("--insecure-listen"));
   TempDir dir;
+  // TLS off loopback without an admin token: refused unless --open-admin.
+  Pki pki;
+  const std::string tls = " --tls-cert " + pki.file("server.crt") +
+                          " --tls-key " + pki.file("server.key");
+  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
+                      " --listen 0.0.0.0:0 --log-level off --no-record" + tls,
+                  &out),
+            1);
+  EXPECT_THAT(out, HasSubstr("--open-admin"));
   EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) + " --admin-token-file " +
                       dir.Write("short", "abc"),
                   &out),

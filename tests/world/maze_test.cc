@@ -177,13 +177,18 @@ TEST(MazeParse, RowWidthMismatch) {
       "; comment\n"
       ".........\n",
       absl::StatusCode::kInvalidArgument,
-      "maze line 4: row has 9 cells, but row 1 has 10");
+      "maze line 4, column 10: row has 9 cells, but row 1 has 10");
   ExpectError(
       "; the first row is on line 2\n"
       "...\n"
       "....\n",
       absl::StatusCode::kInvalidArgument,
-      "maze line 3: row has 4 cells, but row 1 has 3");
+      "maze line 3, column 4: row has 4 cells, but row 1 has 3");
+  // The column is where the rows part: a missing cell, or the first extra.
+  ExpectError("##\n#\n", absl::StatusCode::kInvalidArgument,
+              "maze line 2, column 2: row has 1 cells, but row 1 has 2");
+  ExpectError("..\n.....\n", absl::StatusCode::kInvalidArgument,
+              "maze line 2, column 3: row has 5 cells, but row 1 has 2");
 }
 
 TEST(MazeParse, EmptyRowBetweenRows) {
@@ -249,6 +254,10 @@ TEST(MazeBuiltin, PaperIsTenColumnsByEightRowsWithObstacles) {
   // Obstacles inside, and every free cell reachable from every other.
   EXPECT_GT(WallCount(m), 0);
   EXPECT_EQ(Reachable(m), m.free_cells().size());
+  // Its fingerprint, which every state hash of a paper session covers,
+  // pinned (from tests/world/rng_golden.py): a changed layout changes every
+  // recorded hash, and must not pass unnoticed.
+  EXPECT_EQ(m.Fingerprint(), 0x04842a95633ffe4aULL);
 }
 
 TEST(MazeBuiltin, Paper8x20IsTwentyColumnsWithPaper8x10AsItsWestHalf) {
