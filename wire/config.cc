@@ -29,8 +29,8 @@ absl::Status MazeError(absl::string_view field, const absl::Status& s,
                        const Limits& limits) {
   std::string message = absl::StrCat(field, ": ", s.message());
   if (absl::IsResourceExhausted(s)) {
-    absl::StrAppend(&message, " (server limits max_maze_side=",
-                    limits.maze.max_side,
+    absl::StrAppend(&message,
+                    " (server limits max_maze_side=", limits.maze.max_side,
                     ", max_maze_cells=", limits.maze.max_cells, ")");
   }
   return absl::Status(s.code(), message);
@@ -188,9 +188,11 @@ absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,
                      limits.max_agents_per_session);
   }
   if (c.agents() > r.max_agents) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "config.agents is ", c.agents(), ", more than the config's own "
-        "limits.max_agents=", r.max_agents));
+    return absl::InvalidArgumentError(
+        absl::StrCat("config.agents is ", c.agents(),
+                     ", more than the config's own "
+                     "limits.max_agents=",
+                     r.max_agents));
   }
   r.agents = c.agents();
 

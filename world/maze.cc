@@ -150,8 +150,8 @@ absl::Status CheckRowFits(std::string_view line, int64_t line_number,
   }
   if (rows >= limits.max_side) {
     return absl::ResourceExhaustedError(
-        absl::StrCat("maze line ", line_number, ": more than ",
-                     limits.max_side, " rows, the limit per side"));
+        absl::StrCat("maze line ", line_number, ": more than ", limits.max_side,
+                     " rows, the limit per side"));
   }
   if (int64_t{width} * (rows + 1) > limits.max_cells) {
     return absl::ResourceExhaustedError(

@@ -176,10 +176,10 @@ absl::Status Resimulator::ApplyTick(const v1::Tick& tick) {
   inputs_tick_.reset();
   ++ticks_checked_;
   if (!divergence_ && report->state_hash != tick.state_hash()) {
-    divergence_ = Divergence{
-        t, absl::StrCat("tick ", t, ": recorded state hash ",
-                        Hex(tick.state_hash()), ", re-simulated ",
-                        Hex(report->state_hash))};
+    divergence_ =
+        Divergence{t, absl::StrCat("tick ", t, ": recorded state hash ",
+                                   Hex(tick.state_hash()), ", re-simulated ",
+                                   Hex(report->state_hash))};
   }
   return absl::OkStatus();
 }

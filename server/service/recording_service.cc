@@ -158,9 +158,9 @@ class RecordingStreamReactor
       }
     }
     if (!reader_->status().ok()) {
-      Finish(wire::ToGrpc(absl::DataLossError(absl::StrCat(
-          "recording ", name_, ": ",
-          ForClient(reader_->status().message(), path_, name_)))));
+      Finish(wire::ToGrpc(absl::DataLossError(
+          absl::StrCat("recording ", name_, ": ",
+                       ForClient(reader_->status().message(), path_, name_)))));
       return;
     }
     auto* end = out_.mutable_end();

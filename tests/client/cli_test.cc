@@ -190,7 +190,7 @@ TEST_F(CliTest, BadConfigFilesAreUsageErrorsNamingTheSpot) {
 TEST_F(CliTest, ConfigTheServerRefusesIsAnRpcError) {
   RunResult r = Cli({"session", "create", "--agents", "99"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, StartsWith("umwelt: INVALID_ARGUMENT: config.agents"));
+  EXPECT_THAT(r.err, StartsWith("umwelt: RESOURCE_EXHAUSTED: config.agents"));
 }
 
 TEST_F(CliTest, ListSessions) {

@@ -6,8 +6,8 @@
 #include "experiments/runner.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <atomic>
+#include <cstdio>
 #include <string>
 #include <thread>
 #include <vector>

@@ -889,7 +889,8 @@ TEST(ForkFromKeyframe, AStreamedKeyframeForksASessionThatContinuesIdentically) {
   old_style.mutable_bodies(0)->clear_reward_sum();
   refused(old_style);
   v1::Keyframe moved = kf;
-  moved.mutable_bodies(1)->mutable_score()->set_food(kf.bodies(1).score().food() + 1);
+  moved.mutable_bodies(1)->mutable_score()->set_food(
+      kf.bodies(1).score().food() + 1);
   refused(moved);
   v1::Keyframe other_rng = kf;
   other_rng.set_rng_state(0, kf.rng_state(0) ^ 1);
@@ -957,7 +958,8 @@ TEST(Corpus, EveryRecordingInTheFuzzCorpusVerifies) {
     EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err << r.out;
     EXPECT_NE(r.out.find("ticks re-simulated"), std::string::npos)
         << name << ": " << r.out;
-    EXPECT_EQ(r.out.find("diverge"), std::string::npos) << name << ": " << r.out;
+    EXPECT_EQ(r.out.find("diverge"), std::string::npos)
+        << name << ": " << r.out;
   }
 }
 

@@ -7,12 +7,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <atomic>
+#include <cstdio>
 #include <future>
+#include <string>
 #include <thread>
 #include <vector>
-#include <string>
 
 #include "agents/harness/run.h"
 #include "client/connection.h"

@@ -320,8 +320,7 @@ TEST(RlPlannerTest, AStepBeyondTheScopeIsWorthTheFrontierValue) {
               planner->tie_tolerance());
     if (frontier == 10.0) {
       // A frontier worth more than the floor draws the body to it.
-      EXPECT_GT(*planner->Value(w.cell, w.heading),
-                planner->lower_bound() + 1);
+      EXPECT_GT(*planner->Value(w.cell, w.heading), planner->lower_bound() + 1);
       EXPECT_EQ(*planner->Greedy(Cell{6, 1}, Heading::kEast),
                 Experiment::kStep);
     }

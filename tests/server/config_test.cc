@@ -1,8 +1,8 @@
 #include "wire/config.h"
-#include "wire/convert.h"
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
+#include "wire/convert.h"
 
 namespace umwelt::wire {
 namespace {
@@ -83,8 +83,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"agents: 5", absl::StatusCode::kResourceExhausted,
                   "max_agents_per_session=4"},
         BadConfig{"agents: 3 limits { max_agents: 2 }",
-                  absl::StatusCode::kInvalidArgument,
-                  "limits.max_agents=2"},
+                  absl::StatusCode::kInvalidArgument, "limits.max_agents=2"},
         BadConfig{"agents: 0", absl::StatusCode::kInvalidArgument,
                   "config.agents"},
         BadConfig{"maze { text: \"......\" }",
@@ -148,8 +147,7 @@ TEST(Convert, HeadingsAndExperiments) {
                 .find("42"),
             std::string::npos);
   EXPECT_EQ(EpisodeStatusName(v1::EPISODE_STATUS_RUNNING), "RUNNING");
-  EXPECT_EQ(EpisodeStatusName(static_cast<v1::EpisodeStatus>(77)),
-            "status 77");
+  EXPECT_EQ(EpisodeStatusName(static_cast<v1::EpisodeStatus>(77)), "status 77");
 }
 
 TEST(Convert, PerceptRoundTripAndHeadingDefault) {
@@ -163,7 +161,7 @@ TEST(Convert, PerceptRoundTripAndHeadingDefault) {
              {{3, 5}, world::CellKind::kBody}};
   v1::Percept wire;
   ToProto(p, &wire);
-  world::Percept back = FromProto(wire);
+  world::Percept back = *FromProto(wire);
   EXPECT_EQ(back.scope, p.scope);
   EXPECT_EQ(back.cell, p.cell);
   EXPECT_EQ(back.heading, p.heading);
@@ -172,15 +170,34 @@ TEST(Convert, PerceptRoundTripAndHeadingDefault) {
     EXPECT_EQ(back.cells[i].cell, p.cells[i].cell) << i;
     EXPECT_EQ(back.cells[i].kind, p.cells[i].kind) << i;
   }
+  // Packed, the same cells come back, in the same order.
+  v1::Percept packed;
+  ToProto(p, &packed, /*packed=*/true);
+  EXPECT_EQ(packed.cells_size(), 0);
+  EXPECT_EQ(packed.packed().width(), 3u);
+  EXPECT_EQ(packed.packed().height(), 2u);
+  world::Percept unpacked = *FromProto(packed);
+  ASSERT_EQ(unpacked.cells.size(), p.cells.size());
+  for (size_t i = 0; i < p.cells.size(); ++i) {
+    EXPECT_EQ(unpacked.cells[i].cell, p.cells[i].cell) << i;
+    EXPECT_EQ(unpacked.cells[i].kind, p.cells[i].kind) << i;
+  }
+  // A box whose bytes do not fit, or hold no cell kind, is refused.
+  v1::Percept torn = packed;
+  torn.mutable_packed()->mutable_kinds()->pop_back();
+  EXPECT_TRUE(absl::IsInvalidArgument(FromProto(torn).status()));
+  v1::Percept odd = packed;
+  (*odd.mutable_packed()->mutable_kinds())[0] = 77;
+  EXPECT_TRUE(absl::IsInvalidArgument(FromProto(odd).status()));
   // A percept refilled with fewer cells keeps none of the old ones.
   p.cells.resize(1);
   ToProto(p, &wire);
-  EXPECT_EQ(FromProto(wire).cells.size(), 1u);
+  EXPECT_EQ(FromProto(wire)->cells.size(), 1u);
   // A percept without a heading (or with an unknown one) faces east.
   v1::Percept bare;
-  EXPECT_EQ(FromProto(bare).heading, world::Heading::kEast);
+  EXPECT_EQ(FromProto(bare)->heading, world::Heading::kEast);
   bare.set_heading(static_cast<v1::Heading>(9));
-  EXPECT_EQ(FromProto(bare).heading, world::Heading::kEast);
+  EXPECT_EQ(FromProto(bare)->heading, world::Heading::kEast);
 }
 
 TEST(ValidateBody, ScopeMustBePositiveAndFinite) {

@@ -572,7 +572,8 @@ TEST(ServerShutdown, ABusyAgentIsAnsweredUnavailable) {
       auto stream = agents->ExperimentStream(ctx.get());
       for (uint64_t t = 0;; ++t) {
         v1::ExperimentStreamRequest req;
-        *req.add_experiments() = Exp(j, t, t + 1, v1::EXPERIMENT_TYPE_TURN_LEFT);
+        *req.add_experiments() =
+            Exp(j, t, t + 1, v1::EXPERIMENT_TYPE_TURN_LEFT);
         v1::ExperimentStreamResponse resp;
         if (!stream->Write(req) || !stream->Read(&resp)) break;
         if (resp.outcomes(0).has_error()) {
@@ -600,10 +601,9 @@ TEST(ServerShutdown, ABusyAgentIsAnsweredUnavailable) {
     // The session closed by the shutdown answers UNAVAILABLE, in process
     // too.
     std::optional<absl::Status> late;
-    (*session)->Submit(Exp(j, played, played + 1),
-                       [&](absl::StatusOr<const v1::Result*> r) {
-                         late = r.status();
-                       });
+    (*session)->Submit(
+        Exp(j, played, played + 1),
+        [&](absl::StatusOr<const v1::Result*> r) { late = r.status(); });
     ASSERT_TRUE(late.has_value());
     EXPECT_EQ(late->code(), absl::StatusCode::kUnavailable) << *late;
     v1::JoinRequest again;

@@ -389,20 +389,23 @@ TEST(SlowConsumer, AWatcherThatStopsReadingIsDroppedTheOthersGoOn) {
   // Ticks until the slow one is dropped (bounded: 60 s, 2 000 000 ticks).
   const absl::Time start = absl::Now();
   uint64_t t = 0;
+  // In steps well below the buffer, each read by the good watcher before
+  // the next: it keeps up (it is not the one being tested).
+  constexpr uint64_t kStep = 16;
   while (session->Info().watchers() == 2 && t < 1'900'000 &&
          absl::Now() - start < absl::Seconds(60)) {
-    PlayTicks(*session, agents, t, 1000);
-    t += 1000;
-    // The good watcher keeps up (it is not the one being tested).
-    WaitFor([&] { return good_ticks + 2000 > t; }, absl::Seconds(10));
+    PlayTicks(*session, agents, t, kStep);
+    t += kStep;
+    WaitFor([&] { return good_ticks >= t; }, absl::Seconds(10));
   }
   const absl::Duration took = absl::Now() - start;
   EXPECT_EQ(session->Info().watchers(), 1u);
   std::cout << "the slow watcher was dropped after " << t << " ticks, " << took
             << " (--watcher-buffer 64)\n";
   // The session and the other watcher went on.
-  PlayTicks(*session, agents, t, 1000);
-  t += 1000;
+  PlayTicks(*session, agents, t, kStep);
+  t += kStep;
+  WaitFor([&] { return good_ticks >= t; }, absl::Seconds(10));
   session->Close("test over");
   good.join();
   EXPECT_TRUE(good_ok.load());

@@ -47,25 +47,20 @@ std::string Expected() {
   for (int i = 0; i < 5; ++i) v.push_back(SplitMix64(s));
   line(Hs(v));
   line("// DeriveSeed(base, stream)");
-  for (auto [base, stream] :
-       std::vector<std::pair<uint64_t, uint64_t>>{{0, 0},
-                                                  {0, 1},
-                                                  {1, 0},
-                                                  {42, 7},
-                                                  {0xDEADBEEF, 1000},
-                                                  {kM64, kM64}}) {
+  for (auto [base, stream] : std::vector<std::pair<uint64_t, uint64_t>>{
+           {0, 0}, {0, 1}, {1, 0}, {42, 7}, {0xDEADBEEF, 1000}, {kM64, kM64}}) {
     line(absl::StrCat("{", H(base), ", ", H(stream), ", ",
                       H(DeriveSeed(base, stream)), "},"));
   }
   line("// Rng(seed): state, then six Next()");
-  for (uint64_t seed : {uint64_t{0}, uint64_t{1}, uint64_t{42},
-                        uint64_t{0xDEADBEEF}}) {
+  for (uint64_t seed :
+       {uint64_t{0}, uint64_t{1}, uint64_t{42}, uint64_t{0xDEADBEEF}}) {
     Rng r(seed);
     const auto st = r.state();  // a copy: the draws below move it
     std::vector<uint64_t> next;
     for (int i = 0; i < 6; ++i) next.push_back(r.Next());
-    line(absl::StrCat("seed ", seed, ": state {",
-                      Hs({st.begin(), st.end()}), "}"));
+    line(absl::StrCat("seed ", seed, ": state {", Hs({st.begin(), st.end()}),
+                      "}"));
     line(absl::StrCat("  next {", Hs(next), "}"));
   }
   line("// Rng(7).Uniform(n) for n in order");
@@ -125,7 +120,8 @@ std::string Expected() {
                         Args{10, 8, 3, 0.45, "(10, 8, 3, 0.45)"}}) {
     MazeLimits limits;
     auto maze = Maze::Generate(a.w, a.h, a.seed, a.density, limits);
-    if (!maze.ok()) return absl::StrCat("Generate failed: ", maze.status().ToString());
+    if (!maze.ok())
+      return absl::StrCat("Generate failed: ", maze.status().ToString());
     const std::string text = (*maze)->ToText();
     line(absl::StrCat(a.as_python_prints_it, " ", H((*maze)->Fingerprint()),
                       " ", std::count(text.begin(), text.end(), '#')));
