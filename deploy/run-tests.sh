@@ -16,29 +16,26 @@
 #   6. with --soak: the soak test's short form, 60 s of 256 sessions x 4
 #      agents (tests/soak; deploy/soak.sh runs the 30 min form on demand;
 #      not yet by default: its server has crashed under the soak's churn);
-#   7. the recording reader under libFuzzer for 30 s (deploy/fuzz.sh); with
-#      --fuzz-all every parser of outside input, 30 s each (not yet by
-#      default: the new targets have not run in CI);
+#   7. every parser of outside input under libFuzzer, 30 s each
+#      (deploy/fuzz.sh);
 #   8. with --tsan: the concurrency-heavy tests (server, recorder, faults)
 #      in a ThreadSanitizer build (the tsan preset; not yet by default: its
 #      cost in CI is not measured yet);
 #   9. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
-#   deploy/run-tests.sh [--no-asan] [--tsan] [--soak] [--fuzz-all]
+#   deploy/run-tests.sh [--no-asan] [--tsan] [--soak]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 asan=1
 tsan=0
 soak=0
-fuzz_targets=(recording_fuzz)
 for arg in "$@"; do
   case "$arg" in
     --no-asan) asan=0 ;;
     --tsan) tsan=1 ;;
     --soak) soak=1 ;;
-    --fuzz-all) fuzz_targets=() ;;
-    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan, --soak, --fuzz-all)" >&2; exit 2 ;;
+    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan, --soak)" >&2; exit 2 ;;
   esac
 done
 
@@ -108,8 +105,8 @@ if [ "$soak" = 1 ]; then
   build/bin/umwelt-soak --server-bin build/bin/umwelt-server --seconds 60
 fi
 
-step "fuzz (30 s each): ${fuzz_targets[*]:-every parser of outside input}"
-deploy/fuzz.sh 30 "${fuzz_targets[@]}"
+step "fuzz every parser of outside input (30 s each)"
+deploy/fuzz.sh 30
 
 if [ "$tsan" = 1 ]; then
   step "ThreadSanitizer build (the concurrency-heavy tests)"
