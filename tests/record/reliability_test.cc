@@ -25,6 +25,7 @@
 #include "server/record/recording.h"
 #include "server/service/recorder.h"
 #include "tests/client/test_support.h"
+#include "tests/server/test_support.h"
 #include "umwelt/v1/recording.grpc.pb.h"
 
 namespace umwelt::record {
@@ -68,13 +69,9 @@ void Play(service::Session& session,
           std::atomic<uint64_t>* answered = nullptr) {
   for (uint64_t t = 0; t < ticks; ++t) {
     for (const auto& a : agents) {
-      v1::Experiment e;
-      e.set_session_id(a.session_id());
-      e.set_agent_id(a.agent_id());
-      e.set_agent_token(a.agent_token());
-      e.set_tick(t);
-      e.set_seq(t + 1);
-      e.set_experiment(t % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
+      const v1::Experiment e =
+          service::Exp(a, t, t + 1,
+                       t % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
                                   : v1::EXPERIMENT_TYPE_STEP);
       session.Submit(e, [answered](absl::StatusOr<const v1::Result*> r) {
         EXPECT_TRUE(r.ok()) << r.status();
@@ -250,13 +247,8 @@ int SyncsFor(const std::string& policy, uint64_t ticks) {
     for (uint64_t t = 0; t < ticks; t += 10) {
       for (uint64_t k = t; k < t + 10; ++k) {
         for (const auto& a : agents) {
-          v1::Experiment e;
-          e.set_session_id(a.session_id());
-          e.set_agent_id(a.agent_id());
-          e.set_agent_token(a.agent_token());
-          e.set_tick(k);
-          e.set_seq(k + 1);
-          e.set_experiment(v1::EXPERIMENT_TYPE_STEP);
+          const v1::Experiment e =
+              service::Exp(a, k, k + 1, v1::EXPERIMENT_TYPE_STEP);
           session->Submit(e, [](absl::StatusOr<const v1::Result*>) {});
         }
       }
@@ -390,13 +382,9 @@ TEST(DiskFull, TheSessionGoesOnTheRecorderSaysWhyAndTheFileStaysReadable) {
     // rather than falling behind.
     for (uint64_t k = t; k < t + 500; ++k) {
       for (const auto& a : agents) {
-        v1::Experiment e;
-        e.set_session_id(a.session_id());
-        e.set_agent_id(a.agent_id());
-        e.set_agent_token(a.agent_token());
-        e.set_tick(k);
-        e.set_seq(k + 1);
-        e.set_experiment(k % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
+        const v1::Experiment e =
+            service::Exp(a, k, k + 1,
+                         k % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
                                     : v1::EXPERIMENT_TYPE_STEP);
         session->Submit(e, [&answered](absl::StatusOr<const v1::Result*> r) {
           if (r.ok()) ++answered;

@@ -35,6 +35,7 @@
 #include "server/record/recording.h"
 #include "server/record/resimulator.h"
 #include "tests/client/test_support.h"
+#include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace umwelt {
@@ -319,13 +320,9 @@ void PlayTicks(service::Session& s, const std::vector<v1::JoinResponse>& agents,
                uint64_t from, uint64_t ticks) {
   for (uint64_t t = from; t < from + ticks; ++t) {
     for (const auto& a : agents) {
-      v1::Experiment e;
-      e.set_session_id(a.session_id());
-      e.set_agent_id(a.agent_id());
-      e.set_agent_token(a.agent_token());
-      e.set_tick(t);
-      e.set_seq(t + 1);
-      e.set_experiment(t % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
+      const v1::Experiment e =
+          service::Exp(a, t, t + 1,
+                       t % 4 == 3 ? v1::EXPERIMENT_TYPE_TURN_LEFT
                                   : v1::EXPERIMENT_TYPE_STEP);
       s.Submit(e, [](absl::StatusOr<const v1::Result*>) {});
     }
