@@ -256,7 +256,11 @@ void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
 }
 
 TEST(RunnerTest, EveryTransportWritesTheSameRowsForThePapersExperiments) {
-  auto sweep = ResolveSweep(PaperSpec(/*reps=*/2, /*base_seed=*/1));
+  // Every arm and value of the paper's experiments, one repetition of 300
+  // ticks: the per-trial transport makes a round trip per tick.
+  auto spec = PaperSpec(/*reps=*/1, /*base_seed=*/1);
+  spec.set_ticks(300);
+  auto sweep = ResolveSweep(spec);
   ASSERT_TRUE(sweep.ok()) << sweep.status();
   ExpectTheSameRowsOnEveryTransport(*sweep, "paper");
 }

@@ -144,20 +144,25 @@ test('a recording chunk is a keyframe, its ticks and meters, then the next tick'
   assert.match(more.at(-1).data.end.message, /ends at tick 40 \(complete/);
 });
 
-test('a viewer that stops reading gets keyframes, not a growing queue', {timeout: 60000}, async () => {
-  const {server, gateway} = await setUp();
-  // A fast lockstep session: thousands of ticks a second.
-  const id = s.umwelt(['--server', server.address, 'session', 'create', '--ticks', '30000']).split('\n')[0].trim();
+test('a viewer that stops reading gets keyframes, not a growing queue', {timeout: 150000}, async () => {
+  const {server, gateway, rpc} = await setUp();
+  // A fast lockstep session, with more ticks than the gateway's queue for
+  // one viewer (1024 events) and the sockets' buffers hold: here the two
+  // held up to 7000 ticks' events.
+  const TICKS = 20000;
+  const id = s.umwelt(['--server', server.address, 'session', 'create', '--ticks', String(TICKS)])
+      .split('\n')[0].trim();
   const u = new URL(gateway.url);
   const events = [];
-  let paused = true;
+  let reading = false;
+  let res = null;
   const done = new Promise((resolve, reject) => {
-    const req = http.get({host: u.hostname, port: u.port, path: `/api/sessions/${id}/stream`}, (res) => {
+    const req = http.get({host: u.hostname, port: u.port, path: `/api/sessions/${id}/stream`}, (r) => {
+      res = r;
       assert.equal(res.statusCode, 200);
       res.setEncoding('utf8');
-      let buf = '';
       res.pause();
-      setTimeout(() => { paused = false; res.resume(); }, 3000);
+      let buf = '';
       res.on('data', (d) => {
         buf += d;
         let i;
@@ -172,9 +177,16 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {timeout
       });
       res.on('end', resolve);
     });
-    req.on('error', (e) => (paused ? reject(e) : resolve()));
+    req.on('error', (e) => (reading ? resolve() : reject(e)));
   });
+  await s.waitFor('the stream to open', () => res !== null);
   s.startAgent('umwelt-el', ['--server', server.address, '--session', id]);
+  // The viewer reads nothing until the whole session has been played, however
+  // fast or slow this machine plays it.
+  await s.waitFor('the session to end', async () => n((await rpc.getSession(id)).tick) === TICKS,
+      120000);
+  reading = true;
+  res.resume();
   await done;
   const keyframes = events.filter((e) => e.name === 'keyframe').map((e) => n(e.data.keyframe.tick));
   // The session's own keyframes come every 100 ticks; a resync is one at
@@ -191,7 +203,7 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {timeout
     }
   }
   assert.equal(events.at(-1).name, 'end');
-  assert.equal(next, 30000);
+  assert.equal(next, TICKS);
 });
 
 test('a protected session: the page asks for the token, which stays out of URLs and logs', {timeout: 90000}, async () => {
