@@ -39,7 +39,20 @@ for arg in "$@"; do
   esac
 done
 
-step() { printf '\n== %s\n' "$*"; }
+# Each step's name as it starts; at the end, how long each took.
+steps=()
+last=$SECONDS
+step() {
+  [ ${#steps[@]} -eq 0 ] || steps[-1]+=" $((SECONDS - last))"
+  last=$SECONDS
+  steps+=("$1")
+  printf '\n== %s\n' "$*"
+}
+timings() {
+  [ ${#steps[@]} -eq 0 ] || steps[-1]+=" $((SECONDS - last))"
+  printf '\n== all checks and tests passed in %d s:\n' "$SECONDS"
+  for s in "${steps[@]}"; do printf '%6s s  %s\n' "${s##* }" "${s% *}"; done
+}
 
 # ccache hits across clones in other folders (CI builds a fresh clone).
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
@@ -124,3 +137,5 @@ if [ "$asan" = 1 ]; then
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
     LSAN_OPTIONS="suppressions=$PWD/deploy/lsan.supp" ctest --preset asan
 fi
+
+timings
