@@ -54,6 +54,14 @@ class ExperimentStreamReactor final
     const bool refused = n == 0 || static_cast<uint32_t>(n) > max_batch_;
     {
       absl::MutexLock lock(&mu_);
+      // A read can complete with a message after the client cancelled and
+      // even after Finish: nobody will read its answers, and once finished
+      // the reactor is deleted as soon as this reaction returns, so nothing
+      // of it may reach a session.
+      if (broken_ || finished_) {
+        MaybeFinishLocked();
+        return;
+      }
       batches_.push_back(batch);
       auto* outcomes = batch->response->mutable_outcomes();
       outcomes->Reserve(std::max(n, 1));

@@ -414,6 +414,59 @@ TEST_F(ServerTest, AgentThatStopsAnsweringIdlesAtTheDeadline) {
   EXPECT_EQ(r.tick(), 2u);
 }
 
+// Streams cancelled right after their request was written: whether the
+// server reads that request before the cancellation, after it, or even
+// after the stream has finished, no answer is left for a stream that is
+// gone. Here 600 of them, from 4 clients at once, leave agent A's experiment
+// for tick 0 waiting (or not), and then the tick resolves. (A request read
+// after Finish used to reach the session, which later answered the deleted
+// stream: found by ASan under the soak test.)
+TEST_F(ServerTest, CancelledStreamsLeaveNoAnswerBehind) {
+  auto s = Create("agents: 2 clock { deadline_ms: 60000 }");
+  auto a = Join(s.session_id());
+  auto b = Join(s.session_id());
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 4; ++c) {
+    clients.emplace_back([&, c] {
+      auto channel = grpc::CreateChannel(server_->address(),
+                                         grpc::InsecureChannelCredentials());
+      auto stub = v1::AgentService::NewStub(channel);
+      for (int i = 0; i < 150; ++i) {
+        auto ctx = Ctx();
+        auto stream = stub->ExperimentStream(ctx.get());
+        v1::ExperimentStreamRequest req;
+        *req.add_experiments() = Exp(a, 0, 1);
+        for (int k = 0; k <= (i + c) % 3; ++k) stream->Write(req);
+        if (i % 2 == 0) stream->WritesDone();
+        ctx->TryCancel();
+        stream->Finish();
+      }
+    });
+  }
+  for (auto& t : clients) t.join();
+  // A's experiment once more on a stream that stays, then B's: the tick
+  // resolves and answers every waiter still there.
+  auto ctx = Ctx(30);
+  auto stream = agents_->ExperimentStream(ctx.get());
+  v1::ExperimentStreamRequest req;
+  *req.add_experiments() = Exp(a, 0, 1);
+  ASSERT_TRUE(stream->Write(req));
+  v1::Result b_result;
+  ASSERT_TRUE(Unary(Exp(b, 0, 1), &b_result, 30).ok());
+  EXPECT_EQ(b_result.tick(), 0u);
+  v1::ExperimentStreamResponse resp;
+  ASSERT_TRUE(stream->Read(&resp));
+  ASSERT_EQ(resp.outcomes_size(), 1);
+  ASSERT_TRUE(resp.outcomes(0).has_result())
+      << resp.outcomes(0).error().message();
+  EXPECT_EQ(resp.outcomes(0).result().tick(), 0u);
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  auto session = server_->registry().Get(s.session_id());
+  ASSERT_TRUE(session.ok()) << session.status();
+  EXPECT_EQ((*session)->Info().tick(), 1u);
+}
+
 TEST_F(ServerTest, ReconnectWithTokenResumes) {
   auto s = Create("");
   auto a = Join(s.session_id());
