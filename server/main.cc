@@ -120,6 +120,12 @@ void AddSessionOptions(CLI::App& app, Flags& f) {
                  "before it stops (the file keeps what came before)")
       ->capture_default_str()
       ->check(CLI::Range(16u, 1u << 24));
+  app.add_option("--record-queue-total", f.config.record.total_queue_entries,
+                 "entries all the recordings together may fall behind the "
+                 "disk; past it, the recording that would add one stops the "
+                 "same way (a bound on the memory they take)")
+      ->capture_default_str()
+      ->check(CLI::Range(16u, 1u << 26));
   f.record_sync =
       umwelt::service::RecordSyncName(f.config.record.sync_every_ticks);
   app.add_option("--record-sync", f.record_sync,

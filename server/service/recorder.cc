@@ -74,14 +74,18 @@ struct Recorder::State {
   bool stopping ABSL_GUARDED_BY(mu) = false;
   // The writer waits for work: only then is it woken.
   bool writer_idle ABSL_GUARDED_BY(mu) = false;
+  // Entries in all the files' queues.
+  uint64_t queued ABSL_GUARDED_BY(mu) = 0;
 
   // Queues an item; over capacity the recording stops (see the header).
   void Push(FileState& f, Item item) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
-    if (f.queue.size() >= options.queue_entries) {
+    if (f.queue.size() >= options.queue_entries ||
+        queued >= options.total_queue_entries) {
       FellBehind(f);
       return;
     }
     f.queue.push_back(std::move(item));
+    ++queued;
     Wake(f);
   }
   void Wake(FileState&) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
@@ -95,7 +99,8 @@ struct Recorder::State {
     f.status.set_state(v1::RecordingStatus::STATE_FELL_BEHIND);
     f.status.set_message(absl::StrCat(
         "the disk did not keep up: ", f.queue.size(),
-        " entries were waiting at tick ", f.last_tick,
+        " entries of this session (", queued,
+        " of all sessions) were waiting at tick ", f.last_tick,
         "; the recording stopped there and keeps what came before"));
     spdlog::warn("session {}: recording {} fell behind: {}", f.session_id,
                  f.status.name(), f.status.message());
@@ -104,7 +109,15 @@ struct Recorder::State {
     end->mutable_end()->set_tick(f.last_tick);
     end->mutable_end()->set_message(f.status.message());
     f.queue.push_back(RecordedEvent(std::move(end)));
+    ++queued;
     Wake(f);
+  }
+  // Takes a file's queue for the writer.
+  std::deque<Item> Take(FileState& f) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+    queued -= f.queue.size();
+    std::deque<Item> items;
+    items.swap(f.queue);
+    return items;
   }
 };
 
@@ -133,6 +146,7 @@ class SessionRecorderImpl final : public SessionRecorder {
     f.queue.push_back(
         std::make_shared<const v1::RecordingHeader>(std::move(header)));
     for (auto& ev : f.before_header) f.queue.push_back(std::move(ev));
+    state_->queued += 1 + f.before_header.size();
     f.before_header.clear();
     state_->Wake(f);
   }
@@ -211,9 +225,8 @@ void WriterLoop(std::shared_ptr<Recorder::State> state) {
       absl::MutexLock lock(&state->mu);
       while (true) {
         for (auto& f : state->files) {
-          if (!f->queue.empty()) batch.emplace_back(f, std::move(f->queue));
+          if (!f->queue.empty()) batch.emplace_back(f, state->Take(*f));
         }
-        for (auto& [f, _] : batch) f->queue.clear();
         if (!batch.empty() || state->stopping) break;
         state->writer_idle = true;
         state->work.Wait(&state->mu);
@@ -263,7 +276,7 @@ void WriterLoop(std::shared_ptr<Recorder::State> state) {
         st.set_state(v1::RecordingStatus::STATE_FAILED);
         st.set_message(std::string(status.message()));
         f->stopped = true;
-        f->queue.clear();
+        state->Take(*f);
         f->ended_written = true;
       } else if (complete &&
                  st.state() == v1::RecordingStatus::STATE_RECORDING) {

@@ -8,7 +8,8 @@
 // each batch (the bytes then survive the process being killed), and, as
 // RecorderOptions::sync_every_ticks says, asks for them to be put on the
 // disk (fdatasync: they then survive a power loss). When a
-// session's queue is full — the disk does not keep up — its recording
+// session's queue is full, or all the queues together are — the disk does
+// not keep up — its recording
 // stops there: the file keeps the consistent prefix already queued, ends
 // with a RecordingEnd saying so, the status turns FELL_BEHIND and the log
 // says so once. A write error turns it FAILED the same way.
@@ -36,6 +37,11 @@ struct RecorderOptions {
   std::string dir;
   // Entries a session's queue may hold before its recording stops.
   uint32_t queue_entries = 65536;
+  // Entries all the sessions' queues may hold together: past it, the
+  // recording of the session that would add one stops the same way, so
+  // that many sessions on a disk (or a writer thread short of CPU) that
+  // does not keep up cannot make the server's memory grow without bound.
+  uint32_t total_queue_entries = 262144;
   // When the writer calls fdatasync on a file (--record-sync): 0 never
   // (the operating system writes the bytes back when it likes, within
   // about 30 s on Linux's defaults); N: once N ticks or more were written

@@ -579,6 +579,72 @@ TEST_F(RecorderTest, ADiskThatCannotKeepUpNeverSlowsTheSession) {
   EXPECT_EQ(session->Info().recording().ticks_written(), checked);
 }
 
+// Many sessions over a slow disk: each queue stays far below its own
+// bound, but all of them together reach the total one, and the recordings
+// that would pass it fall behind. Once the writer has caught up, a new
+// session is recorded whole: what was written is no longer counted.
+TEST_F(RecorderTest, AllTheQueuesTogetherAreBounded) {
+  service::ServerConfig config;
+  service::RecorderOptions options;
+  options.dir = dir_;
+  options.queue_entries = 100000;
+  options.total_queue_entries = 64;
+  auto slow = std::make_shared<std::atomic<bool>>(true);
+  options.create_file =
+      [slow](const std::string& path) -> absl::StatusOr<std::unique_ptr<Sink>> {
+    auto file = CreateSinkFile(path);
+    if (!file.ok()) return file.status();
+    if (!*slow) return file;
+    return std::unique_ptr<Sink>(
+        new SlowSink(*std::move(file), absl::Milliseconds(20)));
+  };
+  auto recorder = service::Recorder::Open(options);
+  ASSERT_TRUE(recorder.ok());
+  config.registry.recorder = *recorder;
+  TestServer server(std::move(config));
+  std::vector<std::shared_ptr<service::Session>> sessions;
+  for (int i = 0; i < 3; ++i) {
+    auto info = server.Create(TwoAgentConfig(200));
+    sessions.push_back(*server.server().registry().Get(info.session_id()));
+  }
+  std::vector<std::vector<v1::JoinResponse>> agents;
+  for (auto& s : sessions) agents.push_back(JoinTwo(*s));
+  for (size_t i = 0; i < sessions.size(); ++i) {
+    Play(*sessions[i], agents[i], 0, 200, 6);
+  }
+  for (auto& s : sessions) {
+    WaitForRecording(*s, v1::RecordingStatus::STATE_FELL_BEHIND);
+    EXPECT_NE(s->Info().recording().message().find("of all sessions"),
+              std::string::npos)
+        << s->Info().recording().message();
+  }
+  // The writer catches up: every file ends with the recorder's own end.
+  for (auto& s : sessions) {
+    const std::string path = dir_ + "/" + s->Info().recording().name();
+    const absl::Time deadline = absl::Now() + absl::Seconds(30);
+    bool ended = false;
+    while (!ended && absl::Now() < deadline) {
+      absl::SleepFor(absl::Milliseconds(50));
+      auto reader = RecordingReader::OpenFile(path);
+      if (!reader.ok()) continue;
+      v1::RecordingEntry e;
+      while ((*reader)->Next(&e)) ended = ended || e.has_end();
+    }
+    ASSERT_TRUE(ended) << path;
+  }
+  *slow = false;
+  auto info = server.Create(TwoAgentConfig(100));
+  auto fresh = *server.server().registry().Get(info.session_id());
+  auto fresh_agents = JoinTwo(*fresh);
+  // Slowly enough for a fast disk: at most a few entries wait at once.
+  for (uint64_t t = 0; t < 100; t += 5) {
+    Play(*fresh, fresh_agents, t, 5, 6);
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  WaitForRecording(*fresh, v1::RecordingStatus::STATE_COMPLETE);
+  EXPECT_EQ(fresh->Info().recording().ticks_written(), 100u);
+}
+
 // Rewrites a recording with `change` applied to every entry.
 std::string Rewrite(const std::string& path, const std::string& out_path,
                     const std::function<void(v1::RecordingEntry&)>& change) {
