@@ -13,9 +13,9 @@
 #      Jobs' commands and compose, and deploy/slurm-test.sh runs the Slurm
 #      scripts on a one-node cluster (each skipped, exit 77, with the reason,
 #      where the machine cannot run a Docker daemon or a cluster);
-#   6. with --soak: the soak test's short form, 60 s of 256 sessions x 4
-#      agents (tests/soak; deploy/soak.sh runs the 30 min form on demand;
-#      not yet by default: its server has crashed under the soak's churn);
+#   6. the soak test's short form, 60 s of 256 sessions x 4 agents
+#      (tests/soak; --no-soak skips it; deploy/soak.sh runs the 30 min form
+#      on demand);
 #   7. every parser of outside input under libFuzzer, 30 s each
 #      (deploy/fuzz.sh);
 #   8. with --tsan: the concurrency-heavy tests (server, recorder, faults)
@@ -23,19 +23,19 @@
 #      cost in CI is not measured yet);
 #   9. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
-#   deploy/run-tests.sh [--no-asan] [--tsan] [--soak]
+#   deploy/run-tests.sh [--no-asan] [--tsan] [--no-soak]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 asan=1
 tsan=0
-soak=0
+soak=1
 for arg in "$@"; do
   case "$arg" in
     --no-asan) asan=0 ;;
     --tsan) tsan=1 ;;
-    --soak) soak=1 ;;
-    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan, --soak)" >&2; exit 2 ;;
+    --no-soak) soak=0 ;;
+    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan, --no-soak)" >&2; exit 2 ;;
   esac
 done
 

@@ -22,6 +22,7 @@
 #include <dirent.h>
 #include <signal.h>
 #include <stdlib.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -29,6 +30,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -466,6 +468,11 @@ int main(int argc, char** argv) {
     if (mkdtemp(tmpl.data()) == nullptr) return 1;
     dir = tmpl;
     own_dir = true;
+  } else if (std::error_code ec;
+             !std::filesystem::create_directories(dir, ec) && ec) {
+    std::fprintf(stderr, "umwelt-soak: cannot create --dir %s: %s\n",
+                 dir.c_str(), ec.message().c_str());
+    return 2;
   }
 
   ServerProcess server;
@@ -474,6 +481,11 @@ int main(int argc, char** argv) {
                  dir.c_str());
     return 1;
   }
+  // The load comes second to the server it loads: its agents would run on
+  // other machines, not take the CPU from the server's own threads (its
+  // recorder's writer runs at nice 5). Threads started from here on inherit
+  // this; the server, forked before, keeps its priority. Best effort.
+  (void)setpriority(PRIO_PROCESS, 0, 10);
   std::printf(
       "umwelt-soak: server %s (pid %d), %d sessions x %d agents, "
       "%.0f s, recordings in %s/recordings\n",
