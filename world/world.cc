@@ -266,6 +266,24 @@ absl::StatusOr<TickReport> World::Step(
         absl::StrCat("Step needs one intent per agent ever added (",
                      bodies_.size(), "), got ", intents.size()));
   }
+  if (absl::Status s = OrderActiveAgents(intents); !s.ok()) return s;
+
+  TickReport report;
+  report.tick = tick_;
+  report.outcomes.resize(bodies_.size());
+  ApplyIntentsInOrder(intents, &report);
+  RecordPlaces(&report);
+
+  const uint64_t next = tick_ + 1;
+  PlaceScheduledFood(next, &report);
+  tick_ = next;
+  if (hash) report.state_hash = StateHash();
+  report.ended = tick_ == config_.tick_limit;
+  return report;
+}
+
+absl::Status World::OrderActiveAgents(
+    absl::Span<const std::optional<Experiment>> intents) {
   order_.clear();
   for (size_t i = 0; i < bodies_.size(); ++i) {
     if (!bodies_[i].active) continue;
@@ -279,16 +297,15 @@ absl::StatusOr<TickReport> World::Step(
     order_.push_back(static_cast<int32_t>(i));
   }
   rng_.Shuffle(order_);
+  return absl::OkStatus();
+}
 
-  const Maze& m = maze();
-  const RewardTable& rewards = config_.rewards;
-  TickReport report;
-  report.tick = tick_;
-  report.outcomes.resize(bodies_.size());
+void World::ApplyIntentsInOrder(
+    absl::Span<const std::optional<Experiment>> intents, TickReport* report) {
   for (uint32_t position = 0; position < order_.size(); ++position) {
     const int32_t agent = order_[position];
     Body& body = bodies_[agent];
-    Outcome& outcome = report.outcomes[agent];
+    Outcome& outcome = report->outcomes[agent];
     outcome.order = position;
     const std::optional<Experiment>& intent = intents[agent];
     if (!intent.has_value()) {
@@ -297,57 +314,73 @@ absl::StatusOr<TickReport> World::Step(
     }
     outcome.idle = false;
     outcome.experiment = *intent;
-    switch (*intent) {
-      case Experiment::kStep: {
-        const Cell target = Ahead(body.cell, body.heading);
-        if (m.IsWall(target) || occupant_[m.Index(target)] >= 0) {
-          ++body.score.bumps;
-          outcome.reward = rewards.obstacle;
-          break;
-        }
-        const int64_t to = m.Index(target);
-        occupant_[m.Index(body.cell)] = -1;
-        occupant_[to] = agent;
-        body.cell = target;
-        ++body.score.steps;
-        outcome.success = true;
-        if (FoodAt(to)) {
-          RemoveFood(to);
-          ++body.score.food;
-          outcome.ate_food = true;
-          outcome.reward = rewards.food;
-          report.food_eaten.push_back(target);
-        } else {
-          outcome.reward = rewards.free;
-        }
-        break;
-      }
-      case Experiment::kTurnLeft:
-        body.heading = TurnLeft(body.heading);
-        outcome.success = true;
-        outcome.reward = rewards.turn;
-        break;
-      case Experiment::kTurnRight:
-        body.heading = TurnRight(body.heading);
-        outcome.success = true;
-        outcome.reward = rewards.turn;
-        break;
-    }
+    ApplyExperiment(agent, *intent, &outcome, report);
     body.score.reward += outcome.reward;
   }
-  for (size_t i = 0; i < bodies_.size(); ++i) {
-    report.outcomes[i].cell = bodies_[i].cell;
-    report.outcomes[i].heading = bodies_[i].heading;
-  }
+}
 
-  const uint64_t next = tick_ + 1;
-  if (next % config_.food.period == 0 && next < config_.tick_limit) {
-    report.food_added = PlaceFood(config_.food.batch);
+void World::ApplyExperiment(int32_t agent, Experiment experiment,
+                            Outcome* outcome, TickReport* report) {
+  Body& body = bodies_[agent];
+  switch (experiment) {
+    case Experiment::kStep:
+      StepAhead(agent, outcome, report);
+      break;
+    case Experiment::kTurnLeft:
+      body.heading = TurnLeft(body.heading);
+      outcome->success = true;
+      outcome->reward = config_.rewards.turn;
+      break;
+    case Experiment::kTurnRight:
+      body.heading = TurnRight(body.heading);
+      outcome->success = true;
+      outcome->reward = config_.rewards.turn;
+      break;
   }
-  tick_ = next;
-  if (hash) report.state_hash = StateHash();
-  report.ended = tick_ == config_.tick_limit;
-  return report;
+}
+
+void World::StepAhead(int32_t agent, Outcome* outcome, TickReport* report) {
+  const Maze& m = maze();
+  Body& body = bodies_[agent];
+  const Cell target = Ahead(body.cell, body.heading);
+  if (m.IsWall(target) || occupant_[m.Index(target)] >= 0) {
+    ++body.score.bumps;
+    outcome->reward = config_.rewards.obstacle;
+    return;
+  }
+  const int64_t to = m.Index(target);
+  occupant_[m.Index(body.cell)] = -1;
+  occupant_[to] = agent;
+  body.cell = target;
+  ++body.score.steps;
+  outcome->success = true;
+  EatOnArrival(&body, outcome, report);
+}
+
+void World::EatOnArrival(Body* body, Outcome* outcome, TickReport* report) {
+  const int64_t here = maze().Index(body->cell);
+  if (FoodAt(here)) {
+    RemoveFood(here);
+    ++body->score.food;
+    outcome->ate_food = true;
+    outcome->reward = config_.rewards.food;
+    report->food_eaten.push_back(body->cell);
+  } else {
+    outcome->reward = config_.rewards.free;
+  }
+}
+
+void World::RecordPlaces(TickReport* report) const {
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    report->outcomes[i].cell = bodies_[i].cell;
+    report->outcomes[i].heading = bodies_[i].heading;
+  }
+}
+
+void World::PlaceScheduledFood(uint64_t next, TickReport* report) {
+  if (next % config_.food.period == 0 && next < config_.tick_limit) {
+    report->food_added = PlaceFood(config_.food.batch);
+  }
 }
 
 Percept World::Perceive(int agent, double scope) const {

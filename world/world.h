@@ -201,6 +201,32 @@ class World {
 
  private:
   explicit World(WorldConfig config);
+
+  // The phases of Step, in the order of the rules.
+
+  // Checks the active agents' intents and shuffles the active agents into
+  // order_, the order the tick resolves them in; INVALID_ARGUMENT for an
+  // intent that is not an Experiment value (nothing else changed).
+  absl::Status OrderActiveAgents(
+      absl::Span<const std::optional<Experiment>> intents);
+  // Applies each active agent's intent in order_, each to the state the
+  // previous ones left; an idle agent counts an idle.
+  void ApplyIntentsInOrder(absl::Span<const std::optional<Experiment>> intents,
+                           TickReport* report);
+  // One agent's step or turn, its outcome and reward.
+  void ApplyExperiment(int32_t agent, Experiment experiment, Outcome* outcome,
+                       TickReport* report);
+  // A step: into the cell ahead if it is free of walls and bodies (then
+  // EatOnArrival), otherwise a bump.
+  void StepAhead(int32_t agent, Outcome* outcome, TickReport* report);
+  // A body that has just stepped into its cell eats the food there (reward
+  // food), or finds it empty (reward free).
+  void EatOnArrival(Body* body, Outcome* outcome, TickReport* report);
+  // Every body's cell and heading after the tick, into its outcome.
+  void RecordPlaces(TickReport* report) const;
+  // The food schedule: a batch at the end of tick `next` - 1 when `next` %
+  // period == 0 and `next` < tick_limit.
+  void PlaceScheduledFood(uint64_t next, TickReport* report);
   // Places up to `n` food units on cells chosen uniformly among free cells
   // without food or body: the candidates in reading order, then a partial
   // Fisher–Yates (for k = 0 … n-1: swap candidate k with candidate
