@@ -127,15 +127,7 @@ void Reader::Resync(uint64_t from, const std::string& reason) {
 bool Reader::ReadRecord(std::string* record, uint64_t* offset) {
   record->clear();
   if (!status_.ok()) return false;
-  bool in_fragment = false;
-  uint64_t record_offset = 0;
-  auto fail = [&](uint64_t at, const std::string& reason) {
-    status_ = absl::DataLossError(absl::StrCat(
-        "byte offset ", at, ": ", reason,
-        " (the file is damaged here; --salvage skips to the next good "
-        "record)"));
-    return false;
-  };
+  Partial partial;
   while (true) {
     unsigned char type = 0;
     absl::string_view fragment;
@@ -143,69 +135,104 @@ bool Reader::ReadRecord(std::string* record, uint64_t* offset) {
     const Physical p = ReadPhysical(&type, &fragment, &at);
     if (!status_.ok()) return false;  // a read error
     if (p == kEof || p == kTorn) {
-      const uint64_t end = block_start_ + block_.size();
-      if (in_fragment || p == kTorn) {
-        const uint64_t start = in_fragment ? record_offset : at;
-        torn_tail_ = TornTail{start, end - start};
-      }
-      pos_ = block_.size();
+      EndOfData(p, partial, at);
       return false;
     }
+    Next next = kReadOn;
     if (p == kBad) {
-      const uint64_t from = in_fragment ? record_offset : at;
-      std::string reason = bad_reason_;
-      if (in_fragment) {
-        reason = absl::StrCat(reason, " at byte offset ", at,
-                              ", inside the record starting here");
-      }
-      if (mode_ == Mode::kStrict) return fail(from, reason);
-      Resync(at, bad_reason_);
-      if (in_fragment) {
-        skipped_.back().bytes += skipped_.back().offset - from;
-        skipped_.back().offset = from;
-      }
-      in_fragment = false;
-      record->clear();
-      continue;
-    }
-    switch (type) {
-      case kFullType:
-      case kFirstType:
-        if (in_fragment) {
-          const std::string reason = absl::StrCat(
-              "the record starting here has no LAST fragment (a ",
-              TypeName(type), " fragment follows at byte offset ", at, ")");
-          if (mode_ == Mode::kStrict) return fail(record_offset, reason);
-          skipped_.push_back({record_offset, at - record_offset, reason});
-        }
-        if (type == kFullType) {
-          record->assign(fragment.data(), fragment.size());
-          *offset = at;
-          last_end_ = block_start_ + pos_;
-          return true;
-        }
-        in_fragment = true;
-        record_offset = at;
-        record->assign(fragment.data(), fragment.size());
-        break;
-      case kMiddleType:
-      case kLastType:
-        if (!in_fragment) {
-          const std::string reason = absl::StrCat(
-              "a ", TypeName(type), " fragment without a FIRST before it");
-          if (mode_ == Mode::kStrict) return fail(at, reason);
-          skipped_.push_back({at, kHeaderSize + fragment.size(), reason});
+      next = SkipBad(at, &partial, record);
+    } else {
+      switch (type) {
+        case kFullType:
+        case kFirstType:
+          next = StartRecord(type, fragment, at, &partial, record, offset);
           break;
-        }
-        record->append(fragment.data(), fragment.size());
-        if (type == kLastType) {
-          *offset = record_offset;
-          last_end_ = block_start_ + pos_;
-          return true;
-        }
-        break;
+        case kMiddleType:
+        case kLastType:
+          next = ContinueRecord(type, fragment, at, partial, record, offset);
+          break;
+      }
     }
+    if (next != kReadOn) return next == kRecordRead;
   }
+}
+
+Reader::Next Reader::Fail(uint64_t at, const std::string& reason) {
+  status_ = absl::DataLossError(absl::StrCat(
+      "byte offset ", at, ": ", reason,
+      " (the file is damaged here; --salvage skips to the next good "
+      "record)"));
+  return kStop;
+}
+
+void Reader::EndOfData(Physical p, const Partial& partial, uint64_t at) {
+  const uint64_t end = block_start_ + block_.size();
+  if (partial.open || p == kTorn) {
+    const uint64_t start = partial.open ? partial.offset : at;
+    torn_tail_ = TornTail{start, end - start};
+  }
+  pos_ = block_.size();
+}
+
+Reader::Next Reader::SkipBad(uint64_t at, Partial* partial,
+                             std::string* record) {
+  const uint64_t from = partial->open ? partial->offset : at;
+  std::string reason = bad_reason_;
+  if (partial->open) {
+    reason = absl::StrCat(reason, " at byte offset ", at,
+                          ", inside the record starting here");
+  }
+  if (mode_ == Mode::kStrict) return Fail(from, reason);
+  Resync(at, bad_reason_);
+  if (partial->open) {
+    skipped_.back().bytes += skipped_.back().offset - from;
+    skipped_.back().offset = from;
+  }
+  partial->open = false;
+  record->clear();
+  return kReadOn;
+}
+
+Reader::Next Reader::StartRecord(unsigned char type, absl::string_view fragment,
+                                 uint64_t at, Partial* partial,
+                                 std::string* record, uint64_t* offset) {
+  if (partial->open) {
+    const std::string reason = absl::StrCat(
+        "the record starting here has no LAST fragment (a ", TypeName(type),
+        " fragment follows at byte offset ", at, ")");
+    if (mode_ == Mode::kStrict) return Fail(partial->offset, reason);
+    skipped_.push_back({partial->offset, at - partial->offset, reason});
+  }
+  if (type == kFullType) {
+    record->assign(fragment.data(), fragment.size());
+    *offset = at;
+    last_end_ = block_start_ + pos_;
+    return kRecordRead;
+  }
+  partial->open = true;
+  partial->offset = at;
+  record->assign(fragment.data(), fragment.size());
+  return kReadOn;
+}
+
+Reader::Next Reader::ContinueRecord(unsigned char type,
+                                    absl::string_view fragment, uint64_t at,
+                                    const Partial& partial, std::string* record,
+                                    uint64_t* offset) {
+  if (!partial.open) {
+    const std::string reason = absl::StrCat(
+        "a ", TypeName(type), " fragment without a FIRST before it");
+    if (mode_ == Mode::kStrict) return Fail(at, reason);
+    skipped_.push_back({at, kHeaderSize + fragment.size(), reason});
+    return kReadOn;
+  }
+  record->append(fragment.data(), fragment.size());
+  if (type == kLastType) {
+    *offset = partial.offset;
+    last_end_ = block_start_ + pos_;
+    return kRecordRead;
+  }
+  return kReadOn;
 }
 
 }  // namespace umwelt::record::log

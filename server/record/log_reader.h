@@ -75,6 +75,33 @@ class Reader {
   void Resync(uint64_t from, const std::string& reason);
   bool HeaderPlausible(size_t pos) const;
 
+  // The parts of ReadRecord. A logical record being put together from its
+  // fragments: open from its FIRST until its LAST.
+  struct Partial {
+    bool open = false;
+    uint64_t offset = 0;  // of its FIRST
+  };
+  // What ReadRecord does after a physical record: read the next one, or
+  // return true (a record was read) or false (see status()).
+  enum Next { kReadOn, kRecordRead, kStop };
+  // kStrict's end: DATA_LOSS at byte offset `at`.
+  Next Fail(uint64_t at, const std::string& reason);
+  // At the end of the data (kEof or kTorn at `at`): notes a torn tail, an
+  // open record's or a torn physical one's.
+  void EndOfData(Physical p, const Partial& partial, uint64_t at);
+  // A corrupt physical record at `at`: kStrict fails; kSalvage resyncs and
+  // drops the open record, counting it as skipped.
+  Next SkipBad(uint64_t at, Partial* partial, std::string* record);
+  // A FULL (the whole record) or a FIRST (opens one); an open record
+  // before it lacks its LAST.
+  Next StartRecord(unsigned char type, absl::string_view fragment, uint64_t at,
+                   Partial* partial, std::string* record, uint64_t* offset);
+  // A MIDDLE or a LAST (closes the open record); without an open record
+  // it is out of order.
+  Next ContinueRecord(unsigned char type, absl::string_view fragment,
+                      uint64_t at, const Partial& partial, std::string* record,
+                      uint64_t* offset);
+
   Source* const source_;
   const Mode mode_;
   std::unique_ptr<char[]> scratch_;
