@@ -102,9 +102,8 @@ absl::Status CheckTemplate(absl::string_view command, const std::string& path,
 }
 
 // The EL arm's choices: defaults named, values known, and its depths
-// allowed by what they count.
-absl::Status ResolveElChoices(const std::vector<double>& depths,
-                              const std::string& path,
+// (resolved before) allowed by what they count.
+absl::Status ResolveElChoices(const std::string& path,
                               sweep::v1::SweepArm* arm) {
   if (arm->proclivity() == sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
     arm->set_proclivity(sweep::v1::EL_PROCLIVITY_EXPECTED_VALENCE);
@@ -121,7 +120,7 @@ absl::Status ResolveElChoices(const std::vector<double>& depths,
                    absl::StrCat("unknown value ", arm->depth_counts()));
   }
   if (arm->depth_counts() == sweep::v1::EL_DEPTH_COUNTS_LEARNED_STEPS) {
-    for (double d : depths) {
+    for (double d : arm->depth().values()) {
       if (d < 2) {
         return Invalid(path + ".depth",
                        "depth 1 counts no learned composite; with "
@@ -135,6 +134,19 @@ absl::Status ResolveElChoices(const std::vector<double>& depths,
 // The RL arm's choices: defaults named, values known.
 absl::Status ResolveRlChoices(const std::string& path,
                               sweep::v1::SweepArm* arm) {
+  if (arm->rl_algorithm() == sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
+    arm->set_rl_algorithm(sweep::v1::RL_ALGORITHM_PLANNER);
+  }
+  if (!sweep::v1::RlAlgorithm_IsValid(arm->rl_algorithm())) {
+    return Invalid(path + ".rl_algorithm",
+                   absl::StrCat("unknown algorithm ",
+                                static_cast<int>(arm->rl_algorithm())));
+  }
+  if (!arm->has_gamma()) arm->set_gamma(0.9);
+  if (!(arm->gamma() >= 0 && arm->gamma() < 1)) {
+    return Invalid(path + ".gamma", absl::StrCat(FormatNumber(arm->gamma()),
+                                                 " is not in [0, 1)"));
+  }
   if (arm->ties() == sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
     arm->set_ties(sweep::v1::RL_TIE_ORDER_STEP_FIRST);
   }
@@ -154,14 +166,14 @@ absl::Status ResolveRlChoices(const std::string& path,
   return absl::OkStatus();
 }
 
-absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
-                        absl::string_view agent_cmd,
-                        absl::flat_hash_set<std::string>* labels) {
-  switch (arm->agent()) {
+// The arm's agent kind is one of the three.
+absl::Status CheckAgentKind(const sweep::v1::SweepArm& arm,
+                            const std::string& path) {
+  switch (arm.agent()) {
     case sweep::v1::AGENT_KIND_EL:
     case sweep::v1::AGENT_KIND_RL:
     case sweep::v1::AGENT_KIND_COMMAND:
-      break;
+      return absl::OkStatus();
     case sweep::v1::AGENT_KIND_UNSPECIFIED:
       return Invalid(path + ".agent",
                      "missing; use AGENT_KIND_EL, AGENT_KIND_RL or "
@@ -169,12 +181,16 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
     default:
       return Invalid(
           path + ".agent",
-          absl::StrCat("unknown agent kind ", static_cast<int>(arm->agent())));
+          absl::StrCat("unknown agent kind ", static_cast<int>(arm.agent())));
   }
+}
+
+// The arm's label: its kind's name by default, valid, and not in `labels`
+// (the earlier arms'), to which it is added.
+absl::Status ResolveLabel(sweep::v1::SweepArm* arm, const std::string& path,
+                          absl::flat_hash_set<std::string>* labels) {
   const bool el = arm->agent() == sweep::v1::AGENT_KIND_EL;
   const bool rl = arm->agent() == sweep::v1::AGENT_KIND_RL;
-  const bool command = arm->agent() == sweep::v1::AGENT_KIND_COMMAND;
-
   if (arm->label().empty()) {
     arm->set_label(el ? "el" : rl ? "rl" : "command");
   }
@@ -190,44 +206,60 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
                                 "' is the label of an earlier arm too; give "
                                 "each arm its own"));
   }
+  return absl::OkStatus();
+}
 
-  if (el && HasAny(arm->scope())) {
+// Every field the arm sets belongs to its kind of agent.
+absl::Status CheckFieldsOfKind(const sweep::v1::SweepArm& arm,
+                               const std::string& path) {
+  const bool el = arm.agent() == sweep::v1::AGENT_KIND_EL;
+  const bool rl = arm.agent() == sweep::v1::AGENT_KIND_RL;
+  const bool command = arm.agent() == sweep::v1::AGENT_KIND_COMMAND;
+  if (el && HasAny(arm.scope())) {
     return Invalid(path + ".scope",
                    "an EL arm has no scope (the enactive body perceives "
                    "nothing); vary depth instead");
   }
-  if (rl && HasAny(arm->depth())) {
+  if (rl && HasAny(arm.depth())) {
     return Invalid(path + ".depth",
                    "an RL arm has no depth (that is the EL agent's d); vary "
                    "scope instead");
   }
-  if (!rl && arm->rl_algorithm() != sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
+  if (!rl && arm.rl_algorithm() != sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
     return Invalid(path + ".rl_algorithm", "applies to RL arms only");
   }
-  if (!rl && arm->has_gamma()) {
+  if (!rl && arm.has_gamma()) {
     return Invalid(path + ".gamma", "applies to RL arms only");
   }
-  if (!rl && arm->ties() != sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
+  if (!rl && arm.ties() != sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
     return Invalid(path + ".ties", "applies to RL arms only");
   }
-  if (!rl && arm->scope_mode() != sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
+  if (!rl && arm.scope_mode() != sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
     return Invalid(path + ".scope_mode", "applies to RL arms only");
   }
-  if (!rl && arm->has_frontier_value()) {
+  if (!rl && arm.has_frontier_value()) {
     return Invalid(path + ".frontier_value", "applies to RL arms only");
   }
-  if (!el && arm->proclivity() != sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
+  if (!el && arm.proclivity() != sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
     return Invalid(path + ".proclivity", "applies to EL arms only");
   }
-  if (!el && arm->depth_counts() != sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
+  if (!el && arm.depth_counts() != sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
     return Invalid(path + ".depth_counts", "applies to EL arms only");
   }
-  if (!command && !arm->command().empty()) {
+  if (!command && !arm.command().empty()) {
     return Invalid(path + ".command",
                    "applies to AGENT_KIND_COMMAND arms only (to run every "
                    "arm through a program, use --agent-cmd)");
   }
+  return absl::OkStatus();
+}
 
+// The arm's grid: its alpha, depth and scope values expanded into lists,
+// with the defaults (alpha 0, an EL arm's depth 4, an RL arm's scope 2);
+// an arm without depth or scope values has no such field.
+absl::Status ResolveGrid(sweep::v1::SweepArm* arm, const std::string& path) {
+  const bool el = arm->agent() == sweep::v1::AGENT_KIND_EL;
+  const bool rl = arm->agent() == sweep::v1::AGENT_KIND_RL;
   auto alpha = ExpandParam(arm->alpha(), path + ".alpha", Param::kAlpha);
   if (!alpha.ok()) return alpha.status();
   if (alpha->empty()) alpha->push_back(0);
@@ -238,35 +270,18 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
   if (el && depth->empty()) depth->push_back(4);
   SetValues(arm->mutable_depth(), *depth);
   if (depth->empty()) arm->clear_depth();
-  if (el) {
-    if (absl::Status s = ResolveElChoices(*depth, path, arm); !s.ok()) {
-      return s;
-    }
-  }
 
   auto scope = ExpandParam(arm->scope(), path + ".scope", Param::kScope);
   if (!scope.ok()) return scope.status();
   if (rl && scope->empty()) scope->push_back(2);
   SetValues(arm->mutable_scope(), *scope);
   if (scope->empty()) arm->clear_scope();
+  return absl::OkStatus();
+}
 
-  if (rl) {
-    if (arm->rl_algorithm() == sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
-      arm->set_rl_algorithm(sweep::v1::RL_ALGORITHM_PLANNER);
-    }
-    if (!sweep::v1::RlAlgorithm_IsValid(arm->rl_algorithm())) {
-      return Invalid(path + ".rl_algorithm",
-                     absl::StrCat("unknown algorithm ",
-                                  static_cast<int>(arm->rl_algorithm())));
-    }
-    if (!arm->has_gamma()) arm->set_gamma(0.9);
-    if (!(arm->gamma() >= 0 && arm->gamma() < 1)) {
-      return Invalid(path + ".gamma", absl::StrCat(FormatNumber(arm->gamma()),
-                                                   " is not in [0, 1)"));
-    }
-    if (absl::Status s = ResolveRlChoices(path, arm); !s.ok()) return s;
-  }
-
+// The arm's valences: the paper's by default, every one finite.
+absl::Status ResolveValences(sweep::v1::SweepArm* arm,
+                             const std::string& path) {
   auto* val = arm->mutable_valences();
   for (auto [has, set, get, name, fallback] :
        {std::tuple{val->has_step_ok(), &sweep::v1::Valences::set_step_ok,
@@ -282,23 +297,47 @@ absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
       return Invalid(absl::StrCat(path, ".valences.", name), "not finite");
     }
   }
+  return absl::OkStatus();
+}
 
+// The command that runs the arm's trials, if any: --agent-cmd for every
+// arm, or else an AGENT_KIND_COMMAND arm's own, whose placeholders the arm
+// can fill.
+absl::Status CheckCommand(const sweep::v1::SweepArm& arm,
+                          const std::string& path,
+                          absl::string_view agent_cmd) {
   if (!agent_cmd.empty()) {
-    absl::Status status = CheckTemplate(agent_cmd, "--agent-cmd", *arm);
+    absl::Status status = CheckTemplate(agent_cmd, "--agent-cmd", arm);
     if (!status.ok()) {
       return Invalid(path, status.message());
     }
-  } else if (command) {
-    if (arm->command().empty()) {
+  } else if (arm.agent() == sweep::v1::AGENT_KIND_COMMAND) {
+    if (arm.command().empty()) {
       return Invalid(path + ".command",
                      "an AGENT_KIND_COMMAND arm needs a command (or give "
                      "--agent-cmd)");
     }
-    absl::Status status =
-        CheckTemplate(arm->command(), path + ".command", *arm);
+    absl::Status status = CheckTemplate(arm.command(), path + ".command", arm);
     if (!status.ok()) return status;
   }
   return absl::OkStatus();
+}
+
+absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
+                        absl::string_view agent_cmd,
+                        absl::flat_hash_set<std::string>* labels) {
+  if (absl::Status s = CheckAgentKind(*arm, path); !s.ok()) return s;
+  if (absl::Status s = ResolveLabel(arm, path, labels); !s.ok()) return s;
+  if (absl::Status s = CheckFieldsOfKind(*arm, path); !s.ok()) return s;
+  if (absl::Status s = ResolveGrid(arm, path); !s.ok()) return s;
+  if (arm->agent() == sweep::v1::AGENT_KIND_EL) {
+    if (absl::Status s = ResolveElChoices(path, arm); !s.ok()) return s;
+  }
+  if (arm->agent() == sweep::v1::AGENT_KIND_RL) {
+    if (absl::Status s = ResolveRlChoices(path, arm); !s.ok()) return s;
+  }
+  if (absl::Status s = ResolveValences(arm, path); !s.ok()) return s;
+  return CheckCommand(*arm, path, agent_cmd);
 }
 
 absl::Status ResolveSession(sweep::v1::SweepSpec* spec) {
@@ -325,6 +364,101 @@ absl::Status ResolveSession(sweep::v1::SweepSpec* spec) {
   clock->set_mode(v1::CLOCK_MODE_LOCKSTEP);
   if (!clock->has_deadline_ms()) clock->set_deadline_ms(600000);
   return absl::OkStatus();
+}
+
+// The sweep's own settings: repetitions, seed, ticks, maze, window,
+// concurrency and trial timeout, with their defaults.
+absl::Status ResolveSettings(sweep::v1::SweepSpec* spec) {
+  if (!spec->has_repetitions()) spec->set_repetitions(1);
+  if (spec->repetitions() < 1 || spec->repetitions() > 100000) {
+    return Invalid("repetitions",
+                   absl::StrCat(spec->repetitions(), " is not in 1 … 100000"));
+  }
+  if (!spec->has_base_seed()) spec->set_base_seed(1);
+  if (!spec->has_ticks()) spec->set_ticks(1000);
+  if (spec->ticks() < 1 || spec->ticks() > 10'000'000) {
+    return Invalid("ticks",
+                   absl::StrCat(spec->ticks(), " is not in 1 … 10000000"));
+  }
+  if (!spec->has_maze()) spec->mutable_maze()->set_builtin("paper-8x10");
+  if (!spec->has_window()) {
+    spec->set_window(
+        static_cast<uint32_t>(std::min<uint64_t>(100, spec->ticks())));
+  }
+  if (spec->window() < 1 || spec->window() > spec->ticks()) {
+    return Invalid("window", absl::StrCat(spec->window(), " is not in 1 … ",
+                                          spec->ticks(), " (ticks)"));
+  }
+  // Unset stays unset: how many trials run at once depends on the agents
+  // (TrialsInFlight) and changes no result.
+  if (spec->has_concurrency() &&
+      (spec->concurrency() < 1 || spec->concurrency() > kMaxConcurrency)) {
+    return Invalid(
+        "concurrency",
+        absl::StrCat(spec->concurrency(), " is not in 1 … ", kMaxConcurrency));
+  }
+  if (!spec->has_trial_timeout_s()) spec->set_trial_timeout_s(600);
+  if (!(spec->trial_timeout_s() >= 1 && spec->trial_timeout_s() <= 86400)) {
+    return Invalid("trial_timeout_s",
+                   absl::StrCat(FormatNumber(spec->trial_timeout_s()),
+                                " is not in 1 … 86400"));
+  }
+  return absl::OkStatus();
+}
+
+// How many trials the resolved spec has, at most kMaxTrials.
+absl::StatusOr<uint64_t> CountTrials(const sweep::v1::SweepSpec& spec) {
+  uint64_t total = 0;
+  for (const auto& arm : spec.arms()) {
+    const uint64_t points = static_cast<uint64_t>(arm.alpha().values_size()) *
+                            std::max(1, arm.depth().values_size()) *
+                            std::max(1, arm.scope().values_size());
+    total += points * spec.repetitions();
+    if (total > kMaxTrials) {
+      return Invalid("arms", absl::StrCat("the sweep has more than ",
+                                          kMaxTrials, " trials"));
+    }
+  }
+  return total;
+}
+
+// A parameter's values, or one nullopt for a parameter the arm lacks.
+std::vector<std::optional<double>> OptionalValues(
+    const sweep::v1::ParameterValues& v) {
+  std::vector<std::optional<double>> out;
+  for (double x : v.values()) out.push_back(x);
+  if (out.empty()) out.push_back(std::nullopt);
+  return out;
+}
+
+// The `total` trials of the resolved spec, numbered in order: arm by arm,
+// then alpha, depth, scope and repetition; each with its seeds.
+std::vector<Trial> ListTrials(const sweep::v1::SweepSpec& spec,
+                              uint64_t total) {
+  std::vector<Trial> trials;
+  trials.reserve(total);
+  for (int a = 0; a < spec.arms_size(); ++a) {
+    const auto& arm = spec.arms(a);
+    for (double alpha : arm.alpha().values()) {
+      for (auto depth : OptionalValues(arm.depth())) {
+        for (auto scope : OptionalValues(arm.scope())) {
+          for (uint32_t rep = 0; rep < spec.repetitions(); ++rep) {
+            Trial t;
+            t.number = trials.size();
+            t.arm = a;
+            t.alpha = alpha;
+            if (depth) t.depth = static_cast<int>(*depth);
+            t.scope = scope;
+            t.rep = rep;
+            t.seed = world::DeriveSeed(spec.base_seed(), t.number);
+            t.agent_seed = world::DeriveSeed(t.seed, 1);
+            trials.push_back(t);
+          }
+        }
+      }
+    }
+  }
+  return trials;
 }
 
 }  // namespace
@@ -426,83 +560,14 @@ absl::StatusOr<Sweep> ResolveSweep(sweep::v1::SweepSpec spec,
                    agent_cmd, &labels);
     if (!status.ok()) return status;
   }
-  if (!spec.has_repetitions()) spec.set_repetitions(1);
-  if (spec.repetitions() < 1 || spec.repetitions() > 100000) {
-    return Invalid("repetitions",
-                   absl::StrCat(spec.repetitions(), " is not in 1 … 100000"));
-  }
-  if (!spec.has_base_seed()) spec.set_base_seed(1);
-  if (!spec.has_ticks()) spec.set_ticks(1000);
-  if (spec.ticks() < 1 || spec.ticks() > 10'000'000) {
-    return Invalid("ticks",
-                   absl::StrCat(spec.ticks(), " is not in 1 … 10000000"));
-  }
-  if (!spec.has_maze()) spec.mutable_maze()->set_builtin("paper-8x10");
-  if (!spec.has_window()) {
-    spec.set_window(
-        static_cast<uint32_t>(std::min<uint64_t>(100, spec.ticks())));
-  }
-  if (spec.window() < 1 || spec.window() > spec.ticks()) {
-    return Invalid("window", absl::StrCat(spec.window(), " is not in 1 … ",
-                                          spec.ticks(), " (ticks)"));
-  }
-  // Unset stays unset: how many trials run at once depends on the agents
-  // (TrialsInFlight) and changes no result.
-  if (spec.has_concurrency() &&
-      (spec.concurrency() < 1 || spec.concurrency() > kMaxConcurrency)) {
-    return Invalid(
-        "concurrency",
-        absl::StrCat(spec.concurrency(), " is not in 1 … ", kMaxConcurrency));
-  }
-  if (!spec.has_trial_timeout_s()) spec.set_trial_timeout_s(600);
-  if (!(spec.trial_timeout_s() >= 1 && spec.trial_timeout_s() <= 86400)) {
-    return Invalid("trial_timeout_s",
-                   absl::StrCat(FormatNumber(spec.trial_timeout_s()),
-                                " is not in 1 … 86400"));
-  }
+  if (absl::Status s = ResolveSettings(&spec); !s.ok()) return s;
   absl::Status session = ResolveSession(&spec);
   if (!session.ok()) return session;
 
+  auto total = CountTrials(spec);
+  if (!total.ok()) return total.status();
   Sweep sweep;
-  uint64_t total = 0;
-  for (const auto& arm : spec.arms()) {
-    const uint64_t points = static_cast<uint64_t>(arm.alpha().values_size()) *
-                            std::max(1, arm.depth().values_size()) *
-                            std::max(1, arm.scope().values_size());
-    total += points * spec.repetitions();
-    if (total > kMaxTrials) {
-      return Invalid("arms", absl::StrCat("the sweep has more than ",
-                                          kMaxTrials, " trials"));
-    }
-  }
-  sweep.trials.reserve(total);
-  for (int a = 0; a < spec.arms_size(); ++a) {
-    const auto& arm = spec.arms(a);
-    auto optional_values = [](const sweep::v1::ParameterValues& v) {
-      std::vector<std::optional<double>> out;
-      for (double x : v.values()) out.push_back(x);
-      if (out.empty()) out.push_back(std::nullopt);
-      return out;
-    };
-    for (double alpha : arm.alpha().values()) {
-      for (auto depth : optional_values(arm.depth())) {
-        for (auto scope : optional_values(arm.scope())) {
-          for (uint32_t rep = 0; rep < spec.repetitions(); ++rep) {
-            Trial t;
-            t.number = sweep.trials.size();
-            t.arm = a;
-            t.alpha = alpha;
-            if (depth) t.depth = static_cast<int>(*depth);
-            t.scope = scope;
-            t.rep = rep;
-            t.seed = world::DeriveSeed(spec.base_seed(), t.number);
-            t.agent_seed = world::DeriveSeed(t.seed, 1);
-            sweep.trials.push_back(t);
-          }
-        }
-      }
-    }
-  }
+  sweep.trials = ListTrials(spec, *total);
 
   // The maze and the rest of the session are checked here, with the
   // server's default limits, so that a bad one stops the sweep before its
