@@ -364,6 +364,110 @@ absl::Status CheckOptions(const RunOptions& options) {
   return absl::OkStatus();
 }
 
+// The trials of the shard not done yet, by who plays them.
+struct PendingTrials {
+  std::vector<const Trial*> built_in;  // the built-in agents
+  std::vector<const Trial*> commands;  // agent commands
+};
+
+// The trials to run now: those of the shard that `results` does not hold
+// yet. Counts the shard's trials, and those done before, in `summary`.
+PendingTrials FindPending(const Sweep& sweep, const RunOptions& options,
+                          const ResultsDir& results, RunSummary* summary) {
+  PendingTrials pending;
+  for (const Trial& trial : sweep.trials) {
+    if (!options.shard.Has(trial.number)) continue;
+    ++summary->total;
+    if (results.Done(trial.number)) {
+      ++summary->done_before;
+    } else if (options.agent_cmd.empty() &&
+               BuiltIn(sweep.spec.arms(trial.arm))) {
+      pending.built_in.push_back(&trial);
+    } else {
+      pending.commands.push_back(&trial);
+    }
+  }
+  return pending;
+}
+
+// How many trials run at once, and on how many streams.
+struct Parallelism {
+  size_t built_in = 0;  // built-in agents' trials in flight
+  size_t commands = 0;  // commands' trials in flight
+  size_t streams = 0;   // batched streams, or in-process threads
+};
+
+Parallelism PlanParallelism(const Sweep& sweep, const RunOptions& options,
+                            const PendingTrials& pending) {
+  Parallelism p;
+  // The per-trial transport spends a thread per trial, as commands do.
+  p.built_in = std::min<size_t>(
+      pending.built_in.size(),
+      TrialsInFlight(sweep.spec, options.transport != Transport::kPerTrial));
+  p.commands = std::min<size_t>(pending.commands.size(),
+                                TrialsInFlight(sweep.spec, /*built_in=*/false));
+  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  p.streams = options.streams > 0 ? options.streams : cores;
+  return p;
+}
+
+// The server the trials run on and a connection to it; none when every
+// trial runs in process.
+struct TrialConnection {
+  std::unique_ptr<service::Server> embedded;  // or null: options.server
+  std::unique_ptr<client::Connection> conn;
+  client::ConnectOptions connect;
+};
+
+absl::StatusOr<TrialConnection> ConnectTrialServer(
+    const RunOptions& options, const PendingTrials& pending,
+    const Parallelism& parallelism) {
+  TrialConnection c;
+  if (pending.commands.empty() && options.transport == Transport::kInProcess) {
+    return c;
+  }
+  const bool watched =
+      !pending.commands.empty() || options.transport == Transport::kPerTrial;
+  auto server =
+      TrialServer(options, parallelism.built_in + parallelism.commands, watched,
+                  &c.embedded);
+  if (!server.ok()) return server.status();
+  c.connect = *server;
+  auto opened = client::Connection::Open(c.connect);
+  if (!opened.ok()) return opened.status();
+  c.conn = *std::move(opened);
+  return c;
+}
+
+// Runs the pending trials until all have ended or the sweep is
+// interrupted: the commands' on a thread of their own, the built-in
+// agents' on options.transport. `per_trial` is null without a server.
+void RunPending(const Sweep& sweep, const RunOptions& options,
+                const client::ConnectOptions& connect,
+                PerTrialRunner* per_trial, PendingTrials pending,
+                const Parallelism& parallelism, TrialSink& sink) {
+  TrialQueue built_in_queue(std::move(pending.built_in)),
+      command_queue(std::move(pending.commands));
+  std::thread command_thread([&] {
+    if (command_queue.size() > 0) {
+      RunPerTrial(*per_trial, command_queue, parallelism.commands, sink);
+    }
+  });
+  switch (options.transport) {
+    case Transport::kBatched:
+      RunBatched(sweep, connect, options, built_in_queue, parallelism.built_in,
+                 parallelism.streams, sink);
+      break;
+    case Transport::kPerTrial:
+      RunPerTrial(*per_trial, built_in_queue, parallelism.built_in, sink);
+      break;
+    case Transport::kInProcess:
+      RunInProcess(sweep, built_in_queue, parallelism.streams, sink);
+      break;
+  }
+  command_thread.join();
+}
+
 }  // namespace
 
 absl::StatusOr<Transport> ParseTransport(absl::string_view name) {
@@ -391,48 +495,14 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
                        SpecFileText(sweep, options.agent_cmd), options.mode);
   if (!results.ok()) return results.status();
 
-  // The trials to run now: those of built-in agents, and those of commands.
-  std::vector<const Trial*> built_in, commands;
   RunSummary summary;
-  for (const Trial& trial : sweep.trials) {
-    if (!options.shard.Has(trial.number)) continue;
-    ++summary.total;
-    if ((*results)->Done(trial.number)) {
-      ++summary.done_before;
-    } else if (options.agent_cmd.empty() &&
-               BuiltIn(sweep.spec.arms(trial.arm))) {
-      built_in.push_back(&trial);
-    } else {
-      commands.push_back(&trial);
-    }
-  }
-  // The per-trial transport spends a thread per trial, as commands do.
-  const size_t built_in_flight = std::min<size_t>(
-      built_in.size(),
-      TrialsInFlight(sweep.spec, options.transport != Transport::kPerTrial));
-  const size_t commands_flight = std::min<size_t>(
-      commands.size(), TrialsInFlight(sweep.spec, /*built_in=*/false));
-  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
-  const size_t streams = options.streams > 0 ? options.streams : cores;
-
-  // A server, unless every trial runs in process.
-  std::unique_ptr<service::Server> embedded;
-  std::unique_ptr<client::Connection> conn;
-  client::ConnectOptions connect;
-  if (!commands.empty() || options.transport != Transport::kInProcess) {
-    const bool watched =
-        !commands.empty() || options.transport == Transport::kPerTrial;
-    auto server = TrialServer(options, built_in_flight + commands_flight,
-                              watched, &embedded);
-    if (!server.ok()) return server.status();
-    connect = *server;
-    auto opened = client::Connection::Open(connect);
-    if (!opened.ok()) return opened.status();
-    conn = *std::move(opened);
-  }
-  summary.server = options.transport == Transport::kInProcess && !conn
+  PendingTrials pending = FindPending(sweep, options, **results, &summary);
+  const Parallelism parallelism = PlanParallelism(sweep, options, pending);
+  auto server = ConnectTrialServer(options, pending, parallelism);
+  if (!server.ok()) return server.status();
+  summary.server = options.transport == Transport::kInProcess && !server->conn
                        ? "in process"
-                       : connect.server;
+                       : server->connect.server;
 
   const absl::Time start = absl::Now();
   Progress progress(options.progress, options.progress_is_terminal,
@@ -440,27 +510,10 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
   TrialSink sink(options, results->get(), &progress, &summary);
   const std::string logs = absl::StrCat(options.out_dir, "/logs");
   std::optional<PerTrialRunner> per_trial;
-  if (conn) per_trial.emplace(sweep, options, *conn, logs);
-  TrialQueue built_in_queue(std::move(built_in)), command_queue(commands);
-
-  std::thread command_thread([&] {
-    if (command_queue.size() > 0) {
-      RunPerTrial(*per_trial, command_queue, commands_flight, sink);
-    }
-  });
-  switch (options.transport) {
-    case Transport::kBatched:
-      RunBatched(sweep, connect, options, built_in_queue, built_in_flight,
-                 streams, sink);
-      break;
-    case Transport::kPerTrial:
-      RunPerTrial(*per_trial, built_in_queue, built_in_flight, sink);
-      break;
-    case Transport::kInProcess:
-      RunInProcess(sweep, built_in_queue, streams, sink);
-      break;
-  }
-  command_thread.join();
+  if (server->conn) per_trial.emplace(sweep, options, *server->conn, logs);
+  RunPending(sweep, options, server->connect,
+             per_trial.has_value() ? &*per_trial : nullptr, std::move(pending),
+             parallelism, sink);
 
   progress.Finish();
   summary.interrupted = sink.Stopping();
@@ -468,7 +521,7 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
   std::sort(
       summary.failures.begin(), summary.failures.end(),
       [](const Failure& a, const Failure& b) { return a.trial < b.trial; });
-  if (embedded) embedded->Shutdown(absl::Seconds(1));
+  if (server->embedded) server->embedded->Shutdown(absl::Seconds(1));
   // The external agents' logs of failed trials stay; an empty folder goes.
   rmdir(logs.c_str());
   return summary;
