@@ -22,6 +22,7 @@
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 #include "umwelt/version.h"
+#include "wire/signals.h"
 
 namespace {
 
@@ -218,11 +219,7 @@ bool Configure(Flags& f) {
 // as ordinary code in main, which waits on the pipe.
 bool CatchSignals() {
   if (pipe(signal_pipe) != 0) return false;
-  struct sigaction action = {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  umwelt::wire::HandleStopSignals(OnSignal);
   return true;
 }
 

@@ -1,7 +1,5 @@
 #include "agents/harness/cli.h"
 
-#include <signal.h>
-
 #include <atomic>
 #include <iostream>
 #include <optional>
@@ -18,6 +16,7 @@
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 #include "umwelt/version.h"
+#include "wire/signals.h"
 
 namespace umwelt::harness {
 namespace {
@@ -34,14 +33,6 @@ constexpr char kExitCodes[] =
 std::atomic<bool> interrupted{false};
 
 void OnSignal(int) { interrupted.store(true); }
-
-void CatchSignals() {
-  struct sigaction action = {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
 
 // Passes every event on to several observers.
 class Fanout final : public PlayObserver {
@@ -338,7 +329,7 @@ int Main(int argc, char** argv, AgentCommand& agent,
   observers.Add(&console);
   if (csv != nullptr) observers.Add(&rows);
 
-  CatchSignals();
+  wire::HandleStopSignals(OnSignal);
   absl::StatusOr<Report> report = Run(**policy, *options, &observers);
   if (!report.ok()) {
     return Fail(program, report.status(),

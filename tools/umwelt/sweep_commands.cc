@@ -17,6 +17,7 @@
 #include "experiments/runner.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "wire/signals.h"
 
 namespace umwelt::experiments {
 namespace {
@@ -33,14 +34,6 @@ void OnSignal(int sig) {
   signal(sig, SIG_DFL);
 }
 
-void CatchSignals() {
-  struct sigaction action = {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
-
 // The embedded server logs to stderr, away from the results on stdout.
 void SetLogLevel(const std::string& level) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt"));
@@ -50,7 +43,7 @@ void SetLogLevel(const std::string& level) {
 // Runs the sweep and prints the outcome; the exit code.
 int RunAndReport(const Sweep& sweep, RunOptions options, absl::Duration* wall) {
   options.interrupted = &interrupted;
-  CatchSignals();
+  wire::HandleStopSignals(OnSignal);
   auto summary = RunSweep(sweep, options);
   if (!summary.ok()) {
     std::cerr << "umwelt sweep: " << summary.status().message() << "\n";
