@@ -157,10 +157,10 @@ TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
   const std::string out = Dir("sensitivity");
   // In process: 8 settings of 2 seed sets are 1952 trials, and the table,
   // not the transport, is under test here (RunnerTest compares transports).
-  RunResult r = RunCli({"reproduce", "--sensitivity", "--reps", "2",
-                        "--seed-sets", "2", "--transport", "in-process",
-                        "--out", out, "--quiet"},
-                       absl::Minutes(10));
+  RunResult r =
+      RunCli({"reproduce", "--sensitivity", "--reps", "2", "--seed-sets", "2",
+              "--transport", "in-process", "--out", out, "--quiet"},
+             absl::Minutes(10));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("Which choice decides each claim:"));
   const std::string table = Read(out + "/SENSITIVITY.md");
