@@ -13,9 +13,6 @@ target_link_libraries(agents_test
   PRIVATE umwelt_harness umwelt_el umwelt_rl umwelt_service GTest::gtest_main
           umwelt_warnings)
 umwelt_use_pch(agents_test TEST)
-target_compile_definitions(agents_test PRIVATE
-  UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
-  UMWELT_RL_PATH="$<TARGET_FILE:umwelt-rl>")
 target_include_directories(agents_test PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(agents_test umwelt-el umwelt-rl)
 # The 15-seed claims of BehaviourTest play 45 full trials over gRPC: about

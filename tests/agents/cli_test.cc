@@ -15,6 +15,7 @@
 #include "absl/strings/str_split.h"
 #include "gtest/gtest.h"
 #include "tests/agents/test_support.h"
+#include "tests/paths.h"
 
 namespace umwelt::harness::testing {
 namespace {

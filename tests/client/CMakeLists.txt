@@ -13,7 +13,5 @@ target_link_libraries(client_test
   PRIVATE umwelt_client umwelt_service GTest::gtest_main GTest::gmock
           umwelt_warnings)
 umwelt_use_pch(client_test TEST)
-target_compile_definitions(client_test
-  PRIVATE UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>")
 add_dependencies(client_test umwelt)
 gtest_discover_tests(client_test DISCOVERY_TIMEOUT 60)

@@ -8,10 +8,6 @@ add_executable(experiments_test
 target_link_libraries(experiments_test
   PRIVATE umwelt_experiments umwelt_record GTest::gtest_main GTest::gmock umwelt_warnings)
 umwelt_use_pch(experiments_test TEST)
-target_compile_definitions(experiments_test PRIVATE
-  UMWELT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
-  UMWELT_PY_STUBS="${PROJECT_BINARY_DIR}/agents/python/gen")
 add_dependencies(experiments_test umwelt-el umwelt_python_stubs)
 gtest_discover_tests(experiments_test
   TEST_PREFIX "experiments."
@@ -25,9 +21,6 @@ target_link_libraries(experiments_cli_test
   PRIVATE umwelt_client umwelt_service GTest::gtest_main GTest::gmock
           umwelt_warnings)
 umwelt_use_pch(experiments_cli_test TEST)
-target_compile_definitions(experiments_cli_test
-  PRIVATE UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>"
-          UMWELT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(experiments_cli_test umwelt)
 gtest_discover_tests(experiments_cli_test
   TEST_PREFIX "experiments."

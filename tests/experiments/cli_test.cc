@@ -15,6 +15,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/client/test_support.h"
+#include "tests/paths.h"
 
 namespace umwelt::client::testing {
 namespace {
@@ -207,9 +208,9 @@ TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
               HasSubstr("S...#.........#....."));
   // An independent reading of the CSV files gives every cell again.
   RunResult check =
-      Subprocess::Start({"/usr/bin/python3",
-                         UMWELT_SOURCE_DIR "/tests/experiments/check_claims.py",
-                         out})
+      Subprocess::Start(
+          {"/usr/bin/python3",
+           UMWELT_TEST_SOURCE("tests/experiments/check_claims.py"), out})
           ->Wait(absl::Minutes(3));
   EXPECT_EQ(check.exit_code, 0) << check.out << check.err;
   EXPECT_THAT(check.out, HasSubstr("56 of 56 cells"));

@@ -24,6 +24,7 @@
 #include "server/record/recording.h"
 #include "server/record/resimulator.h"
 #include "server/service/server.h"
+#include "tests/paths.h"
 
 namespace umwelt::experiments {
 namespace {

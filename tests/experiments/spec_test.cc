@@ -11,6 +11,7 @@
 #include "gmock/gmock.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "gtest/gtest.h"
+#include "tests/paths.h"
 #include "world/rng.h"
 
 namespace umwelt::experiments {
@@ -341,7 +342,7 @@ TEST(SweepSpecTest, Shards) {
 
 // deploy/sweeps/paper.txtpb says what `umwelt reproduce` runs.
 TEST(SweepSpecTest, PaperSpecFileMatchesReproduce) {
-  auto file = LoadSweepSpec(UMWELT_SOURCE_DIR "/deploy/sweeps/paper.txtpb");
+  auto file = LoadSweepSpec(UMWELT_TEST_SOURCE("deploy/sweeps/paper.txtpb"));
   ASSERT_TRUE(file.ok()) << file.status();
   auto from_file = ResolveSweep(*file);
   auto from_code = ResolveSweep(PaperSpec(15, 1));
@@ -355,7 +356,7 @@ TEST(SweepSpecTest, ExampleSpecsResolve) {
   for (const char* name :
        {"paper-rl.txtpb", "python-agent.txtpb", "sensitivity.txtpb"}) {
     auto spec =
-        LoadSweepSpec(absl::StrCat(UMWELT_SOURCE_DIR "/deploy/sweeps/", name));
+        LoadSweepSpec(absl::StrCat(UMWELT_SOURCE_DIR, "/deploy/sweeps/", name));
     ASSERT_TRUE(spec.ok()) << spec.status();
     auto sweep = ResolveSweep(*spec);
     EXPECT_TRUE(sweep.ok()) << name << ": " << sweep.status();

@@ -31,6 +31,7 @@
 #include "server/record/resimulator.h"
 #include "server/service/recorder.h"
 #include "tests/client/test_support.h"
+#include "tests/paths.h"
 #include "tests/server/test_support.h"
 #include "umwelt/v1/recording.grpc.pb.h"
 #include "world/rng.h"

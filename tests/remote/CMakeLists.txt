@@ -9,15 +9,6 @@ target_link_libraries(remote_test
   PRIVATE umwelt_harness umwelt_client umwelt_service
           GTest::gtest_main GTest::gmock umwelt_warnings)
 umwelt_use_pch(remote_test TEST)
-target_compile_definitions(remote_test PRIVATE
-  UMWELT_MAKE_PKI="${CMAKE_CURRENT_SOURCE_DIR}/make_pki.sh"
-  UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>"
-  UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>"
-  UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
-  UMWELT_RL_PATH="$<TARGET_FILE:umwelt-rl>"
-  UMWELT_PY_AGENT="${PROJECT_SOURCE_DIR}/agents/python/umwelt_agent.py"
-  UMWELT_PY_STUBS="${PROJECT_BINARY_DIR}/agents/python/gen"
-  UMWELT_NODE_AGENT="${PROJECT_SOURCE_DIR}/agents/node/umwelt-agent.js")
 add_dependencies(remote_test umwelt-server umwelt umwelt-el umwelt-rl umwelt_python_stubs)
 gtest_discover_tests(remote_test
   TEST_PREFIX "remote."

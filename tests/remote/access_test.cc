@@ -11,6 +11,7 @@
 #include "grpcpp/create_channel.h"
 #include "gtest/gtest.h"
 #include "server/service/gate.h"
+#include "tests/paths.h"
 #include "tests/remote/support.h"
 #include "umwelt/v1/recording.grpc.pb.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"

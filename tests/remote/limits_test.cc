@@ -21,6 +21,7 @@
 #include "grpcpp/create_channel.h"
 #include "gtest/gtest.h"
 #include "tests/agents/test_support.h"
+#include "tests/paths.h"
 #include "tests/remote/support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 

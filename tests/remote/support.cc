@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "gtest/gtest.h"
+#include "tests/paths.h"
 
 namespace umwelt::remote_test {
 

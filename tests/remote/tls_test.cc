@@ -12,6 +12,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/agents/test_support.h"
+#include "tests/paths.h"
 #include "tests/remote/support.h"
 
 namespace umwelt::remote_test {

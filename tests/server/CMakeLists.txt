@@ -1,7 +1,6 @@
 add_executable(server_test config_test.cc session_test.cc server_test.cc)
 target_link_libraries(server_test PRIVATE umwelt_service GTest::gtest_main umwelt_warnings)
 umwelt_use_pch(server_test TEST)
-target_compile_definitions(server_test PRIVATE UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>")
 add_dependencies(server_test umwelt-server)
 gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 

@@ -17,6 +17,7 @@
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
+#include "tests/paths.h"
 #include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 #include "umwelt/version.h"

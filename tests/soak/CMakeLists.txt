@@ -18,12 +18,6 @@ target_link_libraries(fault_test
   PRIVATE umwelt_record umwelt_service umwelt_client GTest::gtest_main
           umwelt_warnings)
 umwelt_use_pch(fault_test TEST)
-target_compile_definitions(fault_test PRIVATE
-  UMWELT_CLI_PATH="$<TARGET_FILE:umwelt>"
-  UMWELT_SERVER_PATH="$<TARGET_FILE:umwelt-server>"
-  UMWELT_EL_PATH="$<TARGET_FILE:umwelt-el>"
-  UMWELT_RL_PATH="$<TARGET_FILE:umwelt-rl>"
-  UMWELT_FAULT_AGENT_PATH="$<TARGET_FILE:umwelt-fault-agent>")
 add_dependencies(fault_test umwelt umwelt-server umwelt-el umwelt-rl umwelt-fault-agent)
 gtest_discover_tests(fault_test TEST_PREFIX "fault." DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 180)

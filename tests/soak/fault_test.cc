@@ -35,6 +35,7 @@
 #include "server/record/recording.h"
 #include "server/record/resimulator.h"
 #include "tests/client/test_support.h"
+#include "tests/paths.h"
 #include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 

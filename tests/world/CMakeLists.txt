@@ -8,6 +8,4 @@ add_executable(world_test
 target_link_libraries(world_test
   PRIVATE umwelt_world absl::str_format GTest::gtest_main umwelt_warnings)
 # The independent Python reference behind the RNG and maze goldens.
-target_compile_definitions(world_test PRIVATE
-  UMWELT_RNG_GOLDEN_PY="${CMAKE_CURRENT_SOURCE_DIR}/rng_golden.py")
 gtest_discover_tests(world_test DISCOVERY_TIMEOUT 60)

@@ -16,6 +16,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "gtest/gtest.h"
+#include "tests/paths.h"
 #include "world/maze.h"
 #include "world/rng.h"
 
