@@ -54,6 +54,9 @@ namespace {
 namespace v1 = umwelt::v1;
 using Clock = std::chrono::steady_clock;
 
+// Ticks the server keeps for late watchers (--tick-history).
+constexpr int kTickHistory = 256;
+
 double Seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
@@ -80,10 +83,12 @@ struct ServerProcess {
       if (!freopen(log.c_str(), "w", stderr)) _exit(127);
       const std::string rec = dir + "/recordings";
       const std::string sessions = std::to_string(max_sessions);
+      const std::string history = std::to_string(kTickHistory);
       execl(bin.c_str(), bin.c_str(), "--listen", "127.0.0.1:0", "--record-dir",
             rec.c_str(), "--max-sessions", sessions.c_str(),
-            "--max-experiments-per-second", "0", "--tick-history", "256",
-            "--log-level", "warn", static_cast<char*>(nullptr));
+            "--max-experiments-per-second", "0", "--tick-history",
+            history.c_str(), "--log-level", "warn",
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     // "listening on ADDRESS" on stdout (a sanitizer build on a busy
@@ -522,7 +527,10 @@ int main(int argc, char** argv) {
       c->mutable_clock()->set_period_ms(period_ms);
     } else {
       c->mutable_clock()->set_mode(v1::CLOCK_MODE_LOCKSTEP);
-      c->mutable_clock()->set_deadline_ms(5000);
+      // Long enough that no tick resolves without an agent that is only
+      // slow (a session's first tick opens when its agents have joined,
+      // before the load starts): a late experiment here is an error.
+      c->mutable_clock()->set_deadline_ms(60000);
     }
     grpc::ClientContext ctx;
     ctx.set_deadline(Deadline(10));
@@ -583,7 +591,9 @@ int main(int argc, char** argv) {
   }
 
   // Samples of the server's RSS and descriptors: the first after a warm-up
-  // (the tick histories filled, every stream open), then every tenth.
+  // (every stream open, and the tick histories full: a realtime session
+  // takes kTickHistory periods to fill its own, 12.8 s at 50 ms), then
+  // every tenth.
   struct Sample {
     double t;
     long rss_kb;
@@ -591,7 +601,8 @@ int main(int argc, char** argv) {
     uint64_t agent_ticks;
   };
   std::vector<Sample> samples;
-  const double warmup = std::min(10.0, seconds / 4);
+  const double warmup = std::min(
+      seconds / 3, std::max(10.0, kTickHistory * period_ms / 1000.0 + 2));
   const double step = std::max(1.0, seconds / 10);
   double next_sample = warmup;
   while (true) {
