@@ -23,4 +23,7 @@ foreach(test IN LISTS web_tests)
   # Chromium and the servers share the machine's two cores: one at a time.
   set_tests_properties(${name} PROPERTIES TIMEOUT 180 RESOURCE_LOCK chromium
                        LABELS browser)
+  if(UMWELT_SANITIZE)
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT UMWELT_SANITIZED=1)
+  endif()
 endforeach()

@@ -144,7 +144,14 @@ test('a recording chunk is a keyframe, its ticks and meters, then the next tick'
   assert.match(more.at(-1).data.end.message, /ends at tick 40 \(complete/);
 });
 
-test('a viewer that stops reading gets keyframes, not a growing queue', {timeout: 150000}, async () => {
+// A sanitised server and agent play about 150 lockstep ticks a second here:
+// the 20000 ticks would take minutes, so that build leaves this test to the
+// release one.
+const sanitized = process.env.UMWELT_SANITIZED === '1';
+test('a viewer that stops reading gets keyframes, not a growing queue', {
+  timeout: 150000,
+  skip: sanitized && 'a sanitised build plays the 20000 ticks too slowly; the release build runs it',
+}, async () => {
   const {server, gateway, rpc} = await setUp();
   // A fast lockstep session, with more ticks than the gateway's queue for
   // one viewer (1024 events) and the sockets' buffers hold: here the two
