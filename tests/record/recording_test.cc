@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <string>
@@ -520,18 +521,26 @@ class SlowSink final : public Sink {
   absl::Duration delay_;
 };
 
+// Files whose every write takes 20 ms while *slow holds (always, without
+// `slow`).
+std::function<absl::StatusOr<std::unique_ptr<Sink>>(const std::string&)>
+SlowFiles(std::shared_ptr<std::atomic<bool>> slow = nullptr) {
+  return
+      [slow](const std::string& path) -> absl::StatusOr<std::unique_ptr<Sink>> {
+        auto file = CreateSinkFile(path);
+        if (!file.ok()) return file.status();
+        if (slow && !*slow) return file;
+        return std::unique_ptr<Sink>(
+            new SlowSink(*std::move(file), absl::Milliseconds(20)));
+      };
+}
+
 TEST_F(RecorderTest, ADiskThatCannotKeepUpNeverSlowsTheSession) {
   service::ServerConfig config;
   service::RecorderOptions options;
   options.dir = dir_;
   options.queue_entries = 32;
-  options.create_file =
-      [](const std::string& path) -> absl::StatusOr<std::unique_ptr<Sink>> {
-    auto file = CreateSinkFile(path);
-    if (!file.ok()) return file.status();
-    return std::unique_ptr<Sink>(
-        new SlowSink(*std::move(file), absl::Milliseconds(20)));
-  };
+  options.create_file = SlowFiles();
   auto recorder = service::Recorder::Open(options);
   ASSERT_TRUE(recorder.ok());
   config.registry.recorder = *recorder;
@@ -591,14 +600,7 @@ TEST_F(RecorderTest, AllTheQueuesTogetherAreBounded) {
   options.queue_entries = 100000;
   options.total_queue_entries = 64;
   auto slow = std::make_shared<std::atomic<bool>>(true);
-  options.create_file =
-      [slow](const std::string& path) -> absl::StatusOr<std::unique_ptr<Sink>> {
-    auto file = CreateSinkFile(path);
-    if (!file.ok()) return file.status();
-    if (!*slow) return file;
-    return std::unique_ptr<Sink>(
-        new SlowSink(*std::move(file), absl::Milliseconds(20)));
-  };
+  options.create_file = SlowFiles(slow);
   auto recorder = service::Recorder::Open(options);
   ASSERT_TRUE(recorder.ok());
   config.registry.recorder = *recorder;
