@@ -27,3 +27,6 @@ foreach(test IN LISTS web_tests)
     set_tests_properties(${name} PROPERTIES ENVIRONMENT UMWELT_SANITIZED=1)
   endif()
 endforeach()
+# Its slow-viewer test plays a 40000-tick session (about 10 s here, minutes
+# on a loaded machine).
+set_tests_properties(web.Gateway PROPERTIES TIMEOUT 300)

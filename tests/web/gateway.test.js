@@ -145,18 +145,18 @@ test('a recording chunk is a keyframe, its ticks and meters, then the next tick'
 });
 
 // A sanitised server and agent play about 150 lockstep ticks a second here:
-// the 20000 ticks would take minutes, so that build leaves this test to the
+// the 40000 ticks would take minutes, so that build leaves this test to the
 // release one.
 const sanitized = process.env.UMWELT_SANITIZED === '1';
 test('a viewer that stops reading gets keyframes, not a growing queue', {
-  timeout: 150000,
-  skip: sanitized && 'a sanitised build plays the 20000 ticks too slowly; the release build runs it',
+  timeout: 200000,
+  skip: sanitized && 'a sanitised build plays the 40000 ticks too slowly; the release build runs it',
 }, async () => {
   const {server, gateway, rpc} = await setUp();
   // A fast lockstep session, with more ticks than the gateway's queue for
   // one viewer (1024 events) and the sockets' buffers hold: here the two
-  // held up to 7000 ticks' events.
-  const TICKS = 20000;
+  // held 7000 ticks' events in some runs and over 20000 in one.
+  const TICKS = 40000;
   const id = s.umwelt(['--server', server.address, 'session', 'create', '--ticks', String(TICKS)])
       .split('\n')[0].trim();
   const u = new URL(gateway.url);
@@ -191,7 +191,7 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {
   // The viewer reads nothing until the whole session has been played, however
   // fast or slow this machine plays it.
   await s.waitFor('the session to end', async () => n((await rpc.getSession(id)).tick) === TICKS,
-      120000);
+      180000);
   reading = true;
   res.resume();
   await done;
