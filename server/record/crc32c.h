@@ -12,8 +12,13 @@
 namespace umwelt::record::crc32c {
 
 // The CRC-32C of `data` continued from `crc` (the CRC of what came
-// before; 0 to start). Extend(0, "123456789") == 0xE3069283.
+// before; 0 to start). Extend(0, "123456789") == 0xE3069283. Uses the
+// CPU's CRC-32C instruction where it has one (SSE4.2 on x86-64).
 uint32_t Extend(uint32_t crc, absl::string_view data);
+// The same from a table, a byte at a time: what Extend falls back to.
+uint32_t ExtendPortable(uint32_t crc, absl::string_view data);
+// Whether Extend uses the CPU's instruction.
+bool Accelerated();
 inline uint32_t Value(absl::string_view data) { return Extend(0, data); }
 
 // A CRC stored next to the data it covers is masked, so that the CRC of a

@@ -98,6 +98,30 @@ TEST(Crc32c, StandardResults) {
   EXPECT_EQ(crc32c::Unmask(crc32c::Mask(crc)), crc);
 }
 
+// The CPU's instruction (where Extend uses it) and the table agree on
+// every length and alignment, continued or not.
+TEST(Crc32c, InstructionAndTableAgree) {
+  std::string data(70000, '\0');
+  uint32_t x = 12345;
+  for (char& c : data) {
+    x = x * 1103515245u + 12345u;
+    c = static_cast<char>(x >> 16);
+  }
+  const absl::string_view all(data);
+  for (size_t offset = 0; offset < 8; ++offset) {
+    for (size_t n = 0; n < 80; ++n) {
+      const absl::string_view part = all.substr(offset, n);
+      ASSERT_EQ(crc32c::Value(part), crc32c::ExtendPortable(0, part))
+          << "offset " << offset << ", length " << n;
+      ASSERT_EQ(crc32c::Extend(0x1234567u, part),
+                crc32c::ExtendPortable(0x1234567u, part));
+    }
+  }
+  EXPECT_EQ(crc32c::Value(all), crc32c::ExtendPortable(0, all));
+  EXPECT_EQ(crc32c::ExtendPortable(0, "123456789"), 0xE3069283u);
+  RecordProperty("accelerated", crc32c::Accelerated() ? "yes" : "no");
+}
+
 TEST_F(LogTest, EmptyFileReadsNothingAndWarnsNothing) {
   auto r = Read("");
   EXPECT_TRUE(r.records.empty());
