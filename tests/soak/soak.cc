@@ -12,7 +12,8 @@
 // second, p50/p99 latency, errors by kind, the server's RSS and open file
 // descriptors sampled through the run, and the recordings verified.
 // Exit 0 when there was no unexpected error, every recording verifies and
-// neither RSS nor file descriptors grew past the bounds below; 1 otherwise.
+// neither RSS nor file descriptors kept growing (the bounds below); 1
+// otherwise.
 //
 //   umwelt-soak --server-bin build/bin/umwelt-server [--seconds 60]
 //               [--sessions 256] [--agents 4] [--dir DIR]
@@ -29,6 +30,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -741,9 +743,27 @@ int main(int argc, char** argv) {
   std::printf("server exit status after SIGTERM: %d\n", server_exit);
 
   // No leak: descriptors within a few of the warm-up's (connections come
-  // and go), memory within 25 % + 64 MB of it.
+  // and go). Memory fills for minutes after the warm-up before it levels
+  // off (malloc's arenas and the recorder's queues reach their peaks; in
+  // a 30 min run 98 MB at 15 s, 210 MB at 15 min, 214 MB at the end), so
+  // a leak is growth that goes on: the second half of the load may add at
+  // most half what the first half added, plus 8 MB; and the end stays
+  // within twice the warm-up's RSS plus 64 MB.
   const bool fds_flat = last.fds <= first.fds + 8;
-  const bool rss_flat = last.rss_kb <= first.rss_kb * 5 / 4 + 64 * 1024;
+  const double mid_t = (first.t + last.t) / 2;
+  const Sample& mid = *std::min_element(
+      samples.begin(), samples.end(), [&](const Sample& a, const Sample& b) {
+        return std::abs(a.t - mid_t) < std::abs(b.t - mid_t);
+      });
+  const long first_half_kb = mid.rss_kb - first.rss_kb;
+  const long second_half_kb = last.rss_kb - mid.rss_kb;
+  std::printf(
+      "server RSS growth: %+ld kB from t=%.0f s to t=%.0f s, %+ld kB from "
+      "there to the end\n",
+      first_half_kb, first.t, mid.t, second_half_kb);
+  const bool rss_flat =
+      second_half_kb <= std::max(0L, first_half_kb) / 2 + 8 * 1024 &&
+      last.rss_kb <= first.rss_kb * 2 + 64 * 1024;
   if (!fds_flat) std::printf("FAIL: open fds grew\n");
   if (!rss_flat) std::printf("FAIL: RSS grew\n");
   const bool pass = errors == 0 && bad.empty() &&
