@@ -302,10 +302,11 @@ absl::StatusOr<v1::SessionInfo> Connection::GetSession(
   return std::move(*resp.mutable_session());
 }
 
-absl::StatusOr<v1::ListSessionsResponse> Connection::ListSessions() const {
+absl::StatusOr<v1::ListSessionsResponse> Connection::ListSessions(
+    const v1::ListSessionsRequest& request) const {
   v1::ListSessionsResponse resp;
   absl::Status s = Unary(nullptr, [&](grpc::ClientContext* ctx) {
-    return sessions_->ListSessions(ctx, v1::ListSessionsRequest(), &resp);
+    return sessions_->ListSessions(ctx, request, &resp);
   });
   if (!s.ok()) return s;
   return resp;

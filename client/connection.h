@@ -216,7 +216,9 @@ class Connection {
       const v1::SessionConfig& config) const;
   absl::StatusOr<v1::SessionInfo> GetSession(
       const std::string& session_id) const;
-  absl::StatusOr<v1::ListSessionsResponse> ListSessions() const;
+  // Every session; or, with a request, those it names (revision 2).
+  absl::StatusOr<v1::ListSessionsResponse> ListSessions(
+      const v1::ListSessionsRequest& request = {}) const;
   // The session as it is after the call.
   absl::StatusOr<v1::SessionInfo> CloseSession(
       const std::string& session_id) const;

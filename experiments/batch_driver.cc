@@ -26,8 +26,9 @@ constexpr absl::Duration kFirstBackoff = absl::Milliseconds(100);
 constexpr absl::Duration kMaxBackoff = absl::Seconds(5);
 constexpr absl::Duration kGiveUpAfter = absl::Seconds(60);
 
-// Lanes whose food is due in one round from which one ListSessions serves
-// them all instead of a GetSession each.
+// Lanes whose food is due in one round from which one ListSessions (of
+// their sessions only, without configs) serves them all instead of a
+// GetSession each.
 constexpr size_t kListSessionsFrom = 8;
 
 // The response arena's first block, reused every round: a round of 256 RL
@@ -359,7 +360,10 @@ void BatchDriver::CountFood(const std::vector<Lane*>& lanes) {
   absl::flat_hash_map<std::string, const v1::SessionInfo*> by_id;
   absl::StatusOr<v1::ListSessionsResponse> list;
   if (due.size() >= kListSessionsFrom) {
-    list = conn_->ListSessions();
+    v1::ListSessionsRequest request;
+    for (const Lane* lane : due) request.add_session_ids(lane->session);
+    request.set_omit_config(true);
+    list = conn_->ListSessions(request);
     if (list.ok()) {
       for (const v1::SessionInfo& info : list->sessions()) {
         by_id[info.session_id()] = &info;

@@ -8,6 +8,6 @@ add_library(umwelt_service STATIC
   server.cc)
 target_link_libraries(umwelt_service
   PUBLIC umwelt_wire umwelt_record umwelt_proto gRPC::grpc++ gRPC::grpc++_reflection
-         absl::synchronization absl::time absl::flat_hash_map spdlog::spdlog
+         absl::synchronization absl::time absl::flat_hash_map absl::flat_hash_set spdlog::spdlog
   PRIVATE umwelt_warnings)
 umwelt_use_pch(umwelt_service)

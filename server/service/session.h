@@ -111,6 +111,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void Close(absl::string_view why, bool server_stopping = false);
 
   v1::SessionInfo Info() const;
+  // Info into `*info` (which should be empty), without the config unless
+  // `with_config`.
+  void FillInfo(v1::SessionInfo* info, bool with_config) const;
   bool ended() const;
   // Experiments waiting for the open tick (one per agent at most): lets a
   // test wait until what it sent has arrived.

@@ -103,10 +103,16 @@ std::shared_ptr<const v1::Tick> Session::TickProto(
 }
 
 v1::SessionInfo Session::Info() const {
-  absl::MutexLock lock(&mu_);
   v1::SessionInfo info;
+  FillInfo(&info, /*with_config=*/true);
+  return info;
+}
+
+void Session::FillInfo(v1::SessionInfo* out, bool with_config) const {
+  absl::MutexLock lock(&mu_);
+  v1::SessionInfo& info = *out;
   info.set_session_id(id_);
-  *info.mutable_config() = config_.config;
+  if (with_config) *info.mutable_config() = config_.config;
   info.set_status(status_);
   info.set_tick(world_->tick());
   info.set_food_placed(world_->food_placed());
@@ -128,7 +134,6 @@ v1::SessionInfo Session::Info() const {
   } else {
     info.mutable_recording()->set_state(v1::RecordingStatus::STATE_OFF);
   }
-  return info;
 }
 
 void Session::JoinResponseOf(const Agent& a, v1::JoinResponse* resp) const {

@@ -1,7 +1,10 @@
 #include <optional>
+#include <string>
 #include <utility>
 
+#include "absl/container/flat_hash_set.h"
 #include "absl/status/status.h"
+#include "absl/strings/string_view.h"
 #include "server/service/service.h"
 #include "server/service/tick_stream_reactor.h"
 #include "spdlog/spdlog.h"
@@ -41,9 +44,21 @@ grpc::ServerUnaryReactor* SessionServiceImpl::GetSession(
 }
 
 grpc::ServerUnaryReactor* SessionServiceImpl::ListSessions(
-    grpc::CallbackServerContext* ctx, const v1::ListSessionsRequest*,
+    grpc::CallbackServerContext* ctx, const v1::ListSessionsRequest* req,
     v1::ListSessionsResponse* resp) {
-  for (const auto& s : registry_->List()) *resp->add_sessions() = s->Info();
+  const bool with_config = !req->omit_config();
+  if (req->session_ids().empty()) {
+    for (const auto& s : registry_->List()) {
+      s->FillInfo(resp->add_sessions(), with_config);
+    }
+  } else {
+    absl::flat_hash_set<absl::string_view> listed;
+    for (const std::string& id : req->session_ids()) {
+      if (!listed.insert(id).second) continue;
+      auto session = registry_->Get(id);
+      if (session.ok()) (*session)->FillInfo(resp->add_sessions(), with_config);
+    }
+  }
   return wire::FinishNow(ctx, absl::OkStatus());
 }
 

@@ -14,6 +14,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "gtest/gtest.h"
 #include "tests/client/test_support.h"
+#include "umwelt/version.h"
 
 namespace umwelt::client {
 namespace {
@@ -69,7 +70,8 @@ TEST_F(CliTest, ServerInfo) {
   EXPECT_EQ(r.err, "");
   EXPECT_THAT(r.out, HasSubstr(absl::StrCat("umwelt-server 0.1.0 at ",
                                             server_.address())));
-  EXPECT_THAT(r.out, HasSubstr("umwelt.v1 revision 1"));
+  EXPECT_THAT(
+      r.out, HasSubstr(absl::StrCat("umwelt.v1 revision ", kProtocolRevision)));
   EXPECT_THAT(r.out, HasSubstr("lockstep, realtime"));
   EXPECT_THAT(r.out, HasSubstr("paper-8x10, open-8x10"));
   EXPECT_THAT(r.out, HasSubstr("7 sessions, 16 agents and 32 watchers"));
@@ -80,7 +82,7 @@ TEST_F(CliTest, ServerInfoJson) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto info = FromJson<v1::GetServerInfoResponse>(r.out);
   EXPECT_EQ(info.protocol(), "umwelt.v1");
-  EXPECT_EQ(info.protocol_revision(), 1u);
+  EXPECT_EQ(info.protocol_revision(), kProtocolRevision);
   EXPECT_EQ(info.limits().max_sessions(), 7u);
   ASSERT_GE(info.builtin_mazes_size(), 1);
   EXPECT_EQ(info.builtin_mazes(0), "paper-8x10");
@@ -490,7 +492,7 @@ class ScriptedServer final : public v1::ServerService::Service,
                              const v1::GetServerInfoRequest*,
                              v1::GetServerInfoResponse* resp) override {
     resp->set_protocol("umwelt.v1");
-    resp->set_protocol_revision(1);
+    resp->set_protocol_revision(kProtocolRevision);
     return grpc::Status::OK;
   }
   grpc::Status GetSession(grpc::ServerContext*, const v1::GetSessionRequest*,

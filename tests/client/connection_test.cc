@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -41,8 +42,10 @@ TEST(CheckServerInfo, RefusesAnOlderRevision) {
   absl::Status s = CheckServerInfo(Info("umwelt.v1", 0), "h:1");
   EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(std::string(s.message()),
-              HasSubstr("has protocol revision 0 of umwelt.v1; this client "
-                        "needs revision 1 or later: upgrade the server"));
+              HasSubstr(absl::StrCat(
+                  "has protocol revision 0 of umwelt.v1; this client needs "
+                  "revision ",
+                  kProtocolRevision, " or later: upgrade the server")));
 }
 
 TEST(Connection, OpensToARealServer) {
@@ -58,6 +61,38 @@ TEST(Connection, OpensToARealServer) {
   auto list = (*conn)->ListSessions();
   ASSERT_TRUE(list.ok()) << list.status();
   EXPECT_EQ(list->sessions_size(), 0);
+}
+
+TEST(Connection, ListsTheSessionsAskedForInTheirOrder) {
+  testing::TestServer server;
+  auto conn = Connection::Open({.server = server.address()});
+  ASSERT_TRUE(conn.ok()) << conn.status();
+  std::vector<std::string> ids;
+  for (int i = 0; i < 3; ++i) {
+    auto created = (*conn)->CreateSession(v1::SessionConfig());
+    ASSERT_TRUE(created.ok()) << created.status();
+    ids.push_back(created->session().session_id());
+  }
+  auto all = (*conn)->ListSessions();
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->sessions_size(), 3);
+  EXPECT_TRUE(all->sessions(0).has_config());
+
+  // Each id once, in the order asked; an unknown one left out.
+  v1::ListSessionsRequest request;
+  for (const std::string& id :
+       {ids[2], std::string("no-such-session"), ids[0], ids[2]}) {
+    request.add_session_ids(id);
+  }
+  request.set_omit_config(true);
+  auto some = (*conn)->ListSessions(request);
+  ASSERT_TRUE(some.ok()) << some.status();
+  ASSERT_EQ(some->sessions_size(), 2);
+  EXPECT_EQ(some->sessions(0).session_id(), ids[2]);
+  EXPECT_EQ(some->sessions(1).session_id(), ids[0]);
+  EXPECT_FALSE(some->sessions(0).has_config());
+  EXPECT_EQ(some->sessions(0).width(), all->sessions(2).width());
+  EXPECT_EQ(some->sessions(0).status(), all->sessions(2).status());
 }
 
 TEST(Connection, UnreachableServerFailsFastNamingIt) {
