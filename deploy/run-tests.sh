@@ -18,24 +18,24 @@
 #      on demand);
 #   7. every parser of outside input under libFuzzer, 30 s each
 #      (deploy/fuzz.sh);
-#   8. with --tsan: the concurrency-heavy tests (server, recorder, faults)
-#      in a ThreadSanitizer build (the tsan preset; not yet by default: its
-#      cost in CI is not measured yet);
+#   8. the concurrency-heavy tests (server, recorder, faults, the sweep
+#      runner) in a ThreadSanitizer build (the tsan preset; --no-tsan skips
+#      them): about 5 min to build from nothing, 1 min of tests;
 #   9. the unit and integration tests again in an ASan/UBSan build.
 # Run deploy/install-deps.sh --tests first on a new machine.
-#   deploy/run-tests.sh [--no-asan] [--tsan] [--no-soak]
+#   deploy/run-tests.sh [--no-asan] [--no-tsan] [--no-soak]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 asan=1
-tsan=0
+tsan=1
 soak=1
 for arg in "$@"; do
   case "$arg" in
     --no-asan) asan=0 ;;
-    --tsan) tsan=1 ;;
+    --no-tsan) tsan=0 ;;
     --no-soak) soak=0 ;;
-    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --tsan, --no-soak)" >&2; exit 2 ;;
+    *) echo "run-tests.sh: unknown option '$arg' (expected --no-asan, --no-tsan, --no-soak)" >&2; exit 2 ;;
   esac
 done
 
@@ -124,9 +124,9 @@ deploy/fuzz.sh 30
 if [ "$tsan" = 1 ]; then
   step "ThreadSanitizer build (the concurrency-heavy tests)"
   cmake --preset tsan >/dev/null
-  cmake --build --preset tsan --target server_test record_test fault_test
+  cmake --build --preset tsan --target server_test record_test fault_test experiments_test
   step "tests (ThreadSanitizer)"
-  ctest --preset tsan -R '^(Session|Server|Record|StreamRecording|DiskFull|fault\.)'
+  ctest --preset tsan -R '^(Session|Server|Record|StreamRecording|DiskFull|fault\.|experiments\.)'
 fi
 
 if [ "$asan" = 1 ]; then

@@ -122,6 +122,10 @@ class ExperimentStreamReactor final
 
   void OnDone() override {
     gate_->UnregisterStream(stop_handle_);
+    // gRPC calls OnDone after every other reaction has returned; taking
+    // the lock once orders their last writes before the delete for
+    // ThreadSanitizer too (gRPC's own ordering is invisible to it).
+    { absl::MutexLock lock(&mu_); }
     delete this;
   }
 
