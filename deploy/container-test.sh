@@ -140,7 +140,9 @@ build_s=$(($(date +%s) - start))
 grep -E '^(cache )?(hits|misses|Hits|Misses)|^ *(Hits|Misses|Cacheable)|Remote storage' "$tmp/build.log" | sed 's/^/  ccache: /' || true
 size=$(docker image inspect -f '{{.Size}}' "$image")
 say "built $image in ${build_s} s; image size $((size / 1000000)) MB"
-grep -c ' ---> Using cache' "$tmp/build.log" | xargs printf '  %s build steps from the layer cache\n'
+# grep -c exits 1 when it counts none (a first build): not a failure.
+cached=$(grep -c ' ---> Using cache' "$tmp/build.log" || true)
+say "$cached build steps from the layer cache"
 
 # --- the image ---------------------------------------------------------------
 user=$(docker image inspect -f '{{.Config.User}}' "$image")
