@@ -152,11 +152,13 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {
   timeout: 200000,
   skip: sanitized && 'a sanitised build plays the 40000 ticks too slowly; the release build runs it',
 }, async () => {
-  const {server, gateway, rpc} = await setUp();
-  // A fast lockstep session, with more ticks than the gateway's queue for
-  // one viewer (1024 events) and the sockets' buffers hold: here the two
-  // held 7000 ticks' events in some runs and over 20000 in one.
-  const TICKS = 40000;
+  const {server, rpc} = await setUp();
+  // A gateway whose sockets hold little (16 KB sent; the kernel's own
+  // grows to 4 MB here, which held from 7000 to over 40000 ticks' events
+  // from run to run), and a fast lockstep session with far more ticks than
+  // that and the gateway's queue for one viewer (1024 events) hold.
+  const gateway = await s.startGateway(['--server', server.address, 'web', '--send-buffer-kb', '16']);
+  const TICKS = 20000;
   const id = s.umwelt(['--server', server.address, 'session', 'create', '--ticks', String(TICKS)])
       .split('\n')[0].trim();
   const u = new URL(gateway.url);
@@ -196,10 +198,20 @@ test('a viewer that stops reading gets keyframes, not a growing queue', {
   res.resume();
   await done;
   const keyframes = events.filter((e) => e.name === 'keyframe').map((e) => n(e.data.keyframe.tick));
-  // The session's own keyframes come every 100 ticks; a resync is one at
-  // another tick.
-  const resyncs = keyframes.filter((t) => t % 100 !== 0);
-  assert.ok(resyncs.length >= 1, `keyframes at ${keyframes.slice(0, 20)}`);
+  // A resync is a keyframe that skips ticks (the viewer's queue was
+  // dropped); the session's own keyframes come every 100 ticks, each right
+  // after the tick before it.
+  let expected = null;
+  let resyncs = 0;
+  for (const e of events) {
+    if (e.name === 'keyframe') {
+      const t = n(e.data.keyframe.tick);
+      if (expected !== null && t > expected) resyncs++;
+      expected = t;
+    }
+    if (e.name === 'tick') expected = n(e.data.tick.tick) + 1;
+  }
+  assert.ok(resyncs >= 1, `keyframes at ${keyframes.slice(0, 20)}`);
   // After every keyframe the ticks go on from its tick, without a gap.
   let next = null;
   for (const e of events) {

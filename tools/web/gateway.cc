@@ -1,5 +1,7 @@
 #include "tools/web/gateway.h"
 
+#include <sys/socket.h>
+
 #include <algorithm>
 #include <utility>
 #include <vector>
@@ -237,6 +239,14 @@ absl::StatusOr<std::unique_ptr<Gateway>> Gateway::Start(
   g->http_->set_read_timeout(10);
   g->http_->set_write_timeout(10);
   g->http_->set_payload_max_length(64 << 10);
+  if (options.send_buffer_bytes > 0) {
+    // Set on the listening socket; every accepted connection inherits it.
+    const int bytes = static_cast<int>(options.send_buffer_bytes);
+    g->http_->set_socket_options([bytes](socket_t sock) {
+      httplib::default_socket_options(sock);
+      setsockopt(sock, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+    });
+  }
   g->Route();
   const std::string bind_host =
       g->host_ == "localhost" ? "127.0.0.1" : g->host_;

@@ -51,6 +51,10 @@ struct GatewayOptions {
   // Streams open at once (live viewers and recording chunks); more are
   // refused with 503 naming --max-viewers.
   size_t max_viewers = 32;
+  // The kernel's send buffer of each connection, in bytes; 0: the
+  // kernel's own, which grows to megabytes, so that a viewer who stops
+  // reading is noticed (and resynchronised) only once that much is held.
+  size_t send_buffer_bytes = 0;
   FeedOptions feed;
   LibraryOptions library;
   // Sessions come from `connect` when set; recordings from `recordings_dir`

@@ -41,6 +41,12 @@ WebCommands::WebCommands(CLI::App& app) {
                    "loading)")
       ->capture_default_str()
       ->check(CLI::Range(1u, 4096u));
+  web_->add_option("--send-buffer-kb", send_buffer_kb_,
+                   "each connection's kernel send buffer; 0: the kernel's "
+                   "own (it grows to megabytes, which a viewer that stops "
+                   "reading fills before the gateway resynchronises it)")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, 65536u));
   web_->add_option("--recording-cache-mb", cache_mb_,
                    "memory for recordings being replayed")
       ->capture_default_str()
@@ -67,6 +73,7 @@ std::optional<int> WebCommands::Run(const client::ConnectOptions& connect,
   options.listen = listen_;
   options.insecure_listen = insecure_listen_;
   options.max_viewers = max_viewers_;
+  options.send_buffer_bytes = size_t{send_buffer_kb_} << 10;
   options.recordings_dir = recordings_;
   options.use_server = server_given || recordings_.empty();
   options.feed.window = window_;

@@ -44,6 +44,7 @@ class WebCommands {
   std::string valences_file_;
   uint32_t max_viewers_ = 32;
   uint32_t cache_mb_ = 1024;
+  uint32_t send_buffer_kb_ = 0;
   std::string log_level_ = "warn";
 };
 
