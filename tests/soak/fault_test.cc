@@ -192,8 +192,21 @@ TEST(AgentKilled, ItsRestartWithTheTokenResumesAndEveryTickIsAppliedOnce) {
   ASSERT_FALSE(a_token.empty());
   ASSERT_EQ(kill(a->pid(), SIGKILL), 0);
   a->Wait(absl::Seconds(10));
-  const uint64_t killed_at = session->Info().tick();
-  // The session waits for the dead agent (its experiment may be pending).
+  // An experiment the agent sent just before it died may still reach the
+  // server and resolve one more tick; after that the session waits for the
+  // dead agent.
+  const uint64_t at_kill = session->Info().tick();
+  uint64_t killed_at = at_kill;
+  for (absl::Time stable_since = absl::Now();
+       absl::Now() - stable_since < absl::Milliseconds(500);) {
+    absl::SleepFor(absl::Milliseconds(50));
+    const uint64_t t = session->Info().tick();
+    if (t != killed_at) {
+      killed_at = t;
+      stable_since = absl::Now();
+    }
+  }
+  EXPECT_LE(killed_at, at_kill + 1);
   absl::SleepFor(absl::Milliseconds(300));
   EXPECT_EQ(session->Info().tick(), killed_at);
   EXPECT_LT(killed_at, kTicks);
