@@ -56,6 +56,12 @@ Kernel Pick() {
   return TableKernel;
 }
 
+// The kernel Extend uses, chosen once.
+Kernel Active() {
+  static const Kernel kernel = Pick();
+  return kernel;
+}
+
 const unsigned char* Bytes(absl::string_view data) {
   return reinterpret_cast<const unsigned char*>(data.data());
 }
@@ -63,14 +69,13 @@ const unsigned char* Bytes(absl::string_view data) {
 }  // namespace
 
 uint32_t Extend(uint32_t crc, absl::string_view data) {
-  static const Kernel kernel = Pick();
-  return ~kernel(~crc, Bytes(data), data.size());
+  return ~Active()(~crc, Bytes(data), data.size());
 }
 
 uint32_t ExtendPortable(uint32_t crc, absl::string_view data) {
   return ~TableKernel(~crc, Bytes(data), data.size());
 }
 
-bool Accelerated() { return Pick() != TableKernel; }
+bool Accelerated() { return Active() != TableKernel; }
 
 }  // namespace umwelt::record::crc32c

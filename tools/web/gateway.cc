@@ -3,6 +3,8 @@
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -244,7 +246,12 @@ absl::StatusOr<std::unique_ptr<Gateway>> Gateway::Start(
     const int bytes = static_cast<int>(options.send_buffer_bytes);
     g->http_->set_socket_options([bytes](socket_t sock) {
       httplib::default_socket_options(sock);
-      setsockopt(sock, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+      if (setsockopt(sock, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes) != 0) {
+        spdlog::warn(
+            "web: --send-buffer-kb: cannot set the send buffer ({}); "
+            "the kernel's own is used",
+            std::strerror(errno));
+      }
     });
   }
   g->Route();
