@@ -82,13 +82,11 @@ class ExperimentStreamReactor final
         }
         WriteReadyLocked();
       } else {
-        batch->remaining = n;
-        outstanding_ += n;
+        batch->remaining.store(n, std::memory_order_relaxed);
+        ++outstanding_;
       }
     }
-    if (!refused) {
-      for (int i = 0; i < n; ++i) Submit(batch.get(), i);
-    }
+    if (!refused) SubmitAll(batch.get());
     absl::MutexLock lock(&mu_);
     // Pipelining is bounded: stop reading while too much is in flight.
     if (broken_ || finished_) {
@@ -164,7 +162,7 @@ class ExperimentStreamReactor final
       response =
           google::protobuf::Arena::CreateMessage<v1::ExperimentStreamResponse>(
               &arena);
-      remaining = 0;
+      remaining.store(0, std::memory_order_relaxed);
     }
     ExperimentStreamReactor* const reactor;
     const size_t block_size;
@@ -172,7 +170,10 @@ class ExperimentStreamReactor final
     google::protobuf::Arena arena;
     v1::ExperimentStreamRequest* request = nullptr;    // on `arena`
     v1::ExperimentStreamResponse* response = nullptr;  // on `arena`
-    int remaining = 0;  // guarded by reactor->mu_
+    // Experiments still without an outcome. Each outcome is filled in its
+    // own slot without the reactor's lock; the one that takes this to 0
+    // takes the lock (release/acquire orders every slot before the write).
+    std::atomic<int> remaining{0};
   };
 
   void StartNextReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
@@ -218,44 +219,65 @@ class ExperimentStreamReactor final
     return s;
   }
 
-  // Called from OnReadDone only, so the session cache needs no lock. The
-  // batch stays alive in batches_ until its response is written, which is
-  // after every callback of it has run.
-  void Submit(Batch* batch, int i) {
-    const v1::Experiment& e = batch->request->experiments(i);
+  // Submits the batch's experiments, each run of consecutive experiments
+  // of one session in one call (one lock of the session per run). Called
+  // from OnReadDone only, so the session cache needs no lock. The batch
+  // stays alive in batches_ until its response is written, which is after
+  // every callback of it has run.
+  void SubmitAll(Batch* batch) {
+    const auto& experiments = batch->request->experiments();
+    const int n = experiments.size();
     // Small enough to be stored inside the std::function.
-    auto done = [batch, i](absl::StatusOr<const v1::Result*> r) {
-      batch->reactor->Complete(batch, i, r);
+    auto done_of = [batch](int i) -> Session::ResultCallback {
+      return [batch, i](absl::StatusOr<const v1::Result*> r) {
+        batch->reactor->Complete(batch, i, r);
+      };
     };
-    if (auto s = gate_->AdmitExperiments(connection_, 1); !s.ok()) {
-      done(s);
-      return;
+    for (int i = 0; i < n;) {
+      const std::string& id = experiments.Get(i).session_id();
+      int end = i + 1;
+      while (end < n && experiments.Get(end).session_id() == id) ++end;
+      run_.clear();
+      run_indices_.clear();
+      for (int k = i; k < end; ++k) {
+        if (auto s = gate_->AdmitExperiments(connection_, 1); !s.ok()) {
+          done_of(k)(s);
+        } else {
+          run_.push_back(&experiments.Get(k));
+          run_indices_.push_back(k);
+        }
+      }
+      i = end;
+      if (run_.empty()) continue;
+      auto session = Lookup(id);
+      if (!session.ok()) {
+        for (int k : run_indices_) done_of(k)(session.status());
+        continue;
+      }
+      (*session)->SubmitAll(run_,
+                            [&](size_t k) { return done_of(run_indices_[k]); });
     }
-    auto session = Lookup(e.session_id());
-    if (!session.ok()) {
-      done(session.status());
-      return;
-    }
-    (*session)->Submit(e, std::move(done));
   }
 
+  // Fills outcome i (its slot is this call's alone); the last outcome of
+  // the batch starts its write when it is the oldest.
   void Complete(Batch* batch, int i, absl::StatusOr<const v1::Result*> r) {
+    auto* o = batch->response->mutable_outcomes(i);
+    if (r.ok()) {
+      o->mutable_result()->CopyFrom(**r);
+    } else {
+      const v1::Experiment& failed = batch->request->experiments(i);
+      auto* err = o->mutable_error();
+      err->set_code(r.status().raw_code());
+      err->set_message(std::string(r.status().message()));
+      err->set_session_id(failed.session_id());
+      err->set_agent_id(failed.agent_id());
+    }
+    if (batch->remaining.fetch_sub(1, std::memory_order_acq_rel) != 1) return;
     bool finish = false;
     grpc::Status status;
     {
       absl::MutexLock lock(&mu_);
-      auto* o = batch->response->mutable_outcomes(i);
-      if (r.ok()) {
-        o->mutable_result()->CopyFrom(**r);
-      } else {
-        const v1::Experiment& failed = batch->request->experiments(i);
-        auto* err = o->mutable_error();
-        err->set_code(r.status().raw_code());
-        err->set_message(std::string(r.status().message()));
-        err->set_session_id(failed.session_id());
-        err->set_agent_id(failed.agent_id());
-      }
-      --batch->remaining;
       --outstanding_;
       WriteReadyLocked();
       finish = MaybeFinishLocked(&status);
@@ -282,7 +304,7 @@ class ExperimentStreamReactor final
   // Starts writing the oldest batch if it is complete.
   void WriteReadyLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (writing_ || broken_ || finished_ || batches_.empty() ||
-        batches_.front()->remaining > 0) {
+        batches_.front()->remaining.load(std::memory_order_acquire) > 0) {
       return;
     }
     writing_ = true;
@@ -325,12 +347,17 @@ class ExperimentStreamReactor final
   const std::string connection_;  // the peer, for the rate limit
   const uint32_t max_batch_;
   absl::flat_hash_map<std::string, std::weak_ptr<Session>> sessions_;
+  // SubmitAll's run of one session's admitted experiments, and their
+  // indices in the batch.
+  std::vector<const v1::Experiment*> run_;
+  std::vector<int> run_indices_;
   absl::Mutex mu_;
   // The batch the read in progress fills.
   std::shared_ptr<Batch> next_;
   std::vector<std::shared_ptr<Batch>> spare_ ABSL_GUARDED_BY(mu_);
   size_t first_block_ ABSL_GUARDED_BY(mu_) = kFirstBlock;
   std::deque<std::shared_ptr<Batch>> batches_ ABSL_GUARDED_BY(mu_);
+  // Batches submitted whose outcomes are not all in.
   int64_t outstanding_ ABSL_GUARDED_BY(mu_) = 0;
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
   bool reads_done_ ABSL_GUARDED_BY(mu_) = false;

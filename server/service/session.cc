@@ -305,50 +305,66 @@ void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
   Wakes wakes;
   {
     absl::MutexLock lock(&mu_);
-    auto fail = [&](absl::Status s) {
-      done.emplace_back(std::move(done_cb), s);
-    };
-    auto agent = Authenticate(e.agent_id(), e.agent_token());
-    if (!agent.ok()) {
-      fail(agent.status());
-    } else if (Agent& a = **agent; !a.active) {
-      fail(absl::FailedPreconditionError(
-          absl::StrCat(a.id, " has left session ", id_)));
-    } else if (a.last_result && e.seq() == a.last_seq &&
-               e.tick() == a.last_result->tick()) {
-      // A repeat (for example after a reconnect): answered, not re-applied.
-      done.emplace_back(std::move(done_cb), a.last_result);
-    } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
-               status_ == v1::EPISODE_STATUS_CLOSED) {
-      fail(EndedError("no more experiments are accepted"));
-    } else if (e.tick() != world_->tick()) {
-      fail(absl::FailedPreconditionError(absl::StrCat(
-          "experiment for tick ", e.tick(), " but the open tick of session ",
-          id_, " is ", world_->tick(),
-          e.tick() < world_->tick() ? " (that tick is already resolved)"
-                                    : " (that tick is not open yet)")));
-    } else if (a.pending) {
-      if (a.pending->seq == e.seq()) {
-        a.waiters.push_back(std::move(done_cb));
-      } else {
-        fail(absl::FailedPreconditionError(
-            absl::StrCat(a.id, " already sent experiment seq=", a.pending->seq,
-                         " for tick ", e.tick(), "; one experiment per tick")));
-      }
-    } else if (a.last_result && e.seq() <= a.last_seq) {
-      fail(absl::FailedPreconditionError(
-          absl::StrCat("seq ", e.seq(), " of ", a.id,
-                       " is not greater than its last seq ", a.last_seq)));
-    } else if (auto type = wire::FromProto(e.experiment()); !type.ok()) {
-      fail(type.status());
-    } else {
-      a.pending = Agent::Pending{e.seq(), *type};
-      a.waiters.push_back(std::move(done_cb));
-      ++pending_;
-      MaybeResolve(done, wakes);
+    SubmitLocked(e, std::move(done_cb), done, wakes);
+  }
+  Finish(done, wakes);
+}
+
+void Session::SubmitAll(absl::Span<const v1::Experiment* const> experiments,
+                        absl::FunctionRef<ResultCallback(size_t)> make_done) {
+  Completions done;
+  Wakes wakes;
+  {
+    absl::MutexLock lock(&mu_);
+    for (size_t k = 0; k < experiments.size(); ++k) {
+      SubmitLocked(*experiments[k], make_done(k), done, wakes);
     }
   }
   Finish(done, wakes);
+}
+
+void Session::SubmitLocked(const v1::Experiment& e, ResultCallback done_cb,
+                           Completions& done, Wakes& wakes) {
+  auto fail = [&](absl::Status s) { done.emplace_back(std::move(done_cb), s); };
+  auto agent = Authenticate(e.agent_id(), e.agent_token());
+  if (!agent.ok()) {
+    fail(agent.status());
+  } else if (Agent& a = **agent; !a.active) {
+    fail(absl::FailedPreconditionError(
+        absl::StrCat(a.id, " has left session ", id_)));
+  } else if (a.last_result && e.seq() == a.last_seq &&
+             e.tick() == a.last_result->tick()) {
+    // A repeat (for example after a reconnect): answered, not re-applied.
+    done.emplace_back(std::move(done_cb), a.last_result);
+  } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
+             status_ == v1::EPISODE_STATUS_CLOSED) {
+    fail(EndedError("no more experiments are accepted"));
+  } else if (e.tick() != world_->tick()) {
+    fail(absl::FailedPreconditionError(absl::StrCat(
+        "experiment for tick ", e.tick(), " but the open tick of session ", id_,
+        " is ", world_->tick(),
+        e.tick() < world_->tick() ? " (that tick is already resolved)"
+                                  : " (that tick is not open yet)")));
+  } else if (a.pending) {
+    if (a.pending->seq == e.seq()) {
+      a.waiters.push_back(std::move(done_cb));
+    } else {
+      fail(absl::FailedPreconditionError(
+          absl::StrCat(a.id, " already sent experiment seq=", a.pending->seq,
+                       " for tick ", e.tick(), "; one experiment per tick")));
+    }
+  } else if (a.last_result && e.seq() <= a.last_seq) {
+    fail(absl::FailedPreconditionError(
+        absl::StrCat("seq ", e.seq(), " of ", a.id,
+                     " is not greater than its last seq ", a.last_seq)));
+  } else if (auto type = wire::FromProto(e.experiment()); !type.ok()) {
+    fail(type.status());
+  } else {
+    a.pending = Agent::Pending{e.seq(), *type};
+    a.waiters.push_back(std::move(done_cb));
+    ++pending_;
+    MaybeResolve(done, wakes);
+  }
 }
 
 void Session::MaybeResolve(Completions& done, Wakes& wakes) {
@@ -431,6 +447,7 @@ void Session::FillResults(const world::TickReport& report,
                           Completions& done) {
   record.active.clear();
   record.scores.clear();
+  done.reserve(done.size() + pending_);
   for (size_t i = 0; i < agents_.size(); ++i) {
     Agent& a = agents_[i];
     record.active.push_back(a.active);

@@ -22,10 +22,12 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/container/flat_hash_map.h"
 #include "absl/container/inlined_vector.h"
+#include "absl/functional/function_ref.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "absl/types/span.h"
 #include "server/service/tick_feed.h"
 #include "server/service/timers.h"
 #include "umwelt/v1/recording.pb.h"
@@ -97,6 +99,12 @@ class Session : public std::enable_shared_from_this<Session> {
   // tick resolves (or the session closes: FAILED_PRECONDITION; UNAVAILABLE
   // when the server is stopping, then and for every experiment after).
   void Submit(const v1::Experiment& experiment, ResultCallback done);
+  // Submits several experiments under one lock, as that many calls of
+  // Submit in their order would: `done(k)` makes the callback of
+  // experiments[k]. A batch of one session's agents costs one lock and
+  // one pass of completions rather than one per experiment.
+  void SubmitAll(absl::Span<const v1::Experiment* const> experiments,
+                 absl::FunctionRef<ResultCallback(size_t)> done);
 
   // Starts watching from the newest keyframe at or before `from_tick`
   // (unset: now). `wake` is called whenever the watcher's queue goes from
@@ -150,6 +158,11 @@ class Session : public std::enable_shared_from_this<Session> {
                 absl::StatusOr<std::shared_ptr<const v1::Result>>>;
   // What a locked section leaves to do once the lock is released.
   using Completions = absl::InlinedVector<Completion, 2>;
+
+  // Submit's checks and effects, with the lock held.
+  void SubmitLocked(const v1::Experiment& e, ResultCallback done_cb,
+                    Completions& done, Wakes& wakes)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   Session(std::string id, wire::ResolvedConfig config, SessionOptions options,
           Timers* timers, std::unique_ptr<world::World> world,

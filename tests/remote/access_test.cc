@@ -311,6 +311,17 @@ TEST(Tokens, RandomAndComparedWhole) {
   EXPECT_FALSE(service::SecretEquals(a, b));
   EXPECT_FALSE(service::SecretEquals(a, a.substr(0, 31)));
   EXPECT_FALSE(service::SecretEquals(a, ""));
+  // One differing byte anywhere, in the words or in a tail shorter than a
+  // word, is found.
+  for (const size_t size : {size_t{32}, size_t{37}, size_t{5}}) {
+    const std::string s = (a + b).substr(0, size);
+    for (size_t i = 0; i < size; ++i) {
+      std::string t = s;
+      t[i] ^= 0x40;
+      EXPECT_FALSE(service::SecretEquals(s, t)) << size << " " << i;
+    }
+    EXPECT_TRUE(service::SecretEquals(s, std::string(s)));
+  }
 }
 
 TEST(Tokens, AdminTokenFileIsChecked) {

@@ -97,6 +97,50 @@ TEST_F(SessionTest, LockstepTickWaitsForEveryActiveAgent) {
   EXPECT_DOUBLE_EQ(s->Info().agents(0).score().reward(), 0.0);
 }
 
+TEST_F(SessionTest, SubmitAllActsAsSubmitsInOrder) {
+  auto s = Make("agents: 3");
+  auto a = Join(*s), b = Join(*s), c = Join(*s);
+  v1::Experiment bad = Exp(b, 0, 1);
+  bad.set_agent_token("not-the-token");
+  // a's, a wrong token, b's, then c's: the tick resolves with the last
+  // one, within the call; the error is the bad one's alone.
+  const std::vector<v1::Experiment> batch = {
+      Exp(a, 0, 1), bad, Exp(b, 0, 1, EXPERIMENT_TYPE_TURN_LEFT), Exp(c, 0, 1)};
+  std::vector<const v1::Experiment*> pointers;
+  for (const auto& e : batch) pointers.push_back(&e);
+  std::vector<absl::StatusOr<v1::Result>> got(batch.size(),
+                                              absl::UnknownError("none"));
+  s->SubmitAll(pointers, [&](size_t k) -> Session::ResultCallback {
+    return [&got, k](absl::StatusOr<const v1::Result*> r) {
+      got[k] = r.ok() ? absl::StatusOr<v1::Result>(**r)
+                      : absl::StatusOr<v1::Result>(r.status());
+    };
+  });
+  EXPECT_EQ(s->Info().tick(), 1u);
+  ASSERT_TRUE(got[0].ok()) << got[0].status();
+  EXPECT_EQ(got[0]->agent_id(), "agent-1");
+  EXPECT_EQ(got[1].status().code(), absl::StatusCode::kUnauthenticated);
+  ASSERT_TRUE(got[2].ok()) << got[2].status();
+  EXPECT_EQ(got[2]->experiment(), EXPERIMENT_TYPE_TURN_LEFT);
+  ASSERT_TRUE(got[3].ok()) << got[3].status();
+  EXPECT_EQ(got[3]->tick(), 0u);
+  // A repeat and the next tick's experiments in one call: the repeat is
+  // answered from the last result, the others wait for the tick.
+  const std::vector<v1::Experiment> next = {Exp(a, 0, 1), Exp(a, 1, 2),
+                                            Exp(b, 1, 2)};
+  pointers.clear();
+  for (const auto& e : next) pointers.push_back(&e);
+  std::vector<int> answered(next.size(), 0);
+  s->SubmitAll(pointers, [&](size_t k) -> Session::ResultCallback {
+    return [&answered, k](absl::StatusOr<const v1::Result*> r) {
+      answered[k] = r.ok() ? 1 : -1;
+    };
+  });
+  EXPECT_EQ(answered, (std::vector<int>{1, 0, 0}));
+  EXPECT_EQ(s->PendingExperiments(), 2u);
+  EXPECT_EQ(s->Info().tick(), 1u);
+}
+
 TEST_F(SessionTest, ScopedBodyGetsPerceptAndReward) {
   auto s = Make("");
   auto a = Join(*s, /*scoped=*/true);
