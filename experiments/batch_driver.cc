@@ -1,6 +1,7 @@
 #include "experiments/batch_driver.h"
 
 #include <algorithm>
+#include <deque>
 #include <optional>
 #include <utility>
 
@@ -10,6 +11,7 @@
 #include "agents/harness/experiment_stream.h"
 #include "agents/harness/policy.h"
 #include "experiments/trial_policy.h"
+#include "google/protobuf/arena.h"
 #include "spdlog/spdlog.h"
 #include "wire/convert.h"
 
@@ -31,14 +33,16 @@ constexpr absl::Duration kGiveUpAfter = absl::Seconds(60);
 // GetSession each.
 constexpr size_t kListSessionsFrom = 8;
 
-// The response arena's first block, reused every round: a round of 256 RL
-// trials that see the whole paper maze reads about 1.5 MB of messages.
-constexpr size_t kArenaBlock = 4 << 20;
+// A group's response arena's first block, reused every round, per lane: a
+// round of 256 RL trials that see the whole paper maze reads about 1.5 MB
+// of messages.
+constexpr size_t kArenaBlockPerLane = 8 << 10;
+constexpr size_t kMaxArenaBlock = 4 << 20;
 
-google::protobuf::ArenaOptions ArenaOn(char* block) {
+google::protobuf::ArenaOptions ArenaOn(char* block, size_t size) {
   google::protobuf::ArenaOptions o;
   o.initial_block = block;
-  o.initial_block_size = kArenaBlock;
+  o.initial_block_size = size;
   o.start_block_size = 64 << 10;
   o.max_block_size = 1 << 20;
   return o;
@@ -69,7 +73,29 @@ struct BatchDriver::Lane {
   absl::Time deadline;
 };
 
-// The stream, reopened on a new connection after a transient failure.
+// The lanes of one request in flight. The request and the response are
+// reused round after round: clearing a message keeps its parts allocated,
+// and the response is read onto an arena reset each round, so a steady
+// round allocates nothing.
+struct BatchDriver::Group {
+  explicit Group(size_t n)
+      : lanes(n),
+        arena_size(std::min(kMaxArenaBlock, n * kArenaBlockPerLane)),
+        arena_block(new char[arena_size]),
+        arena(ArenaOn(arena_block.get(), arena_size)) {}
+  std::vector<Lane> lanes;
+  v1::ExperimentStreamRequest request;
+  std::vector<Lane*> order;  // the lanes of `request`, in its order
+  const size_t arena_size;
+  const std::unique_ptr<char[]> arena_block;  // the arena's first block
+  google::protobuf::Arena arena;
+};
+
+// The stream, with requests pipelined on it: each request sent is kept
+// (by the caller, unchanged) until its response has been received, so that
+// after a transient failure the stream is reopened on a new connection and
+// every unanswered request resent, in order (the server applies each
+// experiment once and answers a repeat with the same Result).
 class BatchDriver::Stream {
  public:
   Stream(const client::ConnectOptions& connect, absl::Duration round_timeout,
@@ -81,22 +107,54 @@ class BatchDriver::Stream {
   }
   ~Stream() { Close(); }
 
-  // Sends `request` and reads its response into `response`.
-  absl::Status Exchange(const v1::ExperimentStreamRequest& request,
-                        v1::ExperimentStreamResponse* response) {
-    absl::Time give_up = absl::InfiniteFuture();
-    for (int attempt = 1;; ++attempt) {
+  // Sends `request`; a failure shows in its Receive.
+  void Send(const v1::ExperimentStreamRequest& request) {
+    unanswered_.push_back({&request, absl::OkStatus()});
+    bool transient = false;
+    absl::Status s =
+        stream_ == nullptr ? Open(&transient) : Write(request, &transient);
+    if (!s.ok()) Recover(s, transient);
+  }
+
+  // Reads the response of the oldest request sent and not yet received
+  // into `response`, or says why there is none.
+  absl::Status Receive(v1::ExperimentStreamResponse* response) {
+    while (!unanswered_.empty()) {
+      if (absl::Status failed = unanswered_.front().failed; !failed.ok()) {
+        unanswered_.pop_front();
+        return failed;
+      }
       bool transient = false;
-      absl::Status s = TryExchange(request, response, &transient);
-      if (s.ok() || !transient) return s;
-      Close();
+      absl::Status s = Read(response, &transient);
+      if (s.ok()) {
+        unanswered_.pop_front();
+        return s;
+      }
+      Recover(s, transient);
+    }
+    return absl::InternalError("no request awaits a response");
+  }
+
+ private:
+  struct Unanswered {
+    const v1::ExperimentStreamRequest* request;
+    absl::Status failed;  // set once it cannot be answered
+  };
+
+  // After the failure `s`: when it is transient, reconnects with backoff
+  // and resends every unanswered request; when it is not, or that fails,
+  // each of them fails with the error.
+  void Recover(absl::Status s, bool transient) {
+    const absl::Time give_up = absl::Now() + kGiveUpAfter;
+    for (int attempt = 1; transient; ++attempt) {
+      Abandon();
       const absl::Time now = absl::Now();
-      if (attempt == 1) give_up = now + kGiveUpAfter;
       if (attempt >= kMaxAttempts || now >= give_up) {
-        return absl::UnavailableError(
+        s = absl::UnavailableError(
             absl::StrCat("lost the experiment stream to ", connect_.server,
                          " and could not resume after ", attempt,
                          " attempt(s): ", s.message()));
+        break;
       }
       const absl::Duration wait =
           std::min({kFirstBackoff * (1 << std::min(attempt - 1, 10)),
@@ -104,29 +162,50 @@ class BatchDriver::Stream {
       spdlog::warn("{}; reconnecting in {}", std::string(s.message()),
                    absl::FormatDuration(wait));
       absl::SleepFor(wait);
+      s = Open(&transient);
+      if (s.ok()) return;
+    }
+    Abandon();
+    for (Unanswered& u : unanswered_) {
+      if (u.failed.ok()) u.failed = s;
     }
   }
 
- private:
-  absl::Status TryExchange(const v1::ExperimentStreamRequest& request,
-                           v1::ExperimentStreamResponse* response,
-                           bool* transient) {
-    if (stream_ == nullptr) {
-      conn_ = client::Connection::Unchecked(connect_);
-      stream_ = std::make_unique<harness::ExperimentStream>(
-          conn_->agents(), absl::InfiniteDuration());
-      if (!stream_->Started(connect_.timeout)) {
-        return Broken("at its start", transient);
-      }
+  // A new stream, on a new connection, with every unanswered request
+  // written again.
+  absl::Status Open(bool* transient) {
+    conn_ = client::Connection::Unchecked(connect_);
+    stream_ = std::make_unique<harness::ExperimentStream>(
+        conn_->agents(), absl::InfiniteDuration());
+    if (!stream_->Started(connect_.timeout)) {
+      return Broken("at its start", transient);
     }
+    for (const Unanswered& u : unanswered_) {
+      if (!u.failed.ok()) continue;
+      if (absl::Status s = Write(*u.request, transient); !s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status Write(const v1::ExperimentStreamRequest& request,
+                     bool* transient) {
     if (!stream_->Write(request, connect_.timeout)) {
       return Broken("on a write", transient);
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status Read(v1::ExperimentStreamResponse* response, bool* transient) {
+    if (stream_ == nullptr) {
+      *transient = true;
+      return absl::UnavailableError("the stream is closed");
     }
     response->Clear();
     switch (stream_->Read(response, round_timeout_, interrupted_)) {
       case harness::ExperimentStream::ReadOutcome::kMessage:
         return absl::OkStatus();
       case harness::ExperimentStream::ReadOutcome::kInterrupted:
+        *transient = false;
         return absl::CancelledError("interrupted");
       case harness::ExperimentStream::ReadOutcome::kTimeout:
         *transient = true;
@@ -154,12 +233,20 @@ class BatchDriver::Stream {
     stream_->Finish(harness::ExperimentStream::End::kOrderly, connect_.timeout);
     stream_.reset();
   }
+  // Cancels the stream: what it still holds is resent on another, or
+  // failed, and must not be read.
+  void Abandon() {
+    if (stream_ == nullptr) return;
+    stream_->Finish(harness::ExperimentStream::End::kCancel, connect_.timeout);
+    stream_.reset();
+  }
 
   client::ConnectOptions connect_;
   const absl::Duration round_timeout_;
   const std::atomic<bool>* const interrupted_;
   std::unique_ptr<client::Connection> conn_;
   std::unique_ptr<harness::ExperimentStream> stream_;
+  std::deque<Unanswered> unanswered_;
 };
 
 BatchDriver::BatchDriver(const Sweep& sweep,
@@ -172,10 +259,14 @@ BatchDriver::BatchDriver(const Sweep& sweep,
       conn_(client::Connection::Unchecked(connect)),
       stream_(std::make_unique<Stream>(
           connect, absl::Seconds(sweep.spec.trial_timeout_s()),
-          options.interrupted)),
-      lanes_(std::max<size_t>(1, options.lanes)),
-      arena_block_(new char[kArenaBlock]),
-      arena_(ArenaOn(arena_block_.get())) {}
+          options.interrupted)) {
+  const size_t lanes = std::max<size_t>(1, options.lanes);
+  const size_t depth = std::clamp<size_t>(options.depth, 1, lanes);
+  for (size_t g = 0; g < depth; ++g) {
+    groups_.push_back(
+        std::make_unique<Group>(lanes / depth + (g < lanes % depth)));
+  }
+}
 
 BatchDriver::~BatchDriver() = default;
 
@@ -184,21 +275,37 @@ bool BatchDriver::Interrupted() const {
 }
 
 void BatchDriver::Run(const NextTrial& next) {
-  while (!Interrupted() && FillLanes(next)) {
-    if (absl::Status s = Round(); !s.ok()) {
-      spdlog::debug("a round failed: {}", std::string(s.message()));
-    }
+  // The groups' requests in flight, in the order they were sent (their
+  // responses come back in that order).
+  std::deque<Group*> in_flight;
+  for (auto& group : groups_) {
+    if (Launch(*group, next)) in_flight.push_back(group.get());
   }
-  for (Lane& lane : lanes_) {
-    if (lane.trial != nullptr) {
-      EndTrial(lane, absl::CancelledError("interrupted"));
+  while (!in_flight.empty()) {
+    Group& group = *in_flight.front();
+    in_flight.pop_front();
+    Receive(group);
+    if (Launch(group, next)) in_flight.push_back(&group);
+  }
+  for (auto& group : groups_) {
+    for (Lane& lane : group->lanes) {
+      if (lane.trial != nullptr) {
+        EndTrial(lane, absl::CancelledError("interrupted"));
+      }
     }
   }
 }
 
-bool BatchDriver::FillLanes(const NextTrial& next) {
+bool BatchDriver::Launch(Group& group, const NextTrial& next) {
+  while (!Interrupted() && FillLanes(group, next)) {
+    if (Send(group)) return true;
+  }
+  return false;
+}
+
+bool BatchDriver::FillLanes(Group& group, const NextTrial& next) {
   bool busy = false;
-  for (Lane& lane : lanes_) {
+  for (Lane& lane : group.lanes) {
     while (lane.trial == nullptr && !Interrupted()) {
       const Trial* trial = next();
       if (trial == nullptr) break;
@@ -247,15 +354,12 @@ absl::Status BatchDriver::StartTrial(const Trial& trial, Lane& lane) {
   return absl::OkStatus();
 }
 
-absl::Status BatchDriver::Round() {
-  // The request and the response are reused round after round: clearing a
-  // message keeps its parts allocated, so a steady round allocates nothing.
-  v1::ExperimentStreamRequest& request = request_;
+bool BatchDriver::Send(Group& group) {
+  v1::ExperimentStreamRequest& request = group.request;
   request.clear_experiments();
-  std::vector<Lane*>& order = order_;
-  order.clear();
+  group.order.clear();
   const absl::Time now = absl::Now();
-  for (Lane& lane : lanes_) {
+  for (Lane& lane : group.lanes) {
     if (lane.trial == nullptr) continue;
     if (now > lane.deadline) {
       EndTrial(lane, absl::DeadlineExceededError(absl::StrCat(
@@ -271,23 +375,30 @@ absl::Status BatchDriver::Round() {
     e->set_tick(lane.tick);
     e->set_seq(lane.seq);
     e->set_experiment(wire::ToProto(lane.experiment));
-    order.push_back(&lane);
+    group.order.push_back(&lane);
   }
-  if (order.empty()) return absl::OkStatus();
-  arena_.Reset();
+  if (group.order.empty()) return false;
+  stream_->Send(request);
+  return true;
+}
+
+void BatchDriver::Receive(Group& group) {
+  const std::vector<Lane*>& order = group.order;
+  group.arena.Reset();
   v1::ExperimentStreamResponse& response =
       *google::protobuf::Arena::CreateMessage<v1::ExperimentStreamResponse>(
-          &arena_);
-  absl::Status exchanged = stream_->Exchange(request, &response);
-  if (exchanged.ok() &&
+          &group.arena);
+  absl::Status received = stream_->Receive(&response);
+  if (received.ok() &&
       response.outcomes_size() != static_cast<int>(order.size())) {
-    exchanged = absl::InternalError(absl::StrCat(
+    received = absl::InternalError(absl::StrCat(
         "the server answered a request of ", order.size(), " experiments with ",
         response.outcomes_size(), " outcomes"));
   }
-  if (!exchanged.ok()) {
-    for (Lane* lane : order) EndTrial(*lane, exchanged);
-    return exchanged;
+  if (!received.ok()) {
+    spdlog::debug("a round failed: {}", std::string(received.message()));
+    for (Lane* lane : order) EndTrial(*lane, received);
+    return;
   }
   for (size_t i = 0; i < order.size(); ++i) {
     const v1::ExperimentOutcome& outcome =
@@ -306,7 +417,6 @@ absl::Status BatchDriver::Round() {
       EndTrial(*lane, absl::OkStatus());
     }
   }
-  return absl::OkStatus();
 }
 
 absl::Status BatchDriver::TakeResult(const v1::Result& r, Lane& lane) {

@@ -1,10 +1,12 @@
 // Trials of the built-in agents over one batched ExperimentStream: the
 // protocol's batching, used by the runner for the paper's sweeps. A driver
-// keeps `lanes` trials in flight, each a session of its own with one agent;
-// every request carries one experiment of every trial in flight, and every
-// response one Result of each, in order; then each agent decides for its
-// trial and the next request goes out. A trial that ends makes room for
-// the next one in its lane.
+// keeps `lanes` trials in flight, each a session of its own with one agent.
+// The lanes form `depth` groups, each with a request in flight: a request
+// carries one experiment of every trial of its group, and its response one
+// Result of each, in order; then each agent of the group decides for its
+// trial and the group's next request goes out. While the server answers
+// one group, the agents of another decide (the requests are pipelined on
+// the stream). A trial that ends makes room for the next one in its lane.
 //
 // A trial is measured from its agent's own Results (experiment, success,
 // tick; a scoped body's reward says when it eats) and, for an enactive
@@ -36,13 +38,14 @@
 #include "client/connection.h"
 #include "experiments/results.h"
 #include "experiments/spec.h"
-#include "google/protobuf/arena.h"
 
 namespace umwelt::experiments {
 
 struct BatchOptions {
   // Trials in flight on the stream.
   size_t lanes = 256;
+  // Requests in flight on the stream (groups of lanes); at most `lanes`.
+  size_t depth = 2;
   // When it points to true, the trials in flight are abandoned (their
   // sessions closed) and Run returns. Not owned; may be null.
   const std::atomic<bool>* interrupted = nullptr;
@@ -72,15 +75,23 @@ class BatchDriver {
 
  private:
   struct Lane;
+  struct Group;
   class Stream;
 
-  // Fills empty lanes with new trials; false when no lane holds one.
-  bool FillLanes(const NextTrial& next);
+  // Fills the group's empty lanes and sends its request; false when none
+  // of its lanes has a trial left to run.
+  bool Launch(Group& group, const NextTrial& next);
+  // Fills the group's empty lanes with new trials; false when no lane
+  // holds one.
+  bool FillLanes(Group& group, const NextTrial& next);
   // Creates the trial's session and joins its agent.
   absl::Status StartTrial(const Trial& trial, Lane& lane);
-  // One round: a request with the experiment of every lane in flight, and
-  // its response; the lanes that could not be served end with the error.
-  absl::Status Round();
+  // Sends the group's request, with the experiment of each of its lanes in
+  // flight; false when it has none (the lanes past their deadline end).
+  bool Send(Group& group);
+  // Reads the group's response and hands each lane its Result; the lanes
+  // that could not be served end with the error.
+  void Receive(Group& group);
   // The lane's Result: learn, count, and decide (or end the trial).
   absl::Status TakeResult(const v1::Result& result, Lane& lane);
   // The food each of `lanes` whose window just ended ate in it, from the
@@ -97,14 +108,7 @@ class BatchDriver {
   const TrialDone done_;
   std::unique_ptr<client::Connection> conn_;
   std::unique_ptr<Stream> stream_;
-  std::vector<Lane> lanes_;
-  // Round's, kept between rounds: the request is cleared and refilled
-  // (its parts stay allocated), the response is read onto an arena that is
-  // reset each round.
-  v1::ExperimentStreamRequest request_;
-  std::unique_ptr<char[]> arena_block_;  // the arena's first block, kept
-  google::protobuf::Arena arena_;
-  std::vector<Lane*> order_;
+  std::vector<std::unique_ptr<Group>> groups_;
 };
 
 }  // namespace umwelt::experiments

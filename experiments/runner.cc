@@ -286,7 +286,9 @@ void RunBatched(const Sweep& sweep, const client::ConnectOptions& connect,
     const size_t lanes = concurrency / streams + (s < concurrency % streams);
     threads.emplace_back([&, lanes] {
       BatchDriver driver(sweep, connect,
-                         {.lanes = lanes, .interrupted = options.interrupted},
+                         {.lanes = lanes,
+                          .depth = options.depth,
+                          .interrupted = options.interrupted},
                          [&](const Trial& trial, const std::string& session,
                              absl::StatusOr<TrialResult> result) {
                            sink.Done(trial, session, std::move(result));

@@ -13,7 +13,7 @@
 // Every transport must write the same rows (wall_s aside); the benchmark
 // checks it and says so.
 //
-//   umwelt-sweep-bench [--reps 15] [--skip-per-trial]
+//   umwelt-sweep-bench [--reps 15] [--skip-per-trial] [--streams N] [--depth N]
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -63,8 +63,10 @@ struct Timing {
 };
 
 Timing Run(const umwelt::experiments::Sweep& sweep, Transport transport,
-           const std::string& dir) {
+           uint32_t streams, uint32_t depth, const std::string& dir) {
   umwelt::experiments::RunOptions options;
+  options.streams = streams;
+  options.depth = depth;
   options.out_dir = dir;
   options.transport = transport;
   options.mode = umwelt::experiments::ResultsDir::Mode::kOverwrite;
@@ -88,12 +90,20 @@ Timing Run(const umwelt::experiments::Sweep& sweep, Transport transport,
 int main(int argc, char** argv) {
   uint32_t reps = 15;
   bool skip_per_trial = false;
+  uint32_t streams = 0;
+  uint32_t depth = umwelt::experiments::RunOptions().depth;
   std::string out = "/tmp/umwelt-sweep-bench";
   CLI::App app{"umwelt-sweep-bench: the paper's sweep on every transport"};
   app.add_option("--reps", reps, "runs per setting")
       ->check(CLI::Range(1u, 100u));
   app.add_flag("--skip-per-trial", skip_per_trial,
                "leave out the slow per-trial transport");
+  app.add_option(
+      "--streams", streams,
+      "batched streams (0: one per core); in-process runs a thread per core");
+  app.add_option("--depth", depth, "requests in flight per batched stream")
+      ->check(CLI::Range(1u, 64u))
+      ->capture_default_str();
   app.add_option("--out", out, "where the runs write (replaced)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -107,11 +117,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   const Timing in_process =
-      Run(*sweep, Transport::kInProcess, out + "/in-process");
-  const Timing batched = Run(*sweep, Transport::kBatched, out + "/batched");
+      Run(*sweep, Transport::kInProcess, 0, 1, out + "/in-process");
+  const Timing batched =
+      Run(*sweep, Transport::kBatched, streams, depth, out + "/batched");
   Timing per_trial;
   if (!skip_per_trial) {
-    per_trial = Run(*sweep, Transport::kPerTrial, out + "/per-trial");
+    per_trial = Run(*sweep, Transport::kPerTrial, 0, 1, out + "/per-trial");
   }
   bool same = true;
   for (const Timing* t : std::vector<const Timing*>{&batched, &per_trial}) {

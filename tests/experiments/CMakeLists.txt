@@ -4,7 +4,8 @@
 add_executable(experiments_test
   spec_test.cc
   results_test.cc
-  runner_test.cc)
+  runner_test.cc
+  ../agents/test_support.cc)
 target_link_libraries(experiments_test
   PRIVATE umwelt_experiments umwelt_record GTest::gtest_main GTest::gmock umwelt_warnings)
 umwelt_use_pch(experiments_test TEST)

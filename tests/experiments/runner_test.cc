@@ -24,6 +24,7 @@
 #include "server/record/recording.h"
 #include "server/record/resimulator.h"
 #include "server/service/server.h"
+#include "tests/agents/test_support.h"
 #include "tests/paths.h"
 
 namespace umwelt::experiments {
@@ -225,18 +226,25 @@ TEST(RunnerTest, ShardsMergedEqualTheUnshardedRun) {
 
 // The three transports of the built-in agents write the same rows, wall_s
 // aside: batched streams (measured from the Results and the server's food
-// counts), a round trip per tick with a watcher per trial (measured from
-// the tick stream), and no server at all. The paper's experiments cover
+// counts; with requests pipelined or one at a time), a round trip per tick
+// with a watcher per trial (measured from the tick stream), and no server
+// at all. The paper's experiments cover
 // every kind of trial of the paper (EL at d = 2 … 20, RL at δ = 2 … 2048,
 // α = 0 and 0.5).
 void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
                                        const std::string& name) {
   std::vector<std::string> dirs;
-  for (Transport t :
-       {Transport::kBatched, Transport::kPerTrial, Transport::kInProcess}) {
-    dirs.push_back(TempDir(absl::StrCat(name, static_cast<int>(t))));
+  const std::vector<std::pair<Transport, uint32_t>> runs = {
+      {Transport::kBatched, 2},
+      {Transport::kBatched, 1},
+      {Transport::kPerTrial, 1},
+      {Transport::kInProcess, 1}};
+  for (const auto& [t, depth] : runs) {
+    dirs.push_back(
+        TempDir(absl::StrCat(name, static_cast<int>(t), "_", depth)));
     RunOptions options = Options(dirs.back());
     options.transport = t;
+    options.depth = depth;
     const RunSummary summary = RunOk(sweep, options);
     EXPECT_EQ(summary.done, sweep.trials.size());
   }
@@ -283,6 +291,67 @@ TEST(RunnerTest, EveryTransportWritesTheSameRowsWithExploration) {
            scope_mode: RL_SCOPE_MODE_FIXED_DISC }
   )"),
                                     "alpha");
+}
+
+// Cut connections while a batched sweep runs: each stream reconnects and
+// resends its requests in flight (the server applies each experiment
+// once), and the rows are those of an uncut run. The RL trials' Results
+// say when they eat, so no other call is made between a trial's start and
+// its end, and all of them start at once: the cuts hit the streams alone.
+TEST(RunnerTest, BatchedStreamsResumeAfterTheirConnectionsAreCut) {
+  const Sweep sweep = MakeSweep(R"(
+    repetitions: 4
+    ticks: 3000
+    window: 1000
+    concurrency: 8
+    arms { agent: AGENT_KIND_RL scope { values: [2, 3] } }
+  )");
+  ASSERT_EQ(sweep.trials.size(), 8u);
+  const std::string uncut = TempDir("uncut"), cut = TempDir("cut");
+  RunOptions in_process = Options(uncut);
+  in_process.transport = Transport::kInProcess;
+  RunOk(sweep, in_process);
+
+  service::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  auto server = service::Server::Start(config);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto proxy = harness::testing::TcpProxy::Start((*server)->address());
+  RunOptions options = Options(cut);
+  options.server = proxy->address();
+  options.streams = 2;
+  options.depth = 2;
+  std::atomic<bool> ended{false};
+  RunSummary summary;
+  std::thread run([&] {
+    summary = RunOk(sweep, options);
+    ended = true;
+  });
+  // The lowest tick of the eight sessions (0 until all have started).
+  auto lowest_tick = [&] {
+    const auto sessions = (*server)->registry().List();
+    if (sessions.size() < 8) return uint64_t{0};
+    uint64_t lowest = UINT64_MAX;
+    for (const auto& s : sessions) lowest = std::min(lowest, s->Info().tick());
+    return lowest;
+  };
+  int cuts = 0;
+  for (uint64_t at : {200, 600, 1000}) {
+    const absl::Time give_up = absl::Now() + absl::Seconds(60);
+    while (!ended && lowest_tick() < at && absl::Now() < give_up) {
+      absl::SleepFor(absl::Milliseconds(2));
+    }
+    if (ended || lowest_tick() > 2000) break;
+    proxy->CutAll();
+    ++cuts;
+  }
+  run.join();
+  EXPECT_EQ(cuts, 3) << "the sweep ended before every cut";
+  EXPECT_GE(proxy->cuts(), 3);
+  EXPECT_EQ(summary.done, 8u);
+  EXPECT_EQ(Rows(cut, "trials.csv"), Rows(uncut, "trials.csv"));
+  EXPECT_EQ(Rows(cut, "windows.csv"), Rows(uncut, "windows.csv"));
+  (*server)->Shutdown(absl::Seconds(1));
 }
 
 TEST(RunnerTest, ParsesTransports) {
