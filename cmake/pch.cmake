@@ -23,7 +23,8 @@ function(umwelt_add_pch_targets)
   endif()
   set(libs umwelt_proto umwelt_warnings absl::status absl::statusor
       absl::strings absl::str_format absl::synchronization absl::time)
-  file(WRITE ${PROJECT_BINARY_DIR}/umwelt_pch.cc "")
+  # Written once: a new time stamp would rebuild it on every configure.
+  file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/umwelt_pch.cc CONTENT "")
   add_library(umwelt_pch STATIC ${PROJECT_BINARY_DIR}/umwelt_pch.cc)
   target_link_libraries(umwelt_pch PRIVATE ${libs})
   target_precompile_headers(umwelt_pch PRIVATE ${UMWELT_PCH_HEADERS})

@@ -45,7 +45,7 @@ struct BatchOptions {
   // Trials in flight on the stream.
   size_t lanes = 256;
   // Requests in flight on the stream (groups of lanes); at most `lanes`.
-  size_t depth = 2;
+  size_t depth = 1;
   // When it points to true, the trials in flight are abandoned (their
   // sessions closed) and Run returns. Not owned; may be null.
   const std::atomic<bool>* interrupted = nullptr;

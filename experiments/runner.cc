@@ -280,19 +280,20 @@ void RunBatched(const Sweep& sweep, const client::ConnectOptions& connect,
                 const RunOptions& options, TrialQueue& queue,
                 size_t concurrency, size_t streams, TrialSink& sink) {
   streams = std::max<size_t>(1, std::min({streams, queue.size(), concurrency}));
+  size_t depth = options.depth;
+  if (depth == 0) depth = options.server.empty() ? 1 : 2;
   std::vector<std::thread> threads;
   for (size_t s = 0; s < streams; ++s) {
     // The lanes shared out: `concurrency` in flight in all.
     const size_t lanes = concurrency / streams + (s < concurrency % streams);
     threads.emplace_back([&, lanes] {
-      BatchDriver driver(sweep, connect,
-                         {.lanes = lanes,
-                          .depth = options.depth,
-                          .interrupted = options.interrupted},
-                         [&](const Trial& trial, const std::string& session,
-                             absl::StatusOr<TrialResult> result) {
-                           sink.Done(trial, session, std::move(result));
-                         });
+      BatchDriver driver(
+          sweep, connect,
+          {.lanes = lanes, .depth = depth, .interrupted = options.interrupted},
+          [&](const Trial& trial, const std::string& session,
+              absl::StatusOr<TrialResult> result) {
+            sink.Done(trial, session, std::move(result));
+          });
       driver.Run([&] { return queue.Next(); });
     });
   }

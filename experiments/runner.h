@@ -56,8 +56,10 @@ struct RunOptions {
   // Batched streams (kBatched) or worker threads (kInProcess); 0: one per
   // core of this machine.
   uint32_t streams = 0;
-  // Requests in flight on each batched stream (BatchOptions.depth).
-  uint32_t depth = 2;
+  // Requests in flight on each batched stream (BatchOptions.depth); 0: one
+  // on the embedded server (there a second makes no run faster and costs
+  // CPU), two on a given one (to hide the network's round trip).
+  uint32_t depth = 0;
   // HOST:PORT of a server to run on; empty: an embedded one on 127.0.0.1.
   std::string server;
   // How to reach `server`: its TLS and tokens (the command line's

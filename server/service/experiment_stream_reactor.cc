@@ -22,11 +22,14 @@ namespace {
 // calls only after Finish; Finish is called only when no submitted
 // experiment is still waiting for its tick, so no callback outlives it.
 //
-// Each batch lives on its own protobuf arena (request, response and all the
+// Each batch's response lives on its own protobuf arena (with all the
 // results copied into it), so that a batch of many experiments costs a few
 // allocations rather than a few per experiment; written batches are reset
 // and reused, their arena's first block grown to what a batch of this
-// stream needs, so that a steady stream allocates nothing per batch.
+// stream needs. The request is an ordinary message, parsed anew into the
+// same object each time: its strings (the agent tokens are longer than a
+// string holds inline) keep their buffers, which an arena's would not. So
+// a steady stream allocates nothing per batch.
 class ExperimentStreamReactor final
     : public grpc::ServerBidiReactor<v1::ExperimentStreamRequest,
                                      v1::ExperimentStreamResponse> {
@@ -38,7 +41,7 @@ class ExperimentStreamReactor final
         connection_(std::move(connection)),
         max_batch_(max_batch) {
     next_ = std::make_shared<Batch>(this, kFirstBlock);
-    StartRead(next_->request);
+    StartRead(&next_->request);
     stop_handle_ = gate_->RegisterStream([this] { Stop(); });
   }
 
@@ -50,7 +53,7 @@ class ExperimentStreamReactor final
       return;
     }
     std::shared_ptr<Batch> batch = std::move(next_);
-    const int n = batch->request->experiments_size();
+    const int n = batch->request.experiments_size();
     const bool refused = n == 0 || static_cast<uint32_t>(n) > max_batch_;
     {
       absl::MutexLock lock(&mu_);
@@ -153,12 +156,10 @@ class ExperimentStreamReactor final
       o.max_block_size = 256 << 10;
       return o;
     }
-    // Empties the arena (keeping its first block) for the next request.
+    // Empties the arena (keeping its first block) for the next request
+    // (which the next read clears).
     void Reset() {
       arena.Reset();
-      request =
-          google::protobuf::Arena::CreateMessage<v1::ExperimentStreamRequest>(
-              &arena);
       response =
           google::protobuf::Arena::CreateMessage<v1::ExperimentStreamResponse>(
               &arena);
@@ -168,7 +169,7 @@ class ExperimentStreamReactor final
     const size_t block_size;
     const std::unique_ptr<char[]> block;  // the arena's first block
     google::protobuf::Arena arena;
-    v1::ExperimentStreamRequest* request = nullptr;    // on `arena`
+    v1::ExperimentStreamRequest request;
     v1::ExperimentStreamResponse* response = nullptr;  // on `arena`
     // Experiments still without an outcome. Each outcome is filled in its
     // own slot without the reactor's lock; the one that takes this to 0
@@ -183,7 +184,7 @@ class ExperimentStreamReactor final
       next_ = std::move(spare_.back());
       spare_.pop_back();
     }
-    StartRead(next_->request);
+    StartRead(&next_->request);
   }
 
   // Keeps a written batch for reuse when nothing else holds it and its
@@ -225,7 +226,7 @@ class ExperimentStreamReactor final
   // stays alive in batches_ until its response is written, which is after
   // every callback of it has run.
   void SubmitAll(Batch* batch) {
-    const auto& experiments = batch->request->experiments();
+    const auto& experiments = batch->request.experiments();
     const int n = experiments.size();
     // Small enough to be stored inside the std::function.
     auto done_of = [batch](int i) -> Session::ResultCallback {
@@ -266,7 +267,7 @@ class ExperimentStreamReactor final
     if (r.ok()) {
       o->mutable_result()->CopyFrom(**r);
     } else {
-      const v1::Experiment& failed = batch->request->experiments(i);
+      const v1::Experiment& failed = batch->request.experiments(i);
       auto* err = o->mutable_error();
       err->set_code(r.status().raw_code());
       err->set_message(std::string(r.status().message()));

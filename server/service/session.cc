@@ -459,16 +459,16 @@ void Session::FillResults(const world::TickReport& report,
     // The last result is refilled in place when no completion still holds
     // it (the acquire fence orders the holder's reads before our writes),
     // so a steady stream of ticks allocates nothing here. Every field below
-    // is overwritten (an agent's body never changes kind), so it is not
-    // cleared first: that would free its percept.
+    // is overwritten (an agent's body never changes kind) or, the ids, the
+    // same, so it is not cleared first: that would free its percept.
     if (a.last_result && a.last_result.use_count() == 1) {
       std::atomic_thread_fence(std::memory_order_acquire);
     } else {
       a.last_result = std::make_shared<v1::Result>();
+      a.last_result->set_session_id(id_);
+      a.last_result->set_agent_id(a.id);
     }
     v1::Result& r = *a.last_result;
-    r.set_session_id(id_);
-    r.set_agent_id(a.id);
     r.set_tick(report.tick);
     r.set_seq(a.pending->seq);
     r.set_experiment(wire::ToProto(a.pending->experiment));

@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
   uint32_t reps = 15;
   bool skip_per_trial = false;
   uint32_t streams = 0;
-  uint32_t depth = umwelt::experiments::RunOptions().depth;
+  uint32_t depth = 0;
   std::string out = "/tmp/umwelt-sweep-bench";
   CLI::App app{"umwelt-sweep-bench: the paper's sweep on every transport"};
   app.add_option("--reps", reps, "runs per setting")
@@ -101,9 +101,10 @@ int main(int argc, char** argv) {
   app.add_option(
       "--streams", streams,
       "batched streams (0: one per core); in-process runs a thread per core");
-  app.add_option("--depth", depth, "requests in flight per batched stream")
-      ->check(CLI::Range(1u, 64u))
-      ->capture_default_str();
+  app.add_option("--depth", depth,
+                 "requests in flight per batched stream (0: the runner's "
+                 "default)")
+      ->check(CLI::Range(0u, 64u));
   app.add_option("--out", out, "where the runs write (replaced)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);

@@ -78,13 +78,18 @@ TEST(SweepCliTest, SweepsResumesAndMerges) {
   r = RunCli({"merge", "--out", merged, s0});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("2 trials are in none of the directories"));
-  ASSERT_EQ(RunCli({"sweep", spec, "--out", s1, "--shard", "1/2", "--quiet"},
+  // (This shard with two requests in flight on each stream.)
+  ASSERT_EQ(RunCli({"sweep", spec, "--out", s1, "--shard", "1/2", "--quiet",
+                    "--depth", "2"},
                    absl::Seconds(60))
                 .exit_code,
             0);
   r = RunCli({"merge", "--out", merged, s0, s1});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(Lines(Read(merged + "/trials.csv")).size(), 5u);
+  r = RunCli({"sweep", spec, "--out", Dir("bad"), "--depth", "0"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--depth"));
 }
 
 TEST(SweepCliTest, InterruptedSweepSaysHowToResume) {

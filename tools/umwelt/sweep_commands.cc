@@ -98,6 +98,13 @@ void ExperimentCommands::AddTransport(CLI::App& command) {
                   "batched streams (or in-process threads); default: one "
                   "per core")
       ->check(CLI::Range(1u, 64u));
+  command
+      .add_option("--depth", depth_,
+                  "requests in flight on each batched stream: with 2, the "
+                  "agents of some trials decide while the server answers "
+                  "others, which hides a network's round trip; default: 1 "
+                  "on the embedded server, 2 on a given one")
+      ->check(CLI::Range(1u, 64u));
 }
 
 void ExperimentCommands::AddSweep(CLI::App& app) {
@@ -230,6 +237,7 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
   options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
   options.transport = *ParseTransport(transport_);
   options.streams = streams_;
+  options.depth = depth_;
   return RunAndReport(*sweep, options, nullptr);
 }
 
@@ -296,6 +304,7 @@ int ExperimentCommands::ReproduceSetting(const Setting& setting,
     options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
     options.transport = *ParseTransport(transport_);
     options.streams = streams_;
+    options.depth = depth_;
     absl::Duration wall;
     if (const int code = RunAndReport(*sweep, options, &wall);
         code != kExitOk) {

@@ -72,6 +72,7 @@ class ExperimentCommands {
   bool sensitivity_ = false;
   std::string transport_ = "batched";
   uint32_t streams_ = 0;
+  uint32_t depth_ = 0;
 };
 
 }  // namespace umwelt::experiments
