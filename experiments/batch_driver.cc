@@ -128,6 +128,7 @@ class BatchDriver::Stream {
       absl::Status s = Read(response, &transient);
       if (s.ok()) {
         unanswered_.pop_front();
+        attempts_ = 0;
         return s;
       }
       Recover(s, transient);
@@ -142,23 +143,24 @@ class BatchDriver::Stream {
   };
 
   // After the failure `s`: when it is transient, reconnects with backoff
-  // and resends every unanswered request; when it is not, or that fails,
-  // each of them fails with the error.
+  // and resends every unanswered request; when it is not, or when the
+  // attempts since the last response run out, each of them fails with the
+  // error.
   void Recover(absl::Status s, bool transient) {
-    const absl::Time give_up = absl::Now() + kGiveUpAfter;
-    for (int attempt = 1; transient; ++attempt) {
+    while (transient) {
       Abandon();
       const absl::Time now = absl::Now();
-      if (attempt >= kMaxAttempts || now >= give_up) {
+      if (++attempts_ == 1) give_up_ = now + kGiveUpAfter;
+      if (attempts_ >= kMaxAttempts || now >= give_up_) {
         s = absl::UnavailableError(
             absl::StrCat("lost the experiment stream to ", connect_.server,
-                         " and could not resume after ", attempt,
+                         " and could not resume after ", attempts_,
                          " attempt(s): ", s.message()));
         break;
       }
       const absl::Duration wait =
-          std::min({kFirstBackoff * (1 << std::min(attempt - 1, 10)),
-                    kMaxBackoff, give_up - now});
+          std::min({kFirstBackoff * (1 << std::min(attempts_ - 1, 10)),
+                    kMaxBackoff, give_up_ - now});
       spdlog::warn("{}; reconnecting in {}", std::string(s.message()),
                    absl::FormatDuration(wait));
       absl::SleepFor(wait);
@@ -166,6 +168,7 @@ class BatchDriver::Stream {
       if (s.ok()) return;
     }
     Abandon();
+    attempts_ = 0;
     for (Unanswered& u : unanswered_) {
       if (u.failed.ok()) u.failed = s;
     }
@@ -247,6 +250,9 @@ class BatchDriver::Stream {
   std::unique_ptr<client::Connection> conn_;
   std::unique_ptr<harness::ExperimentStream> stream_;
   std::deque<Unanswered> unanswered_;
+  // Failed attempts since the last response, and when to stop trying.
+  int attempts_ = 0;
+  absl::Time give_up_;
 };
 
 BatchDriver::BatchDriver(const Sweep& sweep,

@@ -354,6 +354,51 @@ TEST(RunnerTest, BatchedStreamsResumeAfterTheirConnectionsAreCut) {
   (*server)->Shutdown(absl::Seconds(1));
 }
 
+// A server that stays out of reach: each stream tries a bounded number of
+// times, with backoff, then its trials fail, saying so, and the run ends.
+TEST(RunnerTest, BatchedStreamsGiveUpOnAServerOutOfReach) {
+  const Sweep sweep = MakeSweep(R"(
+    repetitions: 2
+    ticks: 100000
+    concurrency: 2
+    arms { agent: AGENT_KIND_RL scope { values: 2 } }
+  )");
+  service::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  auto server = service::Server::Start(config);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto proxy = harness::testing::TcpProxy::Start((*server)->address());
+  RunOptions options = Options(TempDir("unreachable"));
+  options.server = proxy->address();
+  std::atomic<bool> ended{false};
+  absl::StatusOr<RunSummary> summary;
+  std::thread run([&] {
+    summary = RunSweep(sweep, options);
+    ended = true;
+  });
+  const absl::Time give_up = absl::Now() + absl::Seconds(60);
+  while (absl::Now() < give_up) {
+    const auto sessions = (*server)->registry().List();
+    if (sessions.size() == 2 && sessions[0]->Info().tick() > 100 &&
+        sessions[1]->Info().tick() > 100) {
+      break;
+    }
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  const absl::Time cut = absl::Now();
+  proxy.reset();  // every connection cut, and no new one accepted
+  run.join();
+  // Eight attempts, the backoff doubling from 100 ms up to 5 s between.
+  EXPECT_LT(absl::Now() - cut, absl::Seconds(40));
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->done, 0u);
+  ASSERT_EQ(summary->failures.size(), 2u);
+  for (const Failure& f : summary->failures) {
+    EXPECT_THAT(f.why, HasSubstr("could not resume after 8 attempt(s)"));
+  }
+  (*server)->Shutdown(absl::Seconds(1));
+}
+
 TEST(RunnerTest, ParsesTransports) {
   EXPECT_EQ(*ParseTransport("batched"), Transport::kBatched);
   EXPECT_EQ(*ParseTransport("per-trial"), Transport::kPerTrial);
