@@ -123,10 +123,12 @@ class ExperimentStreamReactor final
 
   void OnDone() override {
     gate_->UnregisterStream(stop_handle_);
-    // gRPC calls OnDone after every other reaction has returned; taking
-    // the lock once orders their last writes before the delete for
-    // ThreadSanitizer too (gRPC's own ordering is invisible to it).
+    // gRPC calls OnDone after every other reaction has returned, and after
+    // a Finish called from another thread has returned; taking the locks
+    // once orders their last accesses before the delete for ThreadSanitizer
+    // too (gRPC's own ordering is invisible to it).
     { absl::MutexLock lock(&mu_); }
+    { absl::MutexLock lock(&finish_mu_); }
     delete this;
   }
 
@@ -283,7 +285,7 @@ class ExperimentStreamReactor final
       WriteReadyLocked();
       finish = MaybeFinishLocked(&status);
     }
-    if (finish) Finish(status);
+    if (finish) FinishOutsideTheLock(status);
   }
 
   // The server is stopping (Gate::Stop, after every session was closed):
@@ -299,7 +301,7 @@ class ExperimentStreamReactor final
       stopping_ = true;
       finish = MaybeFinishLocked(&status);
     }
-    if (finish) Finish(status);
+    if (finish) FinishOutsideTheLock(status);
   }
 
   // Starts writing the oldest batch if it is complete.
@@ -336,6 +338,14 @@ class ExperimentStreamReactor final
     }
     return false;
   }
+  // Finish, called without mu_ (from Complete or Stop, maybe on a thread
+  // of a session or of the server's stop): under finish_mu_, which OnDone
+  // takes too. A bidi reactor's OnDone is never run inside Finish, so
+  // this cannot deadlock.
+  void FinishOutsideTheLock(const grpc::Status& status) {
+    absl::MutexLock lock(&finish_mu_);
+    Finish(status);
+  }
   // From reactions only (gRPC runs OnDone after the reaction returns, so
   // finishing with our lock held is safe there).
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
@@ -353,6 +363,7 @@ class ExperimentStreamReactor final
   std::vector<const v1::Experiment*> run_;
   std::vector<int> run_indices_;
   absl::Mutex mu_;
+  absl::Mutex finish_mu_;  // see FinishOutsideTheLock
   // The batch the read in progress fills.
   std::shared_ptr<Batch> next_;
   std::vector<std::shared_ptr<Batch>> spare_ ABSL_GUARDED_BY(mu_);
