@@ -243,7 +243,9 @@ int SyncsFor(const std::string& policy, uint64_t ticks) {
     auto info = server.Create(TwoAgentConfig(ticks));
     auto session = *server.server().registry().Get(info.session_id());
     auto agents = JoinTwo(*session);
-    // Tick by tick, so that the writer sees many batches.
+    // In bursts of 10 ticks, each written before the next is played, so
+    // that the writer sees at least one batch per burst however busy the
+    // machine is.
     for (uint64_t t = 0; t < ticks; t += 10) {
       for (uint64_t k = t; k < t + 10; ++k) {
         for (const auto& a : agents) {
@@ -252,7 +254,11 @@ int SyncsFor(const std::string& policy, uint64_t ticks) {
           session->Submit(e, [](absl::StatusOr<const v1::Result*>) {});
         }
       }
-      absl::SleepFor(absl::Milliseconds(5));
+      const absl::Time give_up = absl::Now() + absl::Seconds(30);
+      while (session->Info().recording().ticks_written() < t + 10 &&
+             absl::Now() < give_up) {
+        absl::SleepFor(absl::Milliseconds(1));
+      }
     }
     WaitForRecordingEnd(*session);
     EXPECT_EQ(session->Info().recording().state(),
@@ -278,10 +284,10 @@ TEST(RecordSync, PoliciesParseAndPrint) {
 }
 
 TEST(RecordSync, TheWriterSyncsAsThePolicySays) {
-  // 200 ticks in 20 bursts of 10, a few milliseconds apart.
+  // 200 ticks in 20 bursts of 10, each written before the next.
   EXPECT_EQ(SyncsFor("none", 200), 0);
   const int every_tick = SyncsFor("tick", 200);
-  EXPECT_GE(every_tick, 5);  // about one per burst; batches may merge
+  EXPECT_GE(every_tick, 20);  // one per burst at least
   EXPECT_LE(every_tick, 201);
   // Every 50 ticks: at 50, 100, 150, 200 (the last with the end), give or
   // take a batch boundary.
