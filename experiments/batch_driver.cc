@@ -105,7 +105,7 @@ class BatchDriver::Stream {
         interrupted_(interrupted) {
     connect_.isolated = true;  // it reconnects on its own
   }
-  ~Stream() { Close(); }
+  ~Stream() { End(harness::ExperimentStream::End::kOrderly); }
 
   // Sends `request`; a failure shows in its Receive.
   void Send(const v1::ExperimentStreamRequest& request) {
@@ -231,18 +231,14 @@ class BatchDriver::Stream {
                                                what, ": ", s.message()));
   }
 
-  void Close() {
+  void End(harness::ExperimentStream::End how) {
     if (stream_ == nullptr) return;
-    stream_->Finish(harness::ExperimentStream::End::kOrderly, connect_.timeout);
+    stream_->Finish(how, connect_.timeout);
     stream_.reset();
   }
   // Cancels the stream: what it still holds is resent on another, or
   // failed, and must not be read.
-  void Abandon() {
-    if (stream_ == nullptr) return;
-    stream_->Finish(harness::ExperimentStream::End::kCancel, connect_.timeout);
-    stream_.reset();
-  }
+  void Abandon() { End(harness::ExperimentStream::End::kCancel); }
 
   client::ConnectOptions connect_;
   const absl::Duration round_timeout_;

@@ -301,13 +301,8 @@ absl::StatusOr<v1::AgentScore> Session::Leave(const std::string& agent_id,
 }
 
 void Session::Submit(const v1::Experiment& e, ResultCallback done_cb) {
-  Completions done;
-  Wakes wakes;
-  {
-    absl::MutexLock lock(&mu_);
-    SubmitLocked(e, std::move(done_cb), done, wakes);
-  }
-  Finish(done, wakes);
+  const v1::Experiment* const one = &e;
+  SubmitAll({&one, 1}, [&](size_t) { return std::move(done_cb); });
 }
 
 void Session::SubmitAll(absl::Span<const v1::Experiment* const> experiments,

@@ -118,12 +118,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   const Timing in_process =
-      Run(*sweep, Transport::kInProcess, 0, 1, out + "/in-process");
+      Run(*sweep, Transport::kInProcess, 0, 0, out + "/in-process");
   const Timing batched =
       Run(*sweep, Transport::kBatched, streams, depth, out + "/batched");
   Timing per_trial;
   if (!skip_per_trial) {
-    per_trial = Run(*sweep, Transport::kPerTrial, 0, 1, out + "/per-trial");
+    per_trial = Run(*sweep, Transport::kPerTrial, 0, 0, out + "/per-trial");
   }
   bool same = true;
   for (const Timing* t : std::vector<const Timing*>{&batched, &per_trial}) {

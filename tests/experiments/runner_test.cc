@@ -293,6 +293,15 @@ TEST(RunnerTest, EveryTransportWritesTheSameRowsWithExploration) {
                                     "alpha");
 }
 
+// The lowest tick of the server's sessions; 0 until `sessions` exist.
+uint64_t LowestTick(service::Server& server, size_t sessions) {
+  const auto list = server.registry().List();
+  if (list.size() < sessions) return 0;
+  uint64_t lowest = UINT64_MAX;
+  for (const auto& s : list) lowest = std::min(lowest, s->Info().tick());
+  return lowest;
+}
+
 // Cut connections while a batched sweep runs: each stream reconnects and
 // resends its requests in flight (the server applies each experiment
 // once), and the rows are those of an uncut run. The RL trials' Results
@@ -327,14 +336,7 @@ TEST(RunnerTest, BatchedStreamsResumeAfterTheirConnectionsAreCut) {
     summary = RunOk(sweep, options);
     ended = true;
   });
-  // The lowest tick of the eight sessions (0 until all have started).
-  auto lowest_tick = [&] {
-    const auto sessions = (*server)->registry().List();
-    if (sessions.size() < 8) return uint64_t{0};
-    uint64_t lowest = UINT64_MAX;
-    for (const auto& s : sessions) lowest = std::min(lowest, s->Info().tick());
-    return lowest;
-  };
+  auto lowest_tick = [&] { return LowestTick(**server, 8); };
   int cuts = 0;
   for (uint64_t at : {200, 600, 1000}) {
     const absl::Time give_up = absl::Now() + absl::Seconds(60);
@@ -370,19 +372,10 @@ TEST(RunnerTest, BatchedStreamsGiveUpOnAServerOutOfReach) {
   auto proxy = harness::testing::TcpProxy::Start((*server)->address());
   RunOptions options = Options(TempDir("unreachable"));
   options.server = proxy->address();
-  std::atomic<bool> ended{false};
   absl::StatusOr<RunSummary> summary;
-  std::thread run([&] {
-    summary = RunSweep(sweep, options);
-    ended = true;
-  });
+  std::thread run([&] { summary = RunSweep(sweep, options); });
   const absl::Time give_up = absl::Now() + absl::Seconds(60);
-  while (absl::Now() < give_up) {
-    const auto sessions = (*server)->registry().List();
-    if (sessions.size() == 2 && sessions[0]->Info().tick() > 100 &&
-        sessions[1]->Info().tick() > 100) {
-      break;
-    }
+  while (LowestTick(**server, 2) <= 100 && absl::Now() < give_up) {
     absl::SleepFor(absl::Milliseconds(5));
   }
   const absl::Time cut = absl::Now();
