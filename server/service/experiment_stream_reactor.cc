@@ -26,8 +26,8 @@ namespace {
 // results copied into it), so that a batch of many experiments costs a few
 // allocations rather than a few per experiment; written batches are reset
 // and reused, their arena's first block grown to what a batch of this
-// stream needs. The request is an ordinary message, parsed anew into the
-// same object each time: its strings (the agent tokens are longer than a
+// stream holds (Recycle). The request is an ordinary message, parsed anew into
+// the same object each time: its strings (the agent tokens are longer than a
 // string holds inline) keep their buffers, which an arena's would not. So
 // a steady stream allocates nothing per batch.
 class ExperimentStreamReactor final
@@ -190,15 +190,17 @@ class ExperimentStreamReactor final
   }
 
   // Keeps a written batch for reuse when nothing else holds it and its
-  // first block held it whole; otherwise lets it go, and sizes the next
-  // batches' first block to what this one needed.
+  // first block is of the current size, and sizes the next batches' first
+  // block to the most a batch of this stream has held. That is the space
+  // used, not allocated: the results are filled on the sessions' threads,
+  // and each thread that allocates on an arena gets blocks of its own, so
+  // the space allocated exceeds any first block, and sizing by it grew the
+  // block at every batch (and let no batch be reused).
   void Recycle(std::shared_ptr<Batch> batch)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    const size_t used = batch->arena.SpaceAllocated();
-    if (used > batch->block_size) {
-      first_block_ = std::min(kMaxFirstBlock, std::max(first_block_, used));
-      return;
-    }
+    const size_t used = batch->arena.SpaceUsed();
+    first_block_ = std::min(kMaxFirstBlock, std::max(first_block_, used));
+    if (batch->block_size < first_block_) return;
     // OnReadDone may still hold it for a moment after its last Submit; the
     // acquire fence orders the end of that use before the reset.
     if (batch.use_count() != 1 || spare_.size() >= kMaxSpare) return;
