@@ -122,6 +122,7 @@ std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
 }  // namespace
 
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options) {
+  if (options.channel) return options.channel();
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
   if (options.isolated) {

@@ -80,6 +80,9 @@ struct ConnectOptions {
   // address, and retries connecting 100 ms to 1 s apart instead of after
   // gRPC's default backoff.
   bool isolated = false;
+  // When set, makes the channel instead of a connection to `server`: an
+  // embedded server's in-process channel (`server` then only names it).
+  std::function<std::shared_ptr<grpc::Channel>()> channel;
 };
 
 // The connection flags of a command line, as given: file names, not yet

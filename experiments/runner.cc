@@ -353,6 +353,12 @@ absl::StatusOr<client::ConnectOptions> TrialServer(
 }
 
 absl::Status CheckOptions(const RunOptions& options) {
+  if (options.over_tcp && !options.server.empty()) {
+    return absl::InvalidArgumentError(
+        "--over-tcp chooses how the batched streams reach the embedded "
+        "server; a server given with --server is always reached over the "
+        "network");
+  }
   if (options.record && !options.server.empty()) {
     return absl::InvalidArgumentError(
         "--record records the trials of the embedded server; a server given "
@@ -420,6 +426,9 @@ struct TrialConnection {
   std::unique_ptr<service::Server> embedded;  // or null: options.server
   std::unique_ptr<client::Connection> conn;
   client::ConnectOptions connect;
+  // The batched streams': `connect`, or on the embedded server (unless
+  // options.over_tcp) its in-process channel, which skips the sockets.
+  client::ConnectOptions batched;
 };
 
 absl::StatusOr<TrialConnection> ConnectTrialServer(
@@ -436,6 +445,12 @@ absl::StatusOr<TrialConnection> ConnectTrialServer(
                   &c.embedded);
   if (!server.ok()) return server.status();
   c.connect = *server;
+  c.batched = c.connect;
+  if (c.embedded && !options.over_tcp) {
+    c.batched.channel = [s = c.embedded.get()] {
+      return s->InProcessChannel();
+    };
+  }
   auto opened = client::Connection::Open(c.connect);
   if (!opened.ok()) return opened.status();
   c.conn = *std::move(opened);
@@ -446,7 +461,7 @@ absl::StatusOr<TrialConnection> ConnectTrialServer(
 // interrupted: the commands' on a thread of their own, the built-in
 // agents' on options.transport. `per_trial` is null without a server.
 void RunPending(const Sweep& sweep, const RunOptions& options,
-                const client::ConnectOptions& connect,
+                const client::ConnectOptions& batched,
                 PerTrialRunner* per_trial, PendingTrials pending,
                 const Parallelism& parallelism, TrialSink& sink) {
   TrialQueue built_in_queue(std::move(pending.built_in)),
@@ -458,7 +473,7 @@ void RunPending(const Sweep& sweep, const RunOptions& options,
   });
   switch (options.transport) {
     case Transport::kBatched:
-      RunBatched(sweep, connect, options, built_in_queue, parallelism.built_in,
+      RunBatched(sweep, batched, options, built_in_queue, parallelism.built_in,
                  parallelism.streams, sink);
       break;
     case Transport::kPerTrial:
@@ -514,7 +529,7 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
   const std::string logs = absl::StrCat(options.out_dir, "/logs");
   std::optional<PerTrialRunner> per_trial;
   if (server->conn) per_trial.emplace(sweep, options, *server->conn, logs);
-  RunPending(sweep, options, server->connect,
+  RunPending(sweep, options, server->batched,
              per_trial.has_value() ? &*per_trial : nullptr, std::move(pending),
              parallelism, sink);
 

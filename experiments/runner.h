@@ -4,7 +4,9 @@
 //
 // The built-in EL and RL agents run in this process and share a few
 // batched ExperimentStreams (batch_driver.h): one request per round carries
-// one experiment of every trial in flight. They are measured from their
+// one experiment of every trial in flight. On the embedded server these
+// streams use gRPC's in-process channel (RunOptions.over_tcp: the loopback
+// port instead). They are measured from their
 // Results and the server's count of their food. An external program (an
 // agent command) is one process per trial, measured by a watcher on the
 // session's tick stream (tick_meter.h). Both ways give the same counts.
@@ -62,6 +64,11 @@ struct RunOptions {
   uint32_t depth = 0;
   // HOST:PORT of a server to run on; empty: an embedded one on 127.0.0.1.
   std::string server;
+  // The batched streams reach the embedded server over TCP on 127.0.0.1,
+  // as agent commands and the per-trial transport do, instead of gRPC's
+  // in-process channel (the same service and messages, without sockets).
+  // For measuring what the sockets cost; the rows are the same.
+  bool over_tcp = false;
   // How to reach `server`: its TLS and tokens (the command line's
   // client::ResolveConnection); `remote.server` is ignored.
   client::ConnectOptions remote;

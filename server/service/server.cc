@@ -251,4 +251,10 @@ void Server::Wait() {
   if (server_ != nullptr) server_->Wait();
 }
 
+std::shared_ptr<grpc::Channel> Server::InProcessChannel() {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(256 << 20);
+  return server_->InProcessChannel(args);
+}
+
 }  // namespace umwelt::service

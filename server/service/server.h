@@ -71,6 +71,9 @@ class Server {
   // The address actually bound, e.g. "127.0.0.1:41327".
   const std::string& address() const { return address_; }
   int port() const { return port_; }
+  // A channel to this server within the process: the same services,
+  // without a socket.
+  std::shared_ptr<grpc::Channel> InProcessChannel();
   Registry& registry() { return *registry_; }
   // Whether the port speaks TLS.
   bool tls() const { return tls_; }

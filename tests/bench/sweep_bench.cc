@@ -4,8 +4,10 @@
 //
 //   in-process  the world and the agents called directly, no server: the
 //               agents' own work, the floor
-//   batched     the runner's default: a few batched ExperimentStreams
-//               (target: within 3 times the in-process time)
+//   batched     the runner's default: a few batched ExperimentStreams, on
+//               the embedded server's in-process channel (target: within
+//               3 times the in-process time)
+//   batched, TCP  the same streams over the loopback port (--over-tcp)
 //   per-trial   a thread, a stream and a watcher per trial, one round trip
 //               per tick: the runner's first design (target: batched at
 //               least 15 times faster)
@@ -63,10 +65,12 @@ struct Timing {
 };
 
 Timing Run(const umwelt::experiments::Sweep& sweep, Transport transport,
-           uint32_t streams, uint32_t depth, const std::string& dir) {
+           uint32_t streams, uint32_t depth, const std::string& dir,
+           bool over_tcp = false) {
   umwelt::experiments::RunOptions options;
   options.streams = streams;
   options.depth = depth;
+  options.over_tcp = over_tcp;
   options.out_dir = dir;
   options.transport = transport;
   options.mode = umwelt::experiments::ResultsDir::Mode::kOverwrite;
@@ -121,12 +125,15 @@ int main(int argc, char** argv) {
       Run(*sweep, Transport::kInProcess, 0, 0, out + "/in-process");
   const Timing batched =
       Run(*sweep, Transport::kBatched, streams, depth, out + "/batched");
+  const Timing batched_tcp = Run(*sweep, Transport::kBatched, streams, depth,
+                                 out + "/batched-tcp", /*over_tcp=*/true);
   Timing per_trial;
   if (!skip_per_trial) {
     per_trial = Run(*sweep, Transport::kPerTrial, 0, 0, out + "/per-trial");
   }
   bool same = true;
-  for (const Timing* t : std::vector<const Timing*>{&batched, &per_trial}) {
+  for (const Timing* t :
+       std::vector<const Timing*>{&batched, &batched_tcp, &per_trial}) {
     if (t->dir.empty()) continue;
     for (const char* file : {"/trials.csv", "/windows.csv"}) {
       same = same && Rows(t->dir + file) == Rows(in_process.dir + file);
@@ -141,13 +148,17 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(sweep->spec.ticks()),
       static_cast<int>(std::thread::hardware_concurrency()));
   auto line = [&](const char* name, const Timing& t, const std::string& note) {
-    std::printf("%-12s %8.2f s wall %8.2f s CPU %10.0f ticks/s   %s\n", name,
+    std::printf("%-13s %8.2f s wall %8.2f s CPU %10.0f ticks/s   %s\n", name,
                 t.wall_s, t.cpu_s, ticks / t.wall_s, note.c_str());
   };
   line("in-process", in_process, "the agents' own work");
   line("batched", batched,
        absl::StrCat(absl::StrFormat("%.2f", batched.wall_s / in_process.wall_s),
                     " x in-process (target <= 3)"));
+  line("batched, TCP", batched_tcp,
+       absl::StrCat(
+           absl::StrFormat("%.2f", batched_tcp.wall_s / in_process.wall_s),
+           " x in-process (over the loopback port: --over-tcp)"));
   if (!skip_per_trial) {
     line(
         "per-trial", per_trial,

@@ -87,6 +87,18 @@ TEST(SweepCliTest, SweepsResumesAndMerges) {
   r = RunCli({"merge", "--out", merged, s0, s1});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(Lines(Read(merged + "/trials.csv")).size(), 5u);
+  // The same shard over the embedded server's loopback port: the same rows.
+  const std::string tcp = Dir("tcp");
+  ASSERT_EQ(RunCli({"sweep", spec, "--out", tcp, "--shard", "1/2", "--quiet",
+                    "--over-tcp"},
+                   absl::Seconds(60))
+                .exit_code,
+            0);
+  EXPECT_EQ(Read(tcp + "/windows.csv"), Read(s1 + "/windows.csv"));
+  r = RunCli({"sweep", spec, "--out", Dir("tcp-remote"), "--over-tcp",
+              "--server", "127.0.0.1:1"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("--over-tcp"));
   r = RunCli({"sweep", spec, "--out", Dir("bad"), "--depth", "0"});
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_THAT(r.err, HasSubstr("--depth"));

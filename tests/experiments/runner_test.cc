@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/numbers.h"
@@ -234,17 +235,21 @@ TEST(RunnerTest, ShardsMergedEqualTheUnshardedRun) {
 void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
                                        const std::string& name) {
   std::vector<std::string> dirs;
-  const std::vector<std::pair<Transport, uint32_t>> runs = {
-      {Transport::kBatched, 2},
-      {Transport::kBatched, 1},
-      {Transport::kPerTrial, 1},
-      {Transport::kInProcess, 1}};
-  for (const auto& [t, depth] : runs) {
-    dirs.push_back(
-        TempDir(absl::StrCat(name, static_cast<int>(t), "_", depth)));
+  // Batched on the embedded server's in-process channel and over its
+  // loopback port.
+  const std::vector<std::tuple<Transport, uint32_t, bool>> runs = {
+      {Transport::kBatched, 2, false},
+      {Transport::kBatched, 1, false},
+      {Transport::kBatched, 1, true},
+      {Transport::kPerTrial, 1, false},
+      {Transport::kInProcess, 1, false}};
+  for (const auto& [t, depth, over_tcp] : runs) {
+    dirs.push_back(TempDir(absl::StrCat(name, static_cast<int>(t), "_", depth,
+                                        over_tcp ? "_tcp" : "")));
     RunOptions options = Options(dirs.back());
     options.transport = t;
     options.depth = depth;
+    options.over_tcp = over_tcp;
     const RunSummary summary = RunOk(sweep, options);
     EXPECT_EQ(summary.done, sweep.trials.size());
   }

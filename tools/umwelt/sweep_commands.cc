@@ -105,6 +105,10 @@ void ExperimentCommands::AddTransport(CLI::App& command) {
                   "others, which hides a network's round trip; default: 1 "
                   "on the embedded server, 2 on a given one")
       ->check(CLI::Range(1u, 64u));
+  command.add_flag(
+      "--over-tcp", over_tcp_,
+      "batched streams reach the embedded server over TCP on 127.0.0.1 "
+      "instead of gRPC's in-process channel (slower; the same rows)");
 }
 
 void ExperimentCommands::AddSweep(CLI::App& app) {
@@ -238,6 +242,7 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
   options.transport = *ParseTransport(transport_);
   options.streams = streams_;
   options.depth = depth_;
+  options.over_tcp = over_tcp_;
   return RunAndReport(*sweep, options, nullptr);
 }
 
@@ -305,6 +310,7 @@ int ExperimentCommands::ReproduceSetting(const Setting& setting,
     options.transport = *ParseTransport(transport_);
     options.streams = streams_;
     options.depth = depth_;
+    options.over_tcp = over_tcp_;
     absl::Duration wall;
     if (const int code = RunAndReport(*sweep, options, &wall);
         code != kExitOk) {

@@ -73,6 +73,7 @@ class ExperimentCommands {
   std::string transport_ = "batched";
   uint32_t streams_ = 0;
   uint32_t depth_ = 0;
+  bool over_tcp_ = false;
 };
 
 }  // namespace umwelt::experiments
