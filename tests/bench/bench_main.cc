@@ -1,15 +1,18 @@
 // umwelt-bench: how fast the world and the server are, as ratios measured
 // in one run on this machine.
 //
-//   umwelt-bench [--seconds 5] [--agents 64]
+//   umwelt-bench [--seconds 5] [--agents 64] [--pipelined-agents 1024]
+//                [--depth 2] [--tick-history N]
 //
 // 1. World ticks per second in-process (World::Step, one agent, paper-8x10).
 // 2. A plain gRPC ping-pong on a bidirectional stream (a generic echo
 //    service, same payload size), and one agent in lockstep over
 //    ExperimentStream: the ratio should be at least 0.8.
 // 3. One ExperimentStream driving --agents agents in as many sessions, one
-//    batched request per tick: agent-ticks per second against the
-//    single-agent rate (target: at least 20 times).
+//    batched request per tick; then --pipelined-agents agents in --depth
+//    groups, each group's request in flight at once (as the sweep runner
+//    drives a server): agent-ticks per second against the single-agent
+//    rate (target: at least 50 times).
 // 4. The process's CPU time per agent-tick (client and server together)
 //    in each stream run: what batching saves when the machine is busy.
 #include <algorithm>
@@ -17,8 +20,10 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <deque>
 #include <functional>
 #include <future>
+#include <mutex>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -138,6 +143,154 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
   std::promise<void> done_;
 };
 
+// Pipelined batches on one client bidi reactor: the agents form groups,
+// and each group's request is in flight on the stream at once; when a
+// group's answer has been read (and its request written), its next request
+// is queued. Answers come back in the order the requests were written.
+// Returns agent-ticks per second.
+class Pipelined final
+    : public grpc::ClientBidiReactor<umwelt::v1::ExperimentStreamRequest,
+                                     umwelt::v1::ExperimentStreamResponse> {
+ public:
+  // fill(group, round, req): the group's request for its round-th tick.
+  using Fill = std::function<void(int group, uint64_t round,
+                                  umwelt::v1::ExperimentStreamRequest* req)>;
+  Pipelined(int groups, Fill fill, double seconds)
+      : fill_(std::move(fill)), seconds_(seconds), groups_(groups) {}
+
+  template <typename StartFn>
+  double Run(StartFn start) {
+    ctx_.set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::seconds(static_cast<int>(seconds_) + 30));
+    start(&ctx_, this);
+    cpu_begin_ = CpuSeconds();
+    begin_ = Clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      for (size_t g = 0; g < groups_.size(); ++g) QueueLocked(g);
+    }
+    this->StartCall();
+    done_.get_future().wait();
+    return static_cast<double>(agent_ticks_) / Seconds(end_ - begin_);
+  }
+  double cpu_per_agent_tick() const {
+    return agent_ticks_ == 0
+               ? 0
+               : (cpu_end_ - cpu_begin_) / static_cast<double>(agent_ticks_);
+  }
+  // Each group's rounds (ticks played) in this run.
+  uint64_t rounds(int group) const { return groups_[group].rounds; }
+  // The first error an answer held, if any.
+  const std::string& error() const { return error_; }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!ok) failed_ = true;
+    const size_t g = writes_.front();
+    writes_.pop_front();
+    writing_ = false;
+    if (finishing_) {
+      this->StartWritesDone();
+      return;
+    }
+    Settle(g);
+    StartNextWriteLocked();
+  }
+  void OnReadDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finishing_) {  // draining to the end of the stream
+      if (ok) this->StartRead(&drain_);
+      return;
+    }
+    reading_ = false;
+    if (!ok) {
+      failed_ = true;
+      Finish();
+      return;
+    }
+    const size_t g = reads_.front();
+    reads_.pop_front();
+    Group& group = groups_[g];
+    ++group.rounds;
+    agent_ticks_ += static_cast<uint64_t>(group.response.outcomes_size());
+    for (const auto& o : group.response.outcomes()) {
+      if (o.has_error() && error_.empty()) error_ = o.error().message();
+    }
+    Settle(g);
+    StartNextReadLocked();
+  }
+  void OnDone(const grpc::Status& s) override {
+    if (!s.ok())
+      std::fprintf(stderr, "stream ended: %s\n", s.error_message().c_str());
+    done_.set_value();
+  }
+
+ private:
+  struct Group {
+    umwelt::v1::ExperimentStreamRequest request;
+    umwelt::v1::ExperimentStreamResponse response;
+    int pending = 0;  // its write and its read, while in flight
+    uint64_t rounds = 0;
+  };
+
+  // The group's next request is filled and queued for writing.
+  void QueueLocked(size_t g) {
+    Group& group = groups_[g];
+    fill_(static_cast<int>(g), group.rounds, &group.request);
+    group.pending = 2;
+    writes_.push_back(g);
+    reads_.push_back(g);
+    StartNextWriteLocked();
+    StartNextReadLocked();
+  }
+  // One of the group's two events is in; with both, it goes again.
+  void Settle(size_t g) {
+    if (--groups_[g].pending > 0) return;
+    if (!failed_ && !error_.empty()) failed_ = true;
+    if (!failed_ && Seconds(Clock::now() - begin_) < seconds_) {
+      QueueLocked(g);
+    } else if (reads_.empty() && writes_.empty()) {
+      Finish();
+    }
+  }
+  void StartNextWriteLocked() {
+    if (writing_ || writes_.empty() || finishing_) return;
+    writing_ = true;
+    this->StartWrite(&groups_[writes_.front()].request);
+  }
+  void StartNextReadLocked() {
+    if (reading_ || reads_.empty() || finishing_) return;
+    reading_ = true;
+    this->StartRead(&groups_[reads_.front()].response);
+  }
+  void Finish() {
+    if (finishing_) return;
+    end_ = Clock::now();
+    cpu_end_ = CpuSeconds();
+    finishing_ = true;
+    if (!writing_) this->StartWritesDone();  // else once the write is done
+    this->StartRead(&drain_);
+  }
+
+  Fill fill_;
+  const double seconds_;
+  grpc::ClientContext ctx_;
+  std::mutex mu_;
+  std::vector<Group> groups_;
+  std::deque<size_t> writes_;  // groups whose request is to be written
+  std::deque<size_t> reads_;   // groups whose answer is to be read, in order
+  bool writing_ = false;
+  bool reading_ = false;
+  bool failed_ = false;
+  bool finishing_ = false;
+  std::string error_;
+  umwelt::v1::ExperimentStreamResponse drain_;
+  uint64_t agent_ticks_ = 0;
+  Clock::time_point begin_, end_;
+  double cpu_begin_ = 0, cpu_end_ = 0;
+  std::promise<void> done_;
+};
+
 // Echoes a fixed answer for every message: the plain gRPC baseline.
 class Echo final : public grpc::CallbackGenericService {
  public:
@@ -203,14 +356,32 @@ double WorldTicksPerSecond(double seconds) {
 int main(int argc, char** argv) {
   double seconds = 5;
   int agents = 64;
+  int pipelined_agents = 1024;
+  int depth = 2;
   CLI::App app{"umwelt-bench: world and server throughput, as ratios"};
   app.add_option("--seconds", seconds, "duration of each measurement")
       ->check(CLI::Range(0.1, 600.0));
-  app.add_option("--agents", agents, "agents (and sessions) in the batched run")
+  app.add_option("--agents", agents,
+                 "agents (and sessions) in the batched run, one request in "
+                 "flight")
       ->check(CLI::Range(1, 1024));
+  app.add_option("--pipelined-agents", pipelined_agents,
+                 "agents (and sessions) in the pipelined batched run")
+      ->check(CLI::Range(1, 4096));
+  app.add_option("--depth", depth,
+                 "requests in flight in the pipelined run (the agents form "
+                 "as many groups)")
+      ->check(CLI::Range(1, 16));
+  uint32_t tick_history = umwelt::service::SessionOptions().tick_history;
+  app.add_option("--tick-history", tick_history,
+                 "ticks each session keeps for late watchers (0: none, as "
+                 "the sweep runner's embedded server keeps for its batched "
+                 "trials)")
+      ->capture_default_str();
   std::string only;
   app.add_option("--only", only, "run one measurement (for profiling)")
-      ->check(CLI::IsMember({"world", "ping", "single", "batched"}));
+      ->check(
+          CLI::IsMember({"world", "ping", "single", "batched", "pipelined"}));
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
 
@@ -219,8 +390,10 @@ int main(int argc, char** argv) {
 
   umwelt::service::ServerConfig config;
   config.listen = "127.0.0.1:0";
-  config.registry.limits.max_sessions = static_cast<uint32_t>(agents) + 8;
+  config.registry.limits.max_sessions =
+      static_cast<uint32_t>(agents + pipelined_agents) + 8;
   config.registry.limits.max_tick_limit = uint64_t{1} << 30;
+  config.registry.session.tick_history = tick_history;
   auto server = umwelt::service::Server::Start(config);
   if (!server.ok()) {
     std::fprintf(stderr, "umwelt-bench: %s\n",
@@ -323,17 +496,58 @@ int main(int argc, char** argv) {
     });
   };
 
-  std::vector<umwelt::v1::JoinResponse> many;
-  for (int i = 0; i < agents; ++i) many.push_back(join_new_session());
-  uint64_t many_tick = 0;
+  // Plays `joined` agents in `groups` groups (each a request in flight) on
+  // one stream for `secs`; `ticks` holds each group's next tick. Returns
+  // agent-ticks per second and CPU seconds per agent-tick.
+  auto run_batched = [&](const std::vector<umwelt::v1::JoinResponse>& joined,
+                         std::vector<uint64_t>* ticks, double secs) {
+    const size_t groups = ticks->size();
+    std::vector<
+        std::function<void(uint64_t, umwelt::v1::ExperimentStreamRequest*)>>
+        fills;
+    for (size_t g = 0; g < groups; ++g) {
+      const size_t from = joined.size() * g / groups;
+      const size_t to = joined.size() * (g + 1) / groups;
+      fills.push_back(fill_for({joined.begin() + static_cast<long>(from),
+                                joined.begin() + static_cast<long>(to)}));
+    }
+    Pipelined p(
+        static_cast<int>(groups),
+        [&](int g, uint64_t round, umwelt::v1::ExperimentStreamRequest* req) {
+          fills[static_cast<size_t>(g)](
+              (*ticks)[static_cast<size_t>(g)] + round, req);
+        },
+        secs);
+    const double rate = p.Run([&](grpc::ClientContext* ctx, Pipelined* r) {
+      agent_stub->async()->ExperimentStream(ctx, r);
+    });
+    if (!p.error().empty()) {
+      std::fprintf(stderr, "umwelt-bench: %s\n", p.error().c_str());
+      std::exit(1);
+    }
+    for (size_t g = 0; g < groups; ++g)
+      (*ticks)[g] += p.rounds(static_cast<int>(g));
+    return std::pair{rate, p.cpu_per_agent_tick()};
+  };
+
+  std::vector<umwelt::v1::JoinResponse> many, more;
+  if (wanted("batched")) {
+    for (int i = 0; i < agents; ++i) many.push_back(join_new_session());
+  }
+  if (wanted("pipelined")) {
+    for (int i = 0; i < pipelined_agents; ++i)
+      more.push_back(join_new_session());
+  }
+  std::vector<uint64_t> many_ticks(1, 0);
+  std::vector<uint64_t> more_ticks(static_cast<size_t>(depth), 0);
 
   // The machine is shared: the measurements are interleaved in rounds, and
   // each figure is the best of its rounds (rate: highest; CPU time per
   // agent-tick: lowest).
   constexpr int kRounds = 10;
   const double slice = seconds / kRounds;
-  double ping_rate = 0, single_rate = 0, batch_rate = 0;
-  double single_cpu = 0, batch_cpu = 0;
+  double ping_rate = 0, single_rate = 0, batch_rate = 0, piped_rate = 0;
+  double single_cpu = 0, batch_cpu = 0, piped_cpu = 0;
   auto lowest = [](double* best, double v) {
     if (*best == 0 || v < *best) *best = v;
   };
@@ -345,17 +559,24 @@ int main(int argc, char** argv) {
       lowest(&single_cpu, cpu);
     }
     if (wanted("batched")) {
-      auto [rate, last, cpu] = run_stream(many, &many_tick, slice);
-      batch_rate = std::max(batch_rate, rate * agents);
-      lowest(&batch_cpu, cpu / agents);
+      auto [rate, cpu] = run_batched(many, &many_ticks, slice);
+      batch_rate = std::max(batch_rate, rate);
+      lowest(&batch_cpu, cpu);
+    }
+    if (wanted("pipelined")) {
+      auto [rate, cpu] = run_batched(more, &more_ticks, slice);
+      piped_rate = std::max(piped_rate, rate);
+      lowest(&piped_cpu, cpu);
     }
   }
 
   // A ratio is printed only when both of its figures were measured.
   auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
-  std::printf("umwelt-bench: %.1f s per measurement in %d rounds, %d cores\n",
-              seconds, kRounds,
-              static_cast<int>(std::thread::hardware_concurrency()));
+  std::printf(
+      "umwelt-bench: %.1f s per measurement in %d rounds, %d cores, %u ticks "
+      "of history per session\n",
+      seconds, kRounds, static_cast<int>(std::thread::hardware_concurrency()),
+      tick_history);
   std::printf("%-62s %10.0f\n",
               "world ticks/s in-process (1 agent, paper-8x10)", world_rate);
   std::printf("%-62s %10.0f\n",
@@ -363,17 +584,26 @@ int main(int argc, char** argv) {
   std::printf("%-62s %10.0f   %.2f x ping-pong (target >= 0.8)\n",
               "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
               ratio(single_rate, ping_rate));
-  std::printf("%-62s %10.0f   %.1f x single agent (target >= 50)\n",
+  std::printf("%-62s %10.0f   %.1f x single agent\n",
               ("agent-ticks/s, " + std::to_string(agents) +
                " agents in as many sessions, one stream, batched")
                   .c_str(),
               batch_rate, ratio(batch_rate, single_rate));
+  std::printf(
+      "%-62s %10.0f   %.1f x single agent (target >= 50)\n",
+      ("agent-ticks/s, " + std::to_string(pipelined_agents) +
+       " agents, one stream, " + std::to_string(depth) + " requests in flight")
+          .c_str(),
+      piped_rate, ratio(piped_rate, single_rate));
   std::printf("%-62s %10.2f\n",
               "CPU us per agent-tick, 1 agent (client + server)",
               single_cpu * 1e6);
   std::printf("%-62s %10.2f   %.1f x less\n",
               "CPU us per agent-tick, batched (client + server)",
               batch_cpu * 1e6, ratio(single_cpu, batch_cpu));
+  std::printf("%-62s %10.2f   %.1f x less\n",
+              "CPU us per agent-tick, pipelined (client + server)",
+              piped_cpu * 1e6, ratio(single_cpu, piped_cpu));
   echo_server->Shutdown(std::chrono::system_clock::now());
   (*server)->Shutdown(absl::Seconds(1));
   return 0;
