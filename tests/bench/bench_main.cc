@@ -57,6 +57,38 @@ double CpuSeconds() {
          static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
+// A stream run's wall and CPU time, from Start to Stop, and its deadline.
+class Stopwatch {
+ public:
+  explicit Stopwatch(double seconds) : seconds_(seconds) {}
+  // Before the call starts.
+  void SetDeadline(grpc::ClientContext* ctx) const {
+    ctx->set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::seconds(static_cast<int>(seconds_) + 30));
+  }
+  void Start() {
+    cpu_begin_ = CpuSeconds();
+    begin_ = Clock::now();
+  }
+  void Stop() {
+    end_ = Clock::now();
+    cpu_end_ = CpuSeconds();
+  }
+  bool expired() const { return Seconds(Clock::now() - begin_) >= seconds_; }
+  // Per second, and CPU seconds per unit, of `n` units done.
+  double Rate(uint64_t n) const {
+    return static_cast<double>(n) / Seconds(end_ - begin_);
+  }
+  double CpuPer(uint64_t n) const {
+    return n == 0 ? 0 : (cpu_end_ - cpu_begin_) / static_cast<double>(n);
+  }
+
+ private:
+  const double seconds_;
+  Clock::time_point begin_, end_;
+  double cpu_begin_ = 0, cpu_end_ = 0;
+};
+
 // Ping-pong on a client bidi reactor: writes request i, waits for its
 // answer (and for the write to complete), then writes request i+1, until
 // `seconds` have passed. Returns round trips per second.
@@ -65,26 +97,20 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
  public:
   using Fill = std::function<void(uint64_t round, Req* req)>;
   PingPong(Fill fill, double seconds)
-      : fill_(std::move(fill)), seconds_(seconds) {}
+      : fill_(std::move(fill)), watch_(seconds) {}
 
   template <typename StartFn>
   double Run(StartFn start) {
-    ctx_.set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::seconds(static_cast<int>(seconds_) + 30));
+    watch_.SetDeadline(&ctx_);
     start(&ctx_, this);
-    cpu_begin_ = CpuSeconds();
-    begin_ = Clock::now();
+    watch_.Start();
     Next();
     this->StartCall();
     done_.get_future().wait();
-    return static_cast<double>(rounds_) / Seconds(end_ - begin_);
+    return watch_.Rate(rounds_);
   }
   // Process CPU seconds per round trip during Run.
-  double cpu_per_round() const {
-    return rounds_ == 0
-               ? 0
-               : (cpu_end_ - cpu_begin_) / static_cast<double>(rounds_);
-  }
+  double cpu_per_round() const { return watch_.CpuPer(rounds_); }
 
   void OnWriteDone(bool ok) override { Step(ok); }
   void OnReadDone(bool ok) override { Step(ok); }
@@ -112,9 +138,8 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
     if (!ok) failed_ = true;
     if (--pending_ > 0) return;
     ++rounds_;
-    if (failed_ || Seconds(Clock::now() - begin_) >= seconds_) {
-      end_ = Clock::now();
-      cpu_end_ = CpuSeconds();
+    if (failed_ || watch_.expired()) {
+      watch_.Stop();
       finishing_ = true;
       this->StartWritesDone();
       this->StartRead(resp_);  // drains to the end of the stream
@@ -124,7 +149,7 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
   }
 
   Fill fill_;
-  const double seconds_;
+  Stopwatch watch_;
   grpc::ClientContext ctx_;
   Req req_;
   // A protobuf answer is read onto an arena reset each round, as a client
@@ -138,8 +163,6 @@ class PingPong final : public grpc::ClientBidiReactor<Req, Resp> {
   bool failed_ = false;
   bool finishing_ = false;
   uint64_t rounds_ = 0;
-  Clock::time_point begin_, end_;
-  double cpu_begin_ = 0, cpu_end_ = 0;
   std::promise<void> done_;
 };
 
@@ -156,28 +179,22 @@ class Pipelined final
   using Fill = std::function<void(int group, uint64_t round,
                                   umwelt::v1::ExperimentStreamRequest* req)>;
   Pipelined(int groups, Fill fill, double seconds)
-      : fill_(std::move(fill)), seconds_(seconds), groups_(groups) {}
+      : fill_(std::move(fill)), watch_(seconds), groups_(groups) {}
 
   template <typename StartFn>
   double Run(StartFn start) {
-    ctx_.set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::seconds(static_cast<int>(seconds_) + 30));
+    watch_.SetDeadline(&ctx_);
     start(&ctx_, this);
-    cpu_begin_ = CpuSeconds();
-    begin_ = Clock::now();
+    watch_.Start();
     {
       std::lock_guard<std::mutex> lock(mu_);
       for (size_t g = 0; g < groups_.size(); ++g) QueueLocked(g);
     }
     this->StartCall();
     done_.get_future().wait();
-    return static_cast<double>(agent_ticks_) / Seconds(end_ - begin_);
+    return watch_.Rate(agent_ticks_);
   }
-  double cpu_per_agent_tick() const {
-    return agent_ticks_ == 0
-               ? 0
-               : (cpu_end_ - cpu_begin_) / static_cast<double>(agent_ticks_);
-  }
+  double cpu_per_agent_tick() const { return watch_.CpuPer(agent_ticks_); }
   // Each group's rounds (ticks played) in this run.
   uint64_t rounds(int group) const { return groups_[group].rounds; }
   // The first error an answer held, if any.
@@ -247,7 +264,7 @@ class Pipelined final
   void Settle(size_t g) {
     if (--groups_[g].pending > 0) return;
     if (!failed_ && !error_.empty()) failed_ = true;
-    if (!failed_ && Seconds(Clock::now() - begin_) < seconds_) {
+    if (!failed_ && !watch_.expired()) {
       QueueLocked(g);
     } else if (reads_.empty() && writes_.empty()) {
       Finish();
@@ -265,15 +282,14 @@ class Pipelined final
   }
   void Finish() {
     if (finishing_) return;
-    end_ = Clock::now();
-    cpu_end_ = CpuSeconds();
+    watch_.Stop();
     finishing_ = true;
     if (!writing_) this->StartWritesDone();  // else once the write is done
     this->StartRead(&drain_);
   }
 
   Fill fill_;
-  const double seconds_;
+  Stopwatch watch_;
   grpc::ClientContext ctx_;
   std::mutex mu_;
   std::vector<Group> groups_;
@@ -286,8 +302,6 @@ class Pipelined final
   std::string error_;
   umwelt::v1::ExperimentStreamResponse drain_;
   uint64_t agent_ticks_ = 0;
-  Clock::time_point begin_, end_;
-  double cpu_begin_ = 0, cpu_end_ = 0;
   std::promise<void> done_;
 };
 
