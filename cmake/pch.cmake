@@ -12,8 +12,15 @@ set(UMWELT_PCH_HEADERS
   <absl/time/time.h>
   <google/protobuf/message.h>
   <grpcpp/grpcpp.h>
-  "${PROJECT_BINARY_DIR}/proto/gen/umwelt/v1/umwelt.grpc.pb.h"
-  "${PROJECT_BINARY_DIR}/proto/gen/umwelt/v1/recording.grpc.pb.h")
+  # Through the include path, not by their absolute path: the generated
+  # header that includes all of these then reads the same in every clone,
+  # so ccache (CCACHE_BASEDIR) can hit on the precompiled header, and so on
+  # everything compiled with it, in a clone at another path. (ccache keys
+  # that compile on the precompiled header it replaces, when one is there:
+  # what fresh build folders, such as CI's clones, compile is shared; an
+  # incremental rebuild's is not.)
+  <umwelt/v1/umwelt.grpc.pb.h>
+  <umwelt/v1/recording.grpc.pb.h>)
 
 # Defines umwelt_pch (and umwelt_pch_test when the tests are built); called
 # once umwelt_proto exists.

@@ -54,8 +54,11 @@ timings() {
   for s in "${steps[@]}"; do printf '%6s s  %s\n' "${s##* }" "${s% *}"; done
 }
 
-# ccache hits across clones in other folders (CI builds a fresh clone).
+# ccache hits across clones in other folders (CI builds a fresh clone),
+# and room for the four builds (release, ASan, TSan, fuzzers), whose
+# precompiled headers alone are about 300 MB each before compression.
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
+export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-12G}"
 
 step "clang-format (Google style)"
 mapfile -t sources < <(git ls-files -- '*.cc' '*.h')
