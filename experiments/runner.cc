@@ -420,6 +420,22 @@ Parallelism PlanParallelism(const Sweep& sweep, const RunOptions& options,
   return p;
 }
 
+// ThreadSanitizer cannot see how gRPC's in-process transport (Debian's
+// gRPC is not built with it) hands a message's bytes from the client's
+// thread to the server's, and reports the hand-off as a race; a TSan build
+// keeps the batched streams on the port.
+#if defined(__SANITIZE_THREAD__)
+constexpr bool kThreadSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+constexpr bool kThreadSanitizer = true;
+#else
+constexpr bool kThreadSanitizer = false;
+#endif
+#else
+constexpr bool kThreadSanitizer = false;
+#endif
+
 // The server the trials run on and a connection to it; none when every
 // trial runs in process.
 struct TrialConnection {
@@ -446,7 +462,7 @@ absl::StatusOr<TrialConnection> ConnectTrialServer(
   if (!server.ok()) return server.status();
   c.connect = *server;
   c.batched = c.connect;
-  if (c.embedded && !options.over_tcp) {
+  if (c.embedded && !options.over_tcp && !kThreadSanitizer) {
     c.batched.channel = [s = c.embedded.get()] {
       return s->InProcessChannel();
     };
