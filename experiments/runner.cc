@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -12,6 +13,7 @@
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/time/clock.h"
 #include "agents/harness/run.h"
 #include "client/connection.h"
 #include "experiments/agent_command.h"
@@ -88,10 +90,17 @@ class TrialSink {
   // Names the recording by trial rather than by session (the recorder may
   // still be writing its last records: the open file is renamed, not
   // copied).
+  // The recorder creates the file on its writer thread, which a short
+  // trial can outrun: a missing file is waited for, 10 s at most.
   void KeepRecording(const std::string& session, const Trial& trial) const {
     const std::string dir = absl::StrCat(results_->dir(), "/recordings/");
-    std::rename(absl::StrCat(dir, session, ".umwrec").c_str(),
-                absl::StrCat(dir, "trial-", trial.number, ".umwrec").c_str());
+    const std::string from = absl::StrCat(dir, session, ".umwrec");
+    const std::string to = absl::StrCat(dir, "trial-", trial.number, ".umwrec");
+    const absl::Time give_up = absl::Now() + absl::Seconds(10);
+    while (std::rename(from.c_str(), to.c_str()) != 0 && errno == ENOENT &&
+           absl::Now() < give_up) {
+      absl::SleepFor(absl::Milliseconds(2));
+    }
   }
 
   const RunOptions& options_;
