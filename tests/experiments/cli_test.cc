@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <fstream>
 #include <string>
 
@@ -94,7 +95,13 @@ TEST(SweepCliTest, SweepsResumesAndMerges) {
                    absl::Seconds(60))
                 .exit_code,
             0);
-  EXPECT_EQ(Read(tcp + "/windows.csv"), Read(s1 + "/windows.csv"));
+  // (Rows are written as trials end: compared in any order.)
+  auto rows = [](const std::string& path) {
+    auto lines = Lines(Read(path));
+    std::sort(lines.begin(), lines.end());
+    return lines;
+  };
+  EXPECT_EQ(rows(tcp + "/windows.csv"), rows(s1 + "/windows.csv"));
   r = RunCli({"sweep", spec, "--out", Dir("tcp-remote"), "--over-tcp",
               "--server", "127.0.0.1:1"});
   EXPECT_NE(r.exit_code, 0);
