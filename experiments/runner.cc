@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -23,6 +24,7 @@
 #include "experiments/tick_meter.h"
 #include "experiments/trial_policy.h"
 #include "server/service/server.h"
+#include "spdlog/spdlog.h"
 #include "wire/convert.h"
 
 namespace umwelt::experiments {
@@ -87,19 +89,25 @@ class TrialSink {
   }
 
  private:
-  // Names the recording by trial rather than by session (the recorder may
-  // still be writing its last records: the open file is renamed, not
-  // copied).
-  // The recorder creates the file on its writer thread, which a short
-  // trial can outrun: a missing file is waited for, 10 s at most.
+  // Names the recording by trial rather than by session. The recorder may
+  // still be writing its last records (the open file is renamed, not
+  // copied), or not have created the file yet (its writer thread does, and
+  // a short trial can outrun it): a missing file is waited for, 10 s at
+  // most. A recording that cannot be renamed is said, and keeps its name.
   void KeepRecording(const std::string& session, const Trial& trial) const {
     const std::string dir = absl::StrCat(results_->dir(), "/recordings/");
     const std::string from = absl::StrCat(dir, session, ".umwrec");
     const std::string to = absl::StrCat(dir, "trial-", trial.number, ".umwrec");
     const absl::Time give_up = absl::Now() + absl::Seconds(10);
-    while (std::rename(from.c_str(), to.c_str()) != 0 && errno == ENOENT &&
+    int failed = 0;
+    while ((failed = std::rename(from.c_str(), to.c_str()) != 0 ? errno : 0) ==
+               ENOENT &&
            absl::Now() < give_up) {
       absl::SleepFor(absl::Milliseconds(2));
+    }
+    if (failed != 0) {
+      spdlog::warn("trial {}'s recording {} could not be renamed to {}: {}",
+                   trial.number, from, to, std::strerror(failed));
     }
   }
 
