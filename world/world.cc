@@ -100,6 +100,17 @@ class StateHasher {
 
 }  // namespace
 
+void Score::Add(const Outcome& outcome) {
+  if (outcome.idle) {
+    ++idles;
+    return;
+  }
+  reward += outcome.reward;
+  if (outcome.experiment == Experiment::kStep)
+    ++(outcome.success ? steps : bumps);
+  if (outcome.ate_food) ++food;
+}
+
 const char* ExperimentName(Experiment e) {
   switch (e) {
     case Experiment::kStep:
@@ -308,14 +319,12 @@ void World::ApplyIntentsInOrder(
     Outcome& outcome = report->outcomes[agent];
     outcome.order = position;
     const std::optional<Experiment>& intent = intents[agent];
-    if (!intent.has_value()) {
-      ++body.score.idles;
-      continue;
+    if (intent.has_value()) {
+      outcome.idle = false;
+      outcome.experiment = *intent;
+      ApplyExperiment(agent, *intent, &outcome, report);
     }
-    outcome.idle = false;
-    outcome.experiment = *intent;
-    ApplyExperiment(agent, *intent, &outcome, report);
-    body.score.reward += outcome.reward;
+    body.score.Add(outcome);
   }
 }
 
@@ -344,7 +353,6 @@ void World::StepAhead(int32_t agent, Outcome* outcome, TickReport* report) {
   Body& body = bodies_[agent];
   const Cell target = Ahead(body.cell, body.heading);
   if (m.IsWall(target) || occupant_[m.Index(target)] >= 0) {
-    ++body.score.bumps;
     outcome->reward = config_.rewards.obstacle;
     return;
   }
@@ -352,7 +360,6 @@ void World::StepAhead(int32_t agent, Outcome* outcome, TickReport* report) {
   occupant_[m.Index(body.cell)] = -1;
   occupant_[to] = agent;
   body.cell = target;
-  ++body.score.steps;
   outcome->success = true;
   EatOnArrival(&body, outcome, report);
 }
@@ -361,7 +368,6 @@ void World::EatOnArrival(Body* body, Outcome* outcome, TickReport* report) {
   const int64_t here = maze().Index(body->cell);
   if (FoodAt(here)) {
     RemoveFood(here);
-    ++body->score.food;
     outcome->ate_food = true;
     outcome->reward = config_.rewards.food;
     report->food_eaten.push_back(body->cell);

@@ -51,12 +51,17 @@ struct WorldConfig {
   RewardTable rewards;
 };
 
+struct Outcome;
+
 struct Score {
   uint64_t food = 0;
   uint64_t bumps = 0;
   uint64_t steps = 0;
   uint64_t idles = 0;
   double reward = 0.0;
+  // Counts one tick's outcome of an active body. This is how the world
+  // keeps score, so a score after any tick is the one before plus Add.
+  void Add(const Outcome& outcome);
   friend bool operator==(const Score&, const Score&) = default;
 };
 

@@ -2,7 +2,7 @@
 # watchers), their clock, the gRPC services and their stream reactors, the
 # recorder, and the embeddable server.
 add_library(umwelt_service STATIC
-  timers.cc gate.cc tick_feed.cc session.cc session_proto.cc recorder.cc
+  timers.cc gate.cc tick_history.cc tick_feed.cc session.cc session_proto.cc recorder.cc
   registry.cc server_service.cc session_service.cc agent_service.cc
   tick_stream_reactor.cc experiment_stream_reactor.cc recording_service.cc
   server.cc)

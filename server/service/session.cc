@@ -519,6 +519,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   FillResults(*report, after, record, done);
   record.report = *std::move(report);
   record.status = after;
+  feed_.Hold();
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
   if (feed_.has_watchers() || recorder_) {

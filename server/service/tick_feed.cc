@@ -54,41 +54,19 @@ bool Watcher::cancelled() const {
   return cancelled_;
 }
 
-TickRecord& TickFeed::History::Push() {
-  if (capacity_ == 0) return scratch_;
-  if (size_ < capacity_) {
-    if (size_ % kBlock == 0) {
-      blocks_.push_back(
-          std::make_unique<TickRecord[]>(std::min(kBlock, capacity_ - size_)));
-    }
-    return Slot(size_++);
-  }
-  TickRecord& slot = Slot(start_);
-  start_ = (start_ + 1) % size_;
-  // The next Push writes the slot after this one, which a full ring last
-  // touched `capacity_` ticks ago: fetching it now keeps that cache miss
-  // off the next tick's path.
-  const char* next = reinterpret_cast<const char*>(&Slot(start_));
-  for (size_t line = 0; line < sizeof(TickRecord); line += 64) {
-    __builtin_prefetch(next + line, 1);
-  }
-  return slot;
-}
-
 TickFeed::TickFeed(const SessionOptions& options)
     : options_(options), history_(options.tick_history) {}
 
-TickRecord& TickFeed::NewRecord() {
-  TickRecord& record = history_.Push();
+void TickFeed::Hold() {
+  history_.Push(record_);
   if (history_.empty()) {
     keyframes_.clear();  // no tick after them is held
-    return record;
+    return;
   }
-  const uint64_t oldest = history_.front().report.tick;
+  const uint64_t oldest = history_.oldest_tick();
   while (!keyframes_.empty() && keyframes_.front()->tick() < oldest) {
     keyframes_.pop_front();
   }
-  return record;
 }
 
 void TickFeed::PutKeyframe(std::shared_ptr<const v1::Keyframe> kf) {

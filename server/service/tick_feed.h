@@ -22,6 +22,7 @@
 #include "absl/container/inlined_vector.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "server/service/tick_history.h"
 #include "umwelt/v1/umwelt.pb.h"
 #include "world/world.h"
 
@@ -72,22 +73,16 @@ class Watcher {
   const std::function<void()> wake_;
 };
 
-// One resolved tick, kept compact.
-struct TickRecord {
-  world::TickReport report;
-  absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
-  absl::InlinedVector<bool, 8> active;          // by agent index, at
-  v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
-};
-
 class TickFeed {
  public:
   explicit TickFeed(const SessionOptions& options);
 
-  // The slot for the record of a newly resolved tick: the oldest one's once
-  // the history is full (its storage is reused). Keyframes older than the
-  // oldest tick still held are forgotten.
-  TickRecord& NewRecord();
+  // The record of a newly resolved tick, for the session to fill (its
+  // storage is reused from tick to tick), then to Hold.
+  TickRecord& NewRecord() { return record_; }
+  // Holds the record filled since NewRecord for late watchers, if ticks
+  // are kept, and forgets the keyframes older than the oldest tick held.
+  void Hold();
   // Holds `kf` (of the current state) for late watchers, in place of one
   // of the same tick.
   void PutKeyframe(std::shared_ptr<const v1::Keyframe> kf);
@@ -124,41 +119,14 @@ class TickFeed {
       std::function<void()> wake);
 
  private:
-  // The last ticks, oldest first, in a ring whose slots (and their
-  // storage) are reused once it is full. Slots live in blocks that never
-  // move, allocated as the ring first fills.
-  class History {
-   public:
-    explicit History(size_t capacity) : capacity_(capacity) {}
-    // The slot of a new newest record: the oldest one's once full (with a
-    // capacity of 0, a scratch record that is not held).
-    TickRecord& Push();
-    bool empty() const { return size_ == 0; }
-    // Not empty.
-    const TickRecord& front() const { return Slot(start_); }
-    template <typename F>
-    void ForEach(F&& f) const {
-      for (size_t i = 0; i < size_; ++i) f(Slot((start_ + i) % size_));
-    }
-
-   private:
-    static constexpr size_t kBlock = 256;
-    TickRecord& Slot(size_t i) const { return blocks_[i / kBlock][i % kBlock]; }
-
-    const size_t capacity_;
-    TickRecord scratch_;  // capacity 0
-    std::vector<std::unique_ptr<TickRecord[]>> blocks_;
-    size_t size_ = 0;
-    size_t start_ = 0;  // the oldest slot once full
-  };
-
   // The backlog of a watcher from `kf` on.
   std::vector<TickEvent> Backlog(
       std::deque<std::shared_ptr<const v1::Keyframe>>::iterator kf,
       const Source& source) const;
 
   const SessionOptions options_;
-  History history_;
+  TickRecord record_;
+  TickHistory history_;
   // By tick, ascending: a new keyframe is never older than the newest.
   // Each is useful while every tick after it is held.
   std::deque<std::shared_ptr<const v1::Keyframe>> keyframes_;

@@ -471,6 +471,71 @@ TEST_F(SessionTest, LateWatcherAfterTheHistoryWrappedSeesWhatALiveOneSaw) {
             absl::StatusCode::kFailedPrecondition);
 }
 
+// The history holds scores only where the world's rule does not carry them
+// on: agents that join late, leave, idle, bump, eat and are rewarded must
+// still come back to a late watcher exactly as a live one saw them.
+TEST_F(SessionTest, LateWatcherOfManyAgentsThatComeAndGoSeesWhatALiveOneSaw) {
+  SessionOptions opts;
+  opts.tick_history = 40;  // 100 ticks: 60..99 are held
+  auto s = Make(
+      "agents: 2 keyframe_interval: 10 food { period: 3 batch: 2 } "
+      "clock { deadline_ms: 50 }",
+      opts);
+  std::vector<v1::JoinResponse> agents{Join(*s), Join(*s, /*scoped=*/true)};
+  std::vector<bool> gone(2, false);
+  auto live = s->Watch(std::nullopt, [] {});
+  ASSERT_TRUE(live.ok());
+  const v1::ExperimentType kinds[] = {EXPERIMENT_TYPE_STEP, EXPERIMENT_TYPE_STEP,
+                                      EXPERIMENT_TYPE_TURN_LEFT,
+                                      v1::EXPERIMENT_TYPE_TURN_RIGHT};
+  uint64_t seq = 0;
+  for (uint64_t t = s->Info().tick(); t < 100; t = s->Info().tick()) {
+    // Joins at 45 (forgotten by the end) and 65 (held); a leave at 80.
+    if ((t == 45 || t == 65) && agents.size() < (t == 45 ? 3u : 4u)) {
+      agents.push_back(Join(*s, /*scoped=*/t == 65));
+      gone.push_back(false);
+    }
+    if (t == 80 && !gone[0]) {
+      ASSERT_TRUE(s->Leave(agents[0].agent_id(), agents[0].agent_token()).ok());
+      gone[0] = true;
+    }
+    std::vector<std::future<absl::StatusOr<v1::Result>>> results;
+    for (size_t i = 0; i < agents.size(); ++i) {
+      // The scoped agent idles now and then: the tick resolves at its
+      // deadline, and its score counts the idle tick.
+      if (gone[i] || (i == 1 && t % 10 == 3)) continue;
+      results.push_back(
+          Send(*s, Exp(agents[i], t, ++seq, kinds[(t + i) % 4])));
+    }
+    // A result may be refused if a slow machine let the deadline pass
+    // first; the next round sends for the tick the session is at.
+    for (auto& r : results) r.wait();
+  }
+  std::map<uint64_t, std::string> seen;  // tick -> its message, live
+  for (auto& ev : Drain(**live)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      seen[(*t)->tick()] = (*t)->SerializeAsString();
+    }
+  }
+  ASSERT_GE(seen.size(), 100u);
+  auto late = s->Watch(uint64_t{60}, [] {});
+  ASSERT_TRUE(late.ok()) << late.status();
+  uint64_t next = 60;
+  for (auto& ev : Drain(**late)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      EXPECT_EQ((*t)->tick(), next++);
+      EXPECT_EQ((*t)->SerializeAsString(), seen[(*t)->tick()])
+          << "tick " << (*t)->tick();
+    }
+  }
+  EXPECT_EQ(next, s->Info().tick());
+  const v1::SessionInfo info = s->Info();
+  ASSERT_EQ(info.agents_size(), 4);
+  EXPECT_GT(info.agents(1).score().idles(), 0u);
+  EXPECT_GT(info.agents(1).score().bumps() + info.agents(0).score().bumps(),
+            0u);
+}
+
 TEST_F(SessionTest, WatcherFromTheFutureOrForgottenPastIsRefused) {
   SessionOptions opts;
   opts.tick_history = 5;

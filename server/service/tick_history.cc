@@ -1,0 +1,213 @@
+#include "server/service/tick_history.h"
+
+#include <algorithm>
+#include <cstring>
+#include <utility>
+
+namespace umwelt::service {
+namespace {
+
+// An entry: a Header, then `agents` PackedOutcomes, the food cells eaten
+// and added, and, when scores_held, `agents` Scores. Every part is a
+// multiple of 8 bytes, and is read and written with memcpy.
+struct Header {
+  uint64_t state_hash;
+  uint32_t agents;
+  uint32_t food_eaten;
+  uint32_t food_added;
+  uint8_t status;
+  uint8_t ended;
+  uint8_t scores_held;
+};
+struct PackedOutcome {
+  double reward;
+  int32_t x, y;
+  uint32_t order;
+  uint8_t flags;
+  uint8_t experiment;
+  uint8_t heading;
+};
+static_assert(sizeof(Header) % 8 == 0 && sizeof(PackedOutcome) % 8 == 0 &&
+              sizeof(world::Cell) % 8 == 0 && sizeof(world::Score) % 8 == 0);
+static_assert(sizeof(PackedOutcome) == 24);
+
+enum : uint8_t { kIdle = 1, kSuccess = 2, kAteFood = 4, kActive = 8 };
+
+// A block holds this many bytes, or four entries when they are larger
+// (many agents): small enough that the partly used blocks at both ends of
+// the ring add little to a small session's memory.
+constexpr size_t kBlockBytes = size_t{16} << 10;
+
+size_t EntryBytes(const Header& h) {
+  return sizeof(Header) + h.agents * sizeof(PackedOutcome) +
+         (size_t{h.food_eaten} + h.food_added) * sizeof(world::Cell) +
+         (h.scores_held ? h.agents * sizeof(world::Score) : 0);
+}
+
+template <typename T>
+std::byte* Put(std::byte* p, const T& v) {
+  std::memcpy(p, &v, sizeof(T));
+  return p + sizeof(T);
+}
+template <typename T>
+const std::byte* Get(const std::byte* p, T* v) {
+  std::memcpy(v, p, sizeof(T));
+  return p + sizeof(T);
+}
+
+}  // namespace
+
+void TickHistory::Push(const TickRecord& record) {
+  if (capacity_ == 0) return;
+  const world::TickReport& report = record.report;
+  const auto& outcomes = report.outcomes;
+  const size_t n = outcomes.size();
+  if (size_ > 0 && report.tick != first_tick_ + size_) {
+    blocks_.clear();  // not the next tick: start over
+    size_ = 0;
+  }
+  // Whether the world's rule gives this tick's scores from the last ones.
+  bool carried = size_ > 0 && newest_.size() == n &&
+                 record.scores.size() == n && record.active.size() == n;
+  for (size_t i = 0; carried && i < n; ++i) {
+    world::Score s = newest_[i];
+    if (record.active[i]) s.Add(outcomes[i]);
+    carried = s == record.scores[i];
+  }
+  const bool scores_held = size_ > 0 && !carried;
+  Header h{};
+  h.state_hash = report.state_hash;
+  h.agents = static_cast<uint32_t>(n);
+  h.food_eaten = static_cast<uint32_t>(report.food_eaten.size());
+  h.food_added = static_cast<uint32_t>(report.food_added.size());
+  h.status = static_cast<uint8_t>(record.status);
+  h.ended = report.ended;
+  h.scores_held = scores_held;
+  std::byte* p = Put(Append(EntryBytes(h)), h);
+  for (size_t i = 0; i < n; ++i) {
+    const world::Outcome& o = outcomes[i];
+    PackedOutcome packed{};
+    packed.reward = o.reward;
+    packed.x = o.cell.x;
+    packed.y = o.cell.y;
+    packed.order = o.order;
+    packed.flags = (o.idle ? kIdle : 0) | (o.success ? kSuccess : 0) |
+                   (o.ate_food ? kAteFood : 0) |
+                   (i < record.active.size() && record.active[i] ? kActive : 0);
+    packed.experiment = static_cast<uint8_t>(o.experiment);
+    packed.heading = static_cast<uint8_t>(o.heading);
+    p = Put(p, packed);
+  }
+  for (const world::Cell& c : report.food_eaten) p = Put(p, c);
+  for (const world::Cell& c : report.food_added) p = Put(p, c);
+  if (scores_held) {
+    for (const world::Score& s : record.scores) p = Put(p, s);
+  }
+  newest_.assign(record.scores.begin(), record.scores.end());
+  if (size_ == 0) {
+    first_tick_ = report.tick;
+    base_ = newest_;
+  }
+  if (++size_ > capacity_) PopOldest();
+}
+
+std::byte* TickHistory::Append(size_t bytes) {
+  if (blocks_.empty() || blocks_.back().size - blocks_.back().end < bytes) {
+    Block block;
+    if (spare_.data && spare_.size >= bytes) {
+      block = std::move(spare_);
+      spare_ = Block{};
+    } else {
+      block.size = std::max(kBlockBytes, 4 * bytes);
+      // Not value-initialized: a page is touched only once written.
+      block.data.reset(new std::byte[block.size]);
+    }
+    block.begin = block.end = 0;
+    blocks_.push_back(std::move(block));
+  }
+  Block& b = blocks_.back();
+  std::byte* p = b.data.get() + b.end;
+  b.end += bytes;
+  // The next entry goes here, a tick from now: fetching its line now keeps
+  // that cache miss off the next tick's path.
+  if (b.end < b.size) __builtin_prefetch(b.data.get() + b.end, 1);
+  return p;
+}
+
+void TickHistory::PopOldest() {
+  Block& front = blocks_.front();
+  Header h;
+  Get(front.data.get() + front.begin, &h);
+  front.begin += EntryBytes(h);
+  if (front.begin == front.end) {
+    if (!spare_.data || front.size > spare_.size) spare_ = std::move(front);
+    blocks_.pop_front();
+  }
+  --size_;
+  ++first_tick_;
+  if (size_ == 0) return;
+  const Block& next = blocks_.front();
+  Read(next.data.get() + next.begin, /*oldest=*/false, base_, &scratch_);
+}
+
+size_t TickHistory::Read(const std::byte* p, bool oldest, Scores& running,
+                         TickRecord* out) {
+  const std::byte* const start = p;
+  Header h;
+  p = Get(p, &h);
+  world::TickReport& report = out->report;
+  report.state_hash = h.state_hash;
+  report.ended = h.ended != 0;
+  out->status = static_cast<v1::EpisodeStatus>(h.status);
+  report.outcomes.resize(h.agents);
+  out->active.resize(h.agents);
+  for (uint32_t i = 0; i < h.agents; ++i) {
+    PackedOutcome packed;
+    p = Get(p, &packed);
+    world::Outcome& o = report.outcomes[i];
+    o.idle = packed.flags & kIdle;
+    o.success = packed.flags & kSuccess;
+    o.ate_food = packed.flags & kAteFood;
+    o.experiment = static_cast<world::Experiment>(packed.experiment);
+    o.heading = static_cast<world::Heading>(packed.heading);
+    o.reward = packed.reward;
+    o.cell = {packed.x, packed.y};
+    o.order = packed.order;
+    out->active[i] = packed.flags & kActive;
+  }
+  report.food_eaten.resize(h.food_eaten);
+  for (world::Cell& c : report.food_eaten) p = Get(p, &c);
+  report.food_added.resize(h.food_added);
+  for (world::Cell& c : report.food_added) p = Get(p, &c);
+  if (h.scores_held) {
+    running.resize(h.agents);
+    for (world::Score& s : running) p = Get(p, &s);
+  } else if (!oldest) {
+    for (uint32_t i = 0; i < h.agents; ++i) {
+      if (out->active[i]) running[i].Add(report.outcomes[i]);
+    }
+  }
+  out->scores.assign(running.begin(), running.end());
+  return static_cast<size_t>(p - start);
+}
+
+void TickHistory::ForEach(absl::FunctionRef<void(const TickRecord&)> f) const {
+  TickRecord record;
+  Scores running = base_;
+  uint64_t tick = first_tick_;
+  for (const Block& b : blocks_) {
+    for (size_t at = b.begin; at < b.end; ++tick) {
+      at += Read(b.data.get() + at, tick == first_tick_, running, &record);
+      record.report.tick = tick;
+      f(record);
+    }
+  }
+}
+
+size_t TickHistory::bytes_allocated() const {
+  size_t bytes = spare_.size;
+  for (const Block& b : blocks_) bytes += b.size;
+  return bytes;
+}
+
+}  // namespace umwelt::service

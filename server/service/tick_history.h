@@ -1,0 +1,95 @@
+// The last ticks of a session, held for watchers who join late.
+//
+// A session holds up to tick_history ticks (4096 by default) for each of
+// possibly a thousand sessions, and most are written and never read: every
+// byte of a record is memory the process must first fault in. So a tick is
+// held as a packed entry, about 48 bytes for one agent against 264 for a
+// TickRecord, and made back into a TickRecord only when a late watcher asks:
+//
+//  - per agent only its outcome and whether it was active. Its score after
+//    the tick is the one before plus Score::Add of the outcome (the world's
+//    own rule) for an active agent, and is not held; a tick for which that
+//    does not give the scores the session reported (an agent joined, say)
+//    holds them all;
+//  - ticks are consecutive, so an entry's tick is its place after the oldest;
+//  - entries live in blocks that are reused once the ring is full, so a
+//    session that has held tick_history ticks allocates nothing more.
+//
+// Not thread-safe: its session calls it under the session's lock.
+#ifndef UMWELT_SERVER_SERVICE_TICK_HISTORY_H_
+#define UMWELT_SERVER_SERVICE_TICK_HISTORY_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <vector>
+
+#include "absl/container/inlined_vector.h"
+#include "absl/functional/function_ref.h"
+#include "umwelt/v1/umwelt.pb.h"
+#include "world/world.h"
+
+namespace umwelt::service {
+
+// One resolved tick, as the session fills it and messages are made of it.
+struct TickRecord {
+  world::TickReport report;
+  absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
+  absl::InlinedVector<bool, 8> active;          // by agent index, at
+  v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
+};
+
+class TickHistory {
+ public:
+  // Holds at most `capacity` ticks (0: none).
+  explicit TickHistory(size_t capacity) : capacity_(capacity) {}
+
+  // Holds `record`, the tick after the newest one held (any other tick
+  // starts the history over), forgetting the oldest once `capacity` are
+  // held. Its scores and active flags are by agent index, as many as its
+  // outcomes.
+  void Push(const TickRecord& record);
+
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  // Not empty.
+  uint64_t oldest_tick() const { return first_tick_; }
+  // Calls `f` on each held tick, oldest first, as it was pushed. The record
+  // is reused between calls.
+  void ForEach(absl::FunctionRef<void(const TickRecord&)> f) const;
+
+  // Bytes of the blocks allocated (for tests and benchmarks).
+  size_t bytes_allocated() const;
+
+ private:
+  using Scores = absl::InlinedVector<world::Score, 2>;
+  struct Block {
+    std::unique_ptr<std::byte[]> data;
+    size_t size = 0;   // bytes in data
+    size_t begin = 0;  // the oldest entry's offset
+    size_t end = 0;    // past the newest entry
+  };
+  // Room for a new entry of `bytes` bytes, at the end.
+  std::byte* Append(size_t bytes);
+  // Forgets the oldest entry; base_ becomes the next one's scores.
+  void PopOldest();
+  // Reads the entry at `p` into `out`, its scores carried on from
+  // `running` (which becomes them; the oldest entry's are base_ as they
+  // are). Returns the entry's size.
+  static size_t Read(const std::byte* p, bool oldest, Scores& running,
+                     TickRecord* out);
+
+  const size_t capacity_;
+  std::deque<Block> blocks_;  // oldest first
+  Block spare_;               // an emptied block, kept for reuse
+  size_t size_ = 0;
+  uint64_t first_tick_ = 0;  // of the oldest entry
+  Scores base_;              // after the oldest entry's tick
+  Scores newest_;            // after the newest entry's tick
+  TickRecord scratch_;       // PopOldest's reading
+};
+
+}  // namespace umwelt::service
+
+#endif  // UMWELT_SERVER_SERVICE_TICK_HISTORY_H_

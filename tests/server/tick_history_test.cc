@@ -1,0 +1,168 @@
+// The packed tick history: what it gives back is what was pushed, its
+// scores carried by the world's rule or held when the rule does not give
+// them, in bounded memory.
+#include "server/service/tick_history.h"
+
+#include <random>
+#include <vector>
+
+#include "gtest/gtest.h"
+
+namespace umwelt::service {
+namespace {
+
+// Every field of two records, with the failing one named.
+void ExpectSame(const TickRecord& want, const TickRecord& got) {
+  const auto& w = want.report;
+  const auto& g = got.report;
+  EXPECT_EQ(g.tick, w.tick);
+  EXPECT_EQ(g.state_hash, w.state_hash) << "tick " << w.tick;
+  EXPECT_EQ(g.ended, w.ended) << "tick " << w.tick;
+  EXPECT_EQ(got.status, want.status) << "tick " << w.tick;
+  EXPECT_EQ(g.food_eaten, w.food_eaten) << "tick " << w.tick;
+  EXPECT_EQ(g.food_added, w.food_added) << "tick " << w.tick;
+  EXPECT_EQ(got.active, want.active) << "tick " << w.tick;
+  EXPECT_EQ(got.scores, want.scores) << "tick " << w.tick;
+  ASSERT_EQ(g.outcomes.size(), w.outcomes.size()) << "tick " << w.tick;
+  for (size_t i = 0; i < w.outcomes.size(); ++i) {
+    const world::Outcome& a = w.outcomes[i];
+    const world::Outcome& b = g.outcomes[i];
+    EXPECT_TRUE(a.idle == b.idle && a.experiment == b.experiment &&
+                a.success == b.success && a.ate_food == b.ate_food &&
+                a.reward == b.reward && a.cell == b.cell &&
+                a.heading == b.heading && a.order == b.order)
+        << "tick " << w.tick << ", agent " << i;
+  }
+}
+
+// Ticks as a session makes them: agents that join (with a score of their
+// own, as a restored body has), leave, idle, bump, step and eat, and now
+// and then a score the rule does not give.
+class Ticks {
+ public:
+  explicit Ticks(uint32_t seed) : rng_(seed) {}
+
+  TickRecord Next() {
+    TickRecord r;
+    r.report.tick = tick_++;
+    if (scores_.empty() || Chance(0.02)) {
+      scores_.push_back({Below(9), Below(9), Below(9), Below(9), 0.25});
+      active_.push_back(true);
+    }
+    if (Chance(0.01)) active_[Below(active_.size())] = false;
+    for (size_t i = 0; i < scores_.size(); ++i) {
+      world::Outcome o;
+      if (active_[i] && !Chance(0.1)) {
+        o.idle = false;
+        o.experiment = static_cast<world::Experiment>(Below(3));
+        o.success = Chance(0.7);
+        o.ate_food = o.success && o.experiment == world::Experiment::kStep &&
+                     Chance(0.2);
+        o.reward = o.ate_food ? 5.0 : o.success ? 0.04 : -9.0;
+      }
+      o.cell = {static_cast<int32_t>(Below(256)),
+                static_cast<int32_t>(Below(256))};
+      o.heading = static_cast<world::Heading>(Below(4));
+      o.order = static_cast<uint32_t>(i);
+      if (o.ate_food) r.report.food_eaten.push_back(o.cell);
+      if (active_[i]) scores_[i].Add(o);
+      r.report.outcomes.push_back(o);
+    }
+    if (Chance(0.03)) scores_[Below(scores_.size())].reward += 1e-9;
+    for (uint64_t k = Below(3); k > 0; --k) {
+      r.report.food_added.push_back({static_cast<int32_t>(Below(50)), 7});
+    }
+    r.report.state_hash = rng_();
+    r.report.ended = Chance(0.01);
+    r.status = r.report.ended ? v1::EPISODE_STATUS_TRUNCATED
+                              : v1::EPISODE_STATUS_RUNNING;
+    r.scores.assign(scores_.begin(), scores_.end());
+    r.active.assign(active_.begin(), active_.end());
+    return r;
+  }
+
+ private:
+  bool Chance(double p) { return std::bernoulli_distribution(p)(rng_); }
+  uint64_t Below(uint64_t n) { return rng_() % n; }
+
+  std::mt19937_64 rng_;
+  uint64_t tick_ = 100;
+  std::vector<world::Score> scores_;
+  std::vector<bool> active_;
+};
+
+std::vector<TickRecord> Held(const TickHistory& h) {
+  std::vector<TickRecord> out;
+  h.ForEach([&](const TickRecord& r) { out.push_back(r); });
+  return out;
+}
+
+TEST(TickHistoryTest, GivesBackTheLastTicksAsTheyWerePushed) {
+  for (size_t capacity : {1, 2, 7, 300}) {
+    SCOPED_TRACE(testing::Message() << "capacity " << capacity);
+    TickHistory history(capacity);
+    Ticks ticks(static_cast<uint32_t>(capacity));
+    std::vector<TickRecord> pushed;
+    for (int t = 0; t < 1500; ++t) {
+      pushed.push_back(ticks.Next());
+      history.Push(pushed.back());
+      if (t % 97 != 0 && t != 1499) continue;  // a late watcher now and then
+      const size_t n = std::min(pushed.size(), capacity);
+      ASSERT_EQ(history.size(), n);
+      EXPECT_EQ(history.oldest_tick(), pushed[pushed.size() - n].report.tick);
+      auto held = Held(history);
+      ASSERT_EQ(held.size(), n);
+      for (size_t i = 0; i < n; ++i) {
+        ExpectSame(pushed[pushed.size() - n + i], held[i]);
+      }
+    }
+  }
+}
+
+TEST(TickHistoryTest,
+     OneAgentTicksTakeAQuarterOfARecordAndTheRingReusesItsBlocks) {
+  TickHistory single(4096);
+  TickRecord r;
+  r.report.outcomes.resize(1);
+  r.scores.resize(1);
+  r.active = {true};
+  for (uint64_t t = 0; t < 3 * 4096; ++t) {
+    r.report.tick = t;
+    r.report.outcomes[0].idle = false;
+    r.report.outcomes[0].success = true;
+    r.scores[0].Add(r.report.outcomes[0]);
+    single.Push(r);
+    if (t == 4095) {
+      EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(TickRecord) / 4);
+    }
+  }
+  EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(TickRecord) / 4);
+  auto held = Held(single);
+  ASSERT_EQ(held.size(), 4096u);
+  EXPECT_EQ(held.back().scores[0].steps, 3 * 4096u);
+  EXPECT_EQ(held.front().scores[0].steps, 2 * 4096u + 1);
+}
+
+TEST(TickHistoryTest, NoCapacityHoldsNothing) {
+  TickHistory history(0);
+  Ticks ticks(3);
+  for (int t = 0; t < 10; ++t) history.Push(ticks.Next());
+  EXPECT_TRUE(history.empty());
+  EXPECT_TRUE(Held(history).empty());
+  EXPECT_EQ(history.bytes_allocated(), 0u);
+}
+
+TEST(TickHistoryTest, ATickThatIsNotTheNextStartsItOver) {
+  TickHistory history(10);
+  Ticks ticks(4);
+  for (int t = 0; t < 5; ++t) history.Push(ticks.Next());
+  TickRecord later = ticks.Next();
+  later.report.tick += 50;
+  history.Push(later);
+  auto held = Held(history);
+  ASSERT_EQ(held.size(), 1u);
+  ExpectSame(later, held[0]);
+}
+
+}  // namespace
+}  // namespace umwelt::service
