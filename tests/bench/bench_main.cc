@@ -23,6 +23,7 @@
 #include <deque>
 #include <functional>
 #include <future>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <tuple>
@@ -30,6 +31,7 @@
 #include <vector>
 
 #include "CLI/CLI.hpp"
+#include "google/protobuf/arena.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/generic/async_generic_service.h"
 #include "grpcpp/generic/generic_stub.h"
@@ -229,8 +231,8 @@ class Pipelined final
     reads_.pop_front();
     Group& group = groups_[g];
     ++group.rounds;
-    agent_ticks_ += static_cast<uint64_t>(group.response.outcomes_size());
-    for (const auto& o : group.response.outcomes()) {
+    agent_ticks_ += static_cast<uint64_t>(group.response->outcomes_size());
+    for (const auto& o : group.response->outcomes()) {
       if (o.has_error() && error_.empty()) error_ = o.error().message();
     }
     Settle(g);
@@ -243,9 +245,26 @@ class Pipelined final
   }
 
  private:
+  // Each answer is read into a message on the group's arena, reset every
+  // round, as the sweep runner does: a reused message would free and
+  // allocate every outcome's result (a oneof) at each parse.
   struct Group {
+    static constexpr size_t kArenaBlock = 1 << 20;
+    Group()
+        : block(new char[kArenaBlock]),
+          arena(
+              std::make_unique<google::protobuf::Arena>(ArenaOn(block.get()))) {
+    }
+    static google::protobuf::ArenaOptions ArenaOn(char* block) {
+      google::protobuf::ArenaOptions o;
+      o.initial_block = block;
+      o.initial_block_size = kArenaBlock;
+      return o;
+    }
     umwelt::v1::ExperimentStreamRequest request;
-    umwelt::v1::ExperimentStreamResponse response;
+    std::unique_ptr<char[]> block;
+    std::unique_ptr<google::protobuf::Arena> arena;
+    umwelt::v1::ExperimentStreamResponse* response = nullptr;
     int pending = 0;  // its write and its read, while in flight
     uint64_t rounds = 0;
   };
@@ -278,7 +297,11 @@ class Pipelined final
   void StartNextReadLocked() {
     if (reading_ || reads_.empty() || finishing_) return;
     reading_ = true;
-    this->StartRead(&groups_[reads_.front()].response);
+    Group& group = groups_[reads_.front()];
+    group.arena->Reset();
+    group.response = google::protobuf::Arena::CreateMessage<
+        umwelt::v1::ExperimentStreamResponse>(group.arena.get());
+    this->StartRead(group.response);
   }
   void Finish() {
     if (finishing_) return;
