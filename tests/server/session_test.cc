@@ -485,9 +485,9 @@ TEST_F(SessionTest, LateWatcherOfManyAgentsThatComeAndGoSeesWhatALiveOneSaw) {
   std::vector<bool> gone(2, false);
   auto live = s->Watch(std::nullopt, [] {});
   ASSERT_TRUE(live.ok());
-  const v1::ExperimentType kinds[] = {EXPERIMENT_TYPE_STEP, EXPERIMENT_TYPE_STEP,
-                                      EXPERIMENT_TYPE_TURN_LEFT,
-                                      v1::EXPERIMENT_TYPE_TURN_RIGHT};
+  const v1::ExperimentType kinds[] = {
+      EXPERIMENT_TYPE_STEP, EXPERIMENT_TYPE_STEP, EXPERIMENT_TYPE_TURN_LEFT,
+      v1::EXPERIMENT_TYPE_TURN_RIGHT};
   uint64_t seq = 0;
   for (uint64_t t = s->Info().tick(); t < 100; t = s->Info().tick()) {
     // Joins at 45 (forgotten by the end) and 65 (held); a leave at 80.
@@ -504,8 +504,7 @@ TEST_F(SessionTest, LateWatcherOfManyAgentsThatComeAndGoSeesWhatALiveOneSaw) {
       // The scoped agent idles now and then: the tick resolves at its
       // deadline, and its score counts the idle tick.
       if (gone[i] || (i == 1 && t % 10 == 3)) continue;
-      results.push_back(
-          Send(*s, Exp(agents[i], t, ++seq, kinds[(t + i) % 4])));
+      results.push_back(Send(*s, Exp(agents[i], t, ++seq, kinds[(t + i) % 4])));
     }
     // A result may be refused if a slow machine let the deadline pass
     // first; the next round sends for the tick the session is at.
