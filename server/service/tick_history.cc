@@ -55,6 +55,19 @@ const std::byte* Get(const std::byte* p, T* v) {
   return p + sizeof(T);
 }
 
+world::Outcome Unpack(const PackedOutcome& packed) {
+  world::Outcome o;
+  o.idle = packed.flags & kIdle;
+  o.success = packed.flags & kSuccess;
+  o.ate_food = packed.flags & kAteFood;
+  o.experiment = static_cast<world::Experiment>(packed.experiment);
+  o.heading = static_cast<world::Heading>(packed.heading);
+  o.reward = packed.reward;
+  o.cell = {packed.x, packed.y};
+  o.order = packed.order;
+  return o;
+}
+
 }  // namespace
 
 void TickHistory::Push(const TickRecord& record) {
@@ -100,8 +113,10 @@ void TickHistory::Push(const TickRecord& record) {
   }
   for (const world::Cell& c : report.food_eaten) p = Put(p, c);
   for (const world::Cell& c : report.food_added) p = Put(p, c);
-  if (scores_held) {
-    for (const world::Score& s : record.scores) p = Put(p, s);
+  if (scores_held) {  // as many as EntryBytes counts
+    for (size_t i = 0; i < n; ++i) {
+      p = Put(p, i < record.scores.size() ? record.scores[i] : world::Score{});
+    }
   }
   newest_.assign(record.scores.begin(), record.scores.end());
   if (size_ == 0) {
@@ -147,14 +162,31 @@ void TickHistory::PopOldest() {
   ++first_tick_;
   if (size_ == 0) return;
   const Block& next = blocks_.front();
-  Read(next.data.get() + next.begin, /*oldest=*/false, base_, &scratch_);
+  CarryScores(next.data.get() + next.begin, base_);
 }
 
-size_t TickHistory::Read(const std::byte* p, bool oldest, Scores& running,
-                         TickRecord* out) {
-  const std::byte* const start = p;
+void TickHistory::CarryScores(const std::byte* entry, Scores& running) {
   Header h;
-  p = Get(p, &h);
+  const std::byte* outcomes = Get(entry, &h);
+  if (h.scores_held) {
+    const std::byte* p =
+        outcomes + h.agents * sizeof(PackedOutcome) +
+        (size_t{h.food_eaten} + h.food_added) * sizeof(world::Cell);
+    running.resize(h.agents);
+    for (world::Score& s : running) p = Get(p, &s);
+    return;
+  }
+  for (uint32_t i = 0; i < h.agents; ++i) {
+    PackedOutcome packed;
+    Get(outcomes + i * sizeof(PackedOutcome), &packed);
+    if (packed.flags & kActive) running[i].Add(Unpack(packed));
+  }
+}
+
+size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& running,
+                         TickRecord* out) {
+  Header h;
+  const std::byte* p = Get(entry, &h);
   world::TickReport& report = out->report;
   report.state_hash = h.state_hash;
   report.ended = h.ended != 0;
@@ -164,31 +196,16 @@ size_t TickHistory::Read(const std::byte* p, bool oldest, Scores& running,
   for (uint32_t i = 0; i < h.agents; ++i) {
     PackedOutcome packed;
     p = Get(p, &packed);
-    world::Outcome& o = report.outcomes[i];
-    o.idle = packed.flags & kIdle;
-    o.success = packed.flags & kSuccess;
-    o.ate_food = packed.flags & kAteFood;
-    o.experiment = static_cast<world::Experiment>(packed.experiment);
-    o.heading = static_cast<world::Heading>(packed.heading);
-    o.reward = packed.reward;
-    o.cell = {packed.x, packed.y};
-    o.order = packed.order;
+    report.outcomes[i] = Unpack(packed);
     out->active[i] = packed.flags & kActive;
   }
   report.food_eaten.resize(h.food_eaten);
   for (world::Cell& c : report.food_eaten) p = Get(p, &c);
   report.food_added.resize(h.food_added);
   for (world::Cell& c : report.food_added) p = Get(p, &c);
-  if (h.scores_held) {
-    running.resize(h.agents);
-    for (world::Score& s : running) p = Get(p, &s);
-  } else if (!oldest) {
-    for (uint32_t i = 0; i < h.agents; ++i) {
-      if (out->active[i]) running[i].Add(report.outcomes[i]);
-    }
-  }
+  if (!oldest) CarryScores(entry, running);
   out->scores.assign(running.begin(), running.end());
-  return static_cast<size_t>(p - start);
+  return EntryBytes(h);
 }
 
 void TickHistory::ForEach(absl::FunctionRef<void(const TickRecord&)> f) const {

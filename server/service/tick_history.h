@@ -59,7 +59,7 @@ class TickHistory {
   // is reused between calls.
   void ForEach(absl::FunctionRef<void(const TickRecord&)> f) const;
 
-  // Bytes of the blocks allocated (for tests and benchmarks).
+  // Bytes of the blocks allocated (for tests).
   size_t bytes_allocated() const;
 
  private:
@@ -74,10 +74,13 @@ class TickHistory {
   std::byte* Append(size_t bytes);
   // Forgets the oldest entry; base_ becomes the next one's scores.
   void PopOldest();
-  // Reads the entry at `p` into `out`, its scores carried on from
-  // `running` (which becomes them; the oldest entry's are base_ as they
-  // are). Returns the entry's size.
-  static size_t Read(const std::byte* p, bool oldest, Scores& running,
+  // Moves `running`, the scores after the tick before `entry`'s, on to the
+  // scores after it.
+  static void CarryScores(const std::byte* entry, Scores& running);
+  // Reads `entry` into `out`, its scores carried on from `running` (which
+  // becomes them; the oldest entry's are base_ as they are). Returns the
+  // entry's size.
+  static size_t Read(const std::byte* entry, bool oldest, Scores& running,
                      TickRecord* out);
 
   const size_t capacity_;
@@ -87,7 +90,6 @@ class TickHistory {
   uint64_t first_tick_ = 0;  // of the oldest entry
   Scores base_;              // after the oldest entry's tick
   Scores newest_;            // after the newest entry's tick
-  TickRecord scratch_;       // PopOldest's reading
 };
 
 }  // namespace umwelt::service

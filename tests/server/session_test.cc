@@ -4,6 +4,9 @@
 
 #include <future>
 #include <map>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
@@ -398,6 +401,17 @@ std::vector<TickEvent> Drain(Watcher& w) {
   return out;
 }
 
+// The Tick messages a watcher has queued, in order: (tick, its bytes).
+std::vector<std::pair<uint64_t, std::string>> TickMessages(Watcher& w) {
+  std::vector<std::pair<uint64_t, std::string>> out;
+  for (auto& ev : Drain(w)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      out.emplace_back((*t)->tick(), (*t)->SerializeAsString());
+    }
+  }
+  return out;
+}
+
 TEST_F(SessionTest, LateWatcherGetsKeyframeThenEveryTick) {
   auto s = Make("keyframe_interval: 4");
   auto a = Join(*s);
@@ -448,22 +462,16 @@ TEST_F(SessionTest, LateWatcherAfterTheHistoryWrappedSeesWhatALiveOneSaw) {
   for (uint64_t t = 0; t < 23; ++t) {
     ASSERT_TRUE(Send(*s, Exp(a, t, t + 1)).get().ok());
   }
-  std::map<uint64_t, std::string> seen;  // tick -> its message, live
-  for (auto& ev : Drain(**live)) {
-    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-      seen[(*t)->tick()] = (*t)->SerializeAsString();
-    }
-  }
+  const auto live_ticks = TickMessages(**live);
+  // tick -> its message, live
+  std::map<uint64_t, std::string> seen(live_ticks.begin(), live_ticks.end());
   ASSERT_EQ(seen.size(), 23u);
   auto late = s->Watch(uint64_t{16}, [] {});
   ASSERT_TRUE(late.ok()) << late.status();
   std::vector<uint64_t> ticks;
-  for (auto& ev : Drain(**late)) {
-    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-      ticks.push_back((*t)->tick());
-      EXPECT_EQ((*t)->SerializeAsString(), seen[(*t)->tick()])
-          << "tick " << (*t)->tick();
-    }
+  for (const auto& [tick, bytes] : TickMessages(**late)) {
+    ticks.push_back(tick);
+    EXPECT_EQ(bytes, seen[tick]) << "tick " << tick;
   }
   // From the keyframe of S_15, oldest first.
   EXPECT_EQ(ticks, (std::vector<uint64_t>{15, 16, 17, 18, 19, 20, 21, 22}));
@@ -510,22 +518,16 @@ TEST_F(SessionTest, LateWatcherOfManyAgentsThatComeAndGoSeesWhatALiveOneSaw) {
     // first; the next round sends for the tick the session is at.
     for (auto& r : results) r.wait();
   }
-  std::map<uint64_t, std::string> seen;  // tick -> its message, live
-  for (auto& ev : Drain(**live)) {
-    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-      seen[(*t)->tick()] = (*t)->SerializeAsString();
-    }
-  }
+  const auto live_ticks = TickMessages(**live);
+  // tick -> its message, live
+  std::map<uint64_t, std::string> seen(live_ticks.begin(), live_ticks.end());
   ASSERT_GE(seen.size(), 100u);
   auto late = s->Watch(uint64_t{60}, [] {});
   ASSERT_TRUE(late.ok()) << late.status();
   uint64_t next = 60;
-  for (auto& ev : Drain(**late)) {
-    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
-      EXPECT_EQ((*t)->tick(), next++);
-      EXPECT_EQ((*t)->SerializeAsString(), seen[(*t)->tick()])
-          << "tick " << (*t)->tick();
-    }
+  for (const auto& [tick, bytes] : TickMessages(**late)) {
+    EXPECT_EQ(tick, next++);
+    EXPECT_EQ(bytes, seen[tick]) << "tick " << tick;
   }
   EXPECT_EQ(next, s->Info().tick());
   const v1::SessionInfo info = s->Info();
