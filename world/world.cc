@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "world/state_hash.h"
 
 namespace umwelt::world {
 namespace {
@@ -43,60 +44,6 @@ absl::Status ValidateConfig(const WorldConfig& config) {
 }
 
 bool ValidHeading(Heading h) { return static_cast<uint8_t>(h) < 4; }
-
-constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
-
-// kFnvPrimePowers[k] = kFnvPrime^k mod 2^64.
-constexpr std::array<uint64_t, 9> kFnvPrimePowers = [] {
-  std::array<uint64_t, 9> powers{};
-  powers[0] = 1;
-  for (size_t k = 1; k < powers.size(); ++k) {
-    powers[k] = powers[k - 1] * kFnvPrime;
-  }
-  return powers;
-}();
-
-// FNV-1a 64, fed little-endian integers without building a buffer.
-//
-// FNV-1a's step is h = (h ^ byte) * prime, one serial multiply per byte.
-// A zero byte leaves the xor a no-op, so the zero high bytes of a small
-// value (counters, coordinates, cell indices) fold into one multiply by a
-// power of the prime: the same hash for a fraction of the work.
-class StateHasher {
- public:
-  void U8(uint8_t b) {
-    h_ ^= b;
-    h_ *= kFnvPrime;
-  }
-  void U32(uint32_t v) { Bytes(v, 4); }
-  void U64(uint64_t v) { Bytes(v, 8); }
-  void I32(int32_t v) { U32(static_cast<uint32_t>(v)); }
-  void I64(int64_t v) { U64(static_cast<uint64_t>(v)); }
-  void F64(double v) {
-    uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    U64(bits);
-  }
-  uint64_t value() const { return h_; }
-
- private:
-  // The `width` low bytes of `v`, least significant first.
-  void Bytes(uint64_t v, int width) {
-    if (v == 0) {
-      h_ *= kFnvPrimePowers[width];
-      return;
-    }
-    const int used = (std::bit_width(v) + 7) / 8;  // bytes up to the last 1
-    for (int i = 0; i + 1 < used; ++i) {
-      h_ ^= (v >> (8 * i)) & 0xff;
-      h_ *= kFnvPrime;
-    }
-    h_ ^= (v >> (8 * (used - 1))) & 0xff;
-    h_ *= kFnvPrimePowers[width - used + 1];
-  }
-
-  uint64_t h_ = 0xcbf29ce484222325ULL;
-};
 
 }  // namespace
 
@@ -436,29 +383,15 @@ Percept World::Perceive(int agent, double scope) const {
 }
 
 uint64_t World::StateHash() const {
-  StateHasher h;
-  h.U64(maze().Fingerprint());
-  h.U64(tick_);
-  h.U64(bodies_.size());
-  for (const Body& body : bodies_) {
-    h.U8(body.active ? 1 : 0);
-    h.I32(body.cell.x);
-    h.I32(body.cell.y);
-    h.U8(static_cast<uint8_t>(body.heading));
-    h.U64(body.score.food);
-    h.U64(body.score.bumps);
-    h.U64(body.score.steps);
-    h.U64(body.score.idles);
-    h.F64(body.score.reward);
-  }
-  h.U64(static_cast<uint64_t>(food_count_));
+  StateHasher h(maze().Fingerprint(), tick_, bodies_.size());
+  for (const Body& body : bodies_) h.AddBody(body);
+  h.AddFoodCount(static_cast<uint64_t>(food_count_));
   for (size_t w = 0; w < food_.size(); ++w) {
     for (uint64_t bits = food_[w]; bits != 0; bits &= bits - 1) {
-      h.I64(static_cast<int64_t>(w * 64 + std::countr_zero(bits)));
+      h.AddFood(static_cast<int64_t>(w * 64 + std::countr_zero(bits)));
     }
   }
-  for (uint64_t word : rng_.state()) h.U64(word);
-  return h.value();
+  return h.Finish(rng_.state());
 }
 
 Snapshot World::TakeSnapshot() const {
