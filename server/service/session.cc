@@ -503,11 +503,12 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   }
   const uint64_t t = world_->tick();
   RecordInputs(t);
-  // What no watcher, recording or late watcher will see is not hashed or
-  // published.
-  const bool observed =
-      recorder_ || feed_.has_watchers() || feed_.keeps_history();
-  auto report = world_->Step(intents, observed);
+  // What no watcher, recording or late watcher will see is not published,
+  // and what only a late watcher may see is not hashed (the history works
+  // its hashes out when asked).
+  const bool hashed = recorder_ || feed_.has_watchers();
+  const bool observed = hashed || feed_.keeps_history();
+  auto report = world_->Step(intents, hashed);
   if (!report.ok()) {
     End(v1::EPISODE_STATUS_CLOSED,
         absl::StrCat("internal error at tick ", t, ": ",
@@ -517,14 +518,21 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
   }
   const bool ended = report->ended;
   const std::optional<uint64_t> hash =
-      observed ? std::optional<uint64_t>(report->state_hash) : std::nullopt;
+      hashed ? std::optional<uint64_t>(report->state_hash) : std::nullopt;
   const v1::EpisodeStatus after =
       ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
   TickRecord& record = feed_.NewRecord();
   FillResults(*report, after, record, done);
   record.report = *std::move(report);
   record.status = after;
-  feed_.Hold();
+  const world::Maze& maze = world_->maze();
+  feed_.Hold({.maze_fingerprint = maze.Fingerprint(),
+              .width = maze.width(),
+              .height = maze.height(),
+              .rng = world_->rng().state(),
+              .food = [this]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
+                return world_->Food();
+              }});
   // Tick messages are made only for those who watch; late watchers get
   // theirs made from the history.
   if (feed_.has_watchers() || recorder_) {

@@ -57,8 +57,8 @@ bool Watcher::cancelled() const {
 TickFeed::TickFeed(const SessionOptions& options)
     : options_(options), history_(options.tick_history) {}
 
-void TickFeed::Hold() {
-  history_.Push(record_);
+void TickFeed::Hold(const AfterTick& after) {
+  history_.Push(record_, after);
   if (history_.empty()) {
     keyframes_.clear();  // no tick after them is held
     return;

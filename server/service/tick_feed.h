@@ -80,9 +80,10 @@ class TickFeed {
   // The record of a newly resolved tick, for the session to fill (its
   // storage is reused from tick to tick), then to Hold.
   TickRecord& NewRecord() { return record_; }
-  // Holds the record filled since NewRecord for late watchers, if ticks
-  // are kept, and forgets the keyframes older than the oldest tick held.
-  void Hold();
+  // Holds the record filled since NewRecord, with `after` (the world after
+  // its tick), for late watchers if ticks are kept, and forgets the
+  // keyframes older than the oldest tick held.
+  void Hold(const AfterTick& after);
   // Holds `kf` (of the current state) for late watchers, in place of one
   // of the same tick.
   void PutKeyframe(std::shared_ptr<const v1::Keyframe> kf);

@@ -1,23 +1,27 @@
 #include "server/service/tick_history.h"
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <utility>
+
+#include "world/state_hash.h"
 
 namespace umwelt::service {
 namespace {
 
 // An entry: a Header, then `agents` PackedOutcomes, the food cells eaten
-// and added, and, when scores_held, `agents` Scores. Every part is a
-// multiple of 8 bytes, and is read and written with memcpy.
+// and added, when scores_held `agents` Scores, and when rng_held the RNG's
+// state. Every part is a multiple of 8 bytes, and is read and written with
+// memcpy.
 struct Header {
-  uint64_t state_hash;
   uint32_t agents;
   uint32_t food_eaten;
   uint32_t food_added;
   uint8_t status;
   uint8_t ended;
   uint8_t scores_held;
+  uint8_t rng_held;
 };
 struct PackedOutcome {
   double reward;
@@ -29,7 +33,8 @@ struct PackedOutcome {
 };
 static_assert(sizeof(Header) % 8 == 0 && sizeof(PackedOutcome) % 8 == 0 &&
               sizeof(world::Cell) % 8 == 0 && sizeof(world::Score) % 8 == 0);
-static_assert(sizeof(PackedOutcome) == 24);
+static_assert(sizeof(Header) == 16 && sizeof(PackedOutcome) == 24);
+static_assert(sizeof(world::Rng::State) % 8 == 0);
 
 enum : uint8_t { kIdle = 1, kSuccess = 2, kAteFood = 4, kActive = 8 };
 
@@ -38,10 +43,21 @@ enum : uint8_t { kIdle = 1, kSuccess = 2, kAteFood = 4, kActive = 8 };
 // the ring add little to a small session's memory.
 constexpr size_t kBlockBytes = size_t{16} << 10;
 
-size_t EntryBytes(const Header& h) {
-  return sizeof(Header) + h.agents * sizeof(PackedOutcome) +
-         (size_t{h.food_eaten} + h.food_added) * sizeof(world::Cell) +
+// Where the food cells of an entry begin, after its outcomes.
+size_t FoodOffset(const Header& h) {
+  return sizeof(Header) + h.agents * sizeof(PackedOutcome);
+}
+// Where its held scores begin, after the food cells.
+size_t ScoresOffset(const Header& h) {
+  return FoodOffset(h) +
+         (size_t{h.food_eaten} + h.food_added) * sizeof(world::Cell);
+}
+size_t RngOffset(const Header& h) {
+  return ScoresOffset(h) +
          (h.scores_held ? h.agents * sizeof(world::Score) : 0);
+}
+size_t EntryBytes(const Header& h) {
+  return RngOffset(h) + (h.rng_held ? sizeof(world::Rng::State) : 0);
 }
 
 template <typename T>
@@ -70,7 +86,7 @@ world::Outcome Unpack(const PackedOutcome& packed) {
 
 }  // namespace
 
-void TickHistory::Push(const TickRecord& record) {
+void TickHistory::Push(const TickRecord& record, const AfterTick& after) {
   if (capacity_ == 0) return;
   const world::TickReport& report = record.report;
   const auto& outcomes = report.outcomes;
@@ -88,14 +104,15 @@ void TickHistory::Push(const TickRecord& record) {
     carried = s == record.scores[i];
   }
   const bool scores_held = size_ > 0 && !carried;
+  const bool rng_held = size_ > 0 && after.rng != newest_rng_;
   Header h{};
-  h.state_hash = report.state_hash;
   h.agents = static_cast<uint32_t>(n);
   h.food_eaten = static_cast<uint32_t>(report.food_eaten.size());
   h.food_added = static_cast<uint32_t>(report.food_added.size());
   h.status = static_cast<uint8_t>(record.status);
   h.ended = report.ended;
   h.scores_held = scores_held;
+  h.rng_held = rng_held;
   std::byte* p = Put(Append(EntryBytes(h)), h);
   for (size_t i = 0; i < n; ++i) {
     const world::Outcome& o = outcomes[i];
@@ -118,12 +135,38 @@ void TickHistory::Push(const TickRecord& record) {
       p = Put(p, i < record.scores.size() ? record.scores[i] : world::Score{});
     }
   }
+  if (rng_held) p = Put(p, after.rng);
   newest_.assign(record.scores.begin(), record.scores.end());
-  if (size_ == 0) {
-    first_tick_ = report.tick;
-    base_ = newest_;
-  }
+  newest_rng_ = after.rng;
+  if (size_ == 0) Start(report.tick, after);
   if (++size_ > capacity_) PopOldest();
+}
+
+void TickHistory::Start(uint64_t tick, const AfterTick& after) {
+  first_tick_ = tick;
+  base_ = newest_;
+  maze_fingerprint_ = after.maze_fingerprint;
+  width_ = std::max(after.width, 0);
+  cells_ = int64_t{width_} * std::max(after.height, 0);
+  base_rest_.food.assign(static_cast<size_t>(cells_ + 63) / 64, 0);
+  base_rest_.food_count = 0;
+  for (const world::Cell& c : after.food()) SetFood(c, true, base_rest_);
+  base_rest_.rng = after.rng;
+}
+
+void TickHistory::SetFood(const world::Cell& c, bool food, Rest& rest) const {
+  if (c.x < 0 || c.x >= width_ || c.y < 0) return;
+  const int64_t i = int64_t{c.y} * width_ + c.x;
+  if (i >= cells_) return;
+  uint64_t& word = rest.food[static_cast<size_t>(i / 64)];
+  const uint64_t bit = uint64_t{1} << (i % 64);
+  if (((word & bit) != 0) == food) return;
+  word ^= bit;
+  if (food) {
+    ++rest.food_count;
+  } else {
+    --rest.food_count;
+  }
 }
 
 std::byte* TickHistory::Append(size_t bytes) {
@@ -162,33 +205,39 @@ void TickHistory::PopOldest() {
   ++first_tick_;
   if (size_ == 0) return;
   const Block& next = blocks_.front();
-  CarryScores(next.data.get() + next.begin, base_);
+  Carry(next.data.get() + next.begin, base_, base_rest_);
 }
 
-void TickHistory::CarryScores(const std::byte* entry, Scores& running) {
+void TickHistory::Carry(const std::byte* entry, Scores& scores,
+                        Rest& rest) const {
   Header h;
-  const std::byte* outcomes = Get(entry, &h);
+  Get(entry, &h);
   if (h.scores_held) {
-    const std::byte* p =
-        outcomes + h.agents * sizeof(PackedOutcome) +
-        (size_t{h.food_eaten} + h.food_added) * sizeof(world::Cell);
-    running.resize(h.agents);
-    for (world::Score& s : running) p = Get(p, &s);
-    return;
+    const std::byte* p = entry + ScoresOffset(h);
+    scores.resize(h.agents);
+    for (world::Score& s : scores) p = Get(p, &s);
+  } else {
+    for (uint32_t i = 0; i < h.agents; ++i) {
+      PackedOutcome packed;
+      Get(entry + sizeof(Header) + i * sizeof(PackedOutcome), &packed);
+      if (packed.flags & kActive) scores[i].Add(Unpack(packed));
+    }
   }
-  for (uint32_t i = 0; i < h.agents; ++i) {
-    PackedOutcome packed;
-    Get(outcomes + i * sizeof(PackedOutcome), &packed);
-    if (packed.flags & kActive) running[i].Add(Unpack(packed));
+  // Food is eaten as the bodies move, and placed after.
+  const std::byte* p = entry + FoodOffset(h);
+  for (uint32_t k = 0; k < h.food_eaten + h.food_added; ++k) {
+    world::Cell c;
+    p = Get(p, &c);
+    SetFood(c, k >= h.food_eaten, rest);
   }
+  if (h.rng_held) Get(entry + RngOffset(h), &rest.rng);
 }
 
-size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& running,
-                         TickRecord* out) {
+size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& scores,
+                         Rest& rest, TickRecord* out) const {
   Header h;
   const std::byte* p = Get(entry, &h);
   world::TickReport& report = out->report;
-  report.state_hash = h.state_hash;
   report.ended = h.ended != 0;
   out->status = static_cast<v1::EpisodeStatus>(h.status);
   report.outcomes.resize(h.agents);
@@ -203,19 +252,43 @@ size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& running,
   for (world::Cell& c : report.food_eaten) p = Get(p, &c);
   report.food_added.resize(h.food_added);
   for (world::Cell& c : report.food_added) p = Get(p, &c);
-  if (!oldest) CarryScores(entry, running);
-  out->scores.assign(running.begin(), running.end());
+  if (!oldest) Carry(entry, scores, rest);
+  out->scores.assign(scores.begin(), scores.end());
   return EntryBytes(h);
+}
+
+uint64_t TickHistory::StateHash(const TickRecord& record,
+                                const Rest& rest) const {
+  const auto& outcomes = record.report.outcomes;
+  world::StateHasher hasher(maze_fingerprint_, record.report.tick + 1,
+                            outcomes.size());
+  for (size_t i = 0; i < outcomes.size(); ++i) {
+    world::Body body;
+    body.cell = outcomes[i].cell;
+    body.heading = outcomes[i].heading;
+    body.active = i < record.active.size() && record.active[i];
+    if (i < record.scores.size()) body.score = record.scores[i];
+    hasher.AddBody(body);
+  }
+  hasher.AddFoodCount(rest.food_count);
+  for (size_t w = 0; w < rest.food.size(); ++w) {
+    for (uint64_t bits = rest.food[w]; bits != 0; bits &= bits - 1) {
+      hasher.AddFood(static_cast<int64_t>(w * 64 + std::countr_zero(bits)));
+    }
+  }
+  return hasher.Finish(rest.rng);
 }
 
 void TickHistory::ForEach(absl::FunctionRef<void(const TickRecord&)> f) const {
   TickRecord record;
-  Scores running = base_;
+  Scores scores = base_;
+  Rest rest = base_rest_;
   uint64_t tick = first_tick_;
   for (const Block& b : blocks_) {
     for (size_t at = b.begin; at < b.end; ++tick) {
-      at += Read(b.data.get() + at, tick == first_tick_, running, &record);
+      at += Read(b.data.get() + at, tick == first_tick_, scores, rest, &record);
       record.report.tick = tick;
+      record.report.state_hash = StateHash(record, rest);
       f(record);
     }
   }

@@ -1,12 +1,16 @@
 // The packed tick history: what it gives back is what was pushed, its
 // scores carried by the world's rule or held when the rule does not give
-// them, in bounded memory.
+// them, and its state hashes worked out to the world's own, in bounded
+// memory.
 #include "server/service/tick_history.h"
 
+#include <optional>
 #include <random>
+#include <set>
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "world/state_hash.h"
 
 namespace umwelt::service {
 namespace {
@@ -37,10 +41,34 @@ void ExpectSame(const TickRecord& want, const TickRecord& got) {
 
 // Ticks as a session makes them: agents that join (with a score of their
 // own, as a restored body has), leave, idle, bump, step and eat, and now
-// and then a score the rule does not give.
+// and then a score the rule does not give; food eaten and placed, and an
+// RNG state that changes now and then. Each record's state_hash is that of
+// the state after it, hashed from this model (a set of food cells) rather
+// than from the history's.
 class Ticks {
  public:
-  explicit Ticks(uint32_t seed) : rng_(seed) {}
+  static constexpr int32_t kSide = 256;
+  static constexpr uint64_t kFingerprint = 0x5eedf00d;
+
+  explicit Ticks(uint32_t seed) : rng_(seed) {
+    for (int k = 0; k < 40; ++k) food_.insert(Index(Cell()));
+  }
+
+  // Pushes `r`, made by the last Next(), with the model's state after it.
+  void Push(TickHistory& history, const TickRecord& r) const {
+    history.Push(r, {.maze_fingerprint = kFingerprint,
+                     .width = kSide,
+                     .height = kSide,
+                     .rng = state_,
+                     .food = [this] {
+                       std::vector<world::Cell> cells;
+                       for (int64_t i : food_) {
+                         cells.push_back({static_cast<int32_t>(i % kSide),
+                                          static_cast<int32_t>(i / kSide)});
+                       }
+                       return cells;
+                     }});
+  }
 
   TickRecord Next() {
     TickRecord r;
@@ -60,8 +88,7 @@ class Ticks {
                      Chance(0.2);
         o.reward = o.ate_food ? 5.0 : o.success ? 0.04 : -9.0;
       }
-      o.cell = {static_cast<int32_t>(Below(256)),
-                static_cast<int32_t>(Below(256))};
+      o.cell = Cell();
       o.heading = static_cast<world::Heading>(Below(4));
       o.order = static_cast<uint32_t>(i);
       if (o.ate_food) r.report.food_eaten.push_back(o.cell);
@@ -72,23 +99,53 @@ class Ticks {
     for (uint64_t k = Below(3); k > 0; --k) {
       r.report.food_added.push_back({static_cast<int32_t>(Below(50)), 7});
     }
-    r.report.state_hash = rng_();
+    for (const world::Cell& c : r.report.food_eaten) food_.erase(Index(c));
+    for (const world::Cell& c : r.report.food_added) food_.insert(Index(c));
+    if (Chance(0.3)) state_[Below(4)] = rng_();
     r.report.ended = Chance(0.01);
     r.status = r.report.ended ? v1::EPISODE_STATUS_TRUNCATED
                               : v1::EPISODE_STATUS_RUNNING;
     r.scores.assign(scores_.begin(), scores_.end());
     r.active.assign(active_.begin(), active_.end());
+    r.report.state_hash = Hash(r);
     return r;
   }
 
  private:
   bool Chance(double p) { return std::bernoulli_distribution(p)(rng_); }
   uint64_t Below(uint64_t n) { return rng_() % n; }
+  world::Cell Cell() {
+    return {static_cast<int32_t>(Below(kSide)),
+            static_cast<int32_t>(Below(kSide))};
+  }
+  static int64_t Index(const world::Cell& c) {
+    return int64_t{c.y} * kSide + c.x;
+  }
 
+ public:
+  // The hash of the model's state after `r`'s tick.
+  uint64_t Hash(const TickRecord& r) const {
+    world::StateHasher h(kFingerprint, r.report.tick + 1, scores_.size());
+    for (size_t i = 0; i < scores_.size(); ++i) {
+      world::Body body;
+      body.cell = r.report.outcomes[i].cell;
+      body.heading = r.report.outcomes[i].heading;
+      body.active = active_[i];
+      body.score = scores_[i];
+      h.AddBody(body);
+    }
+    h.AddFoodCount(food_.size());
+    for (int64_t i : food_) h.AddFood(i);
+    return h.Finish(state_);
+  }
+
+ private:
   std::mt19937_64 rng_;
   uint64_t tick_ = 100;
   std::vector<world::Score> scores_;
   std::vector<bool> active_;
+  std::set<int64_t> food_;  // cell indices
+  world::Rng::State state_{1, 2, 3, 4};
 };
 
 std::vector<TickRecord> Held(const TickHistory& h) {
@@ -105,7 +162,7 @@ TEST(TickHistoryTest, GivesBackTheLastTicksAsTheyWerePushed) {
     std::vector<TickRecord> pushed;
     for (int t = 0; t < 1500; ++t) {
       pushed.push_back(ticks.Next());
-      history.Push(pushed.back());
+      ticks.Push(history, pushed.back());
       if (t % 97 != 0 && t != 1499) continue;  // a late watcher now and then
       const size_t n = std::min(pushed.size(), capacity);
       ASSERT_EQ(history.size(), n);
@@ -126,12 +183,17 @@ TEST(TickHistoryTest,
   r.report.outcomes.resize(1);
   r.scores.resize(1);
   r.active = {true};
+  const AfterTick after{.maze_fingerprint = 1,
+                        .width = 8,
+                        .height = 10,
+                        .rng = {5, 6, 7, 8},
+                        .food = [] { return std::vector<world::Cell>{}; }};
   for (uint64_t t = 0; t < 3 * 4096; ++t) {
     r.report.tick = t;
     r.report.outcomes[0].idle = false;
     r.report.outcomes[0].success = true;
     r.scores[0].Add(r.report.outcomes[0]);
-    single.Push(r);
+    single.Push(r, after);
     if (t == 4095) {
       EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(TickRecord) / 4);
     }
@@ -146,7 +208,7 @@ TEST(TickHistoryTest,
 TEST(TickHistoryTest, NoCapacityHoldsNothing) {
   TickHistory history(0);
   Ticks ticks(3);
-  for (int t = 0; t < 10; ++t) history.Push(ticks.Next());
+  for (int t = 0; t < 10; ++t) ticks.Push(history, ticks.Next());
   EXPECT_TRUE(history.empty());
   EXPECT_TRUE(Held(history).empty());
   EXPECT_EQ(history.bytes_allocated(), 0u);
@@ -155,13 +217,65 @@ TEST(TickHistoryTest, NoCapacityHoldsNothing) {
 TEST(TickHistoryTest, ATickThatIsNotTheNextStartsItOver) {
   TickHistory history(10);
   Ticks ticks(4);
-  for (int t = 0; t < 5; ++t) history.Push(ticks.Next());
+  for (int t = 0; t < 5; ++t) ticks.Push(history, ticks.Next());
   TickRecord later = ticks.Next();
+  // The same state after a later tick: its hash covers the tick.
   later.report.tick += 50;
-  history.Push(later);
+  later.report.state_hash = ticks.Hash(later);
+  ticks.Push(history, later);
   auto held = Held(history);
   ASSERT_EQ(held.size(), 1u);
   ExpectSame(later, held[0]);
+}
+
+// A real world's ticks, with agents shuffled, food placed every few ticks
+// and eaten, an agent joining and one leaving: every held tick's hash is
+// the one World::StateHash gave after that tick.
+TEST(TickHistoryTest, WorksOutTheHashesTheWorldGave) {
+  world::WorldConfig config;
+  config.maze = *world::Maze::Builtin("paper-8x10");
+  config.seed = 7;
+  config.food = {.initial = 6, .batch = 3, .period = 5};
+  config.tick_limit = 10000;
+  auto w = *world::World::Create(config);
+  std::mt19937_64 rng(11);
+  TickHistory history(150);
+  std::vector<uint64_t> hashes;  // by tick
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(w->AddAgent().ok());
+  for (uint64_t t = 0; t < 400; ++t) {
+    if (t == 120) {
+      ASSERT_TRUE(w->AddAgent().ok());
+    }
+    if (t == 200) {
+      ASSERT_TRUE(w->RemoveAgent(1).ok());
+    }
+    std::vector<std::optional<world::Experiment>> intents(w->bodies().size());
+    for (auto& intent : intents) {
+      if (rng() % 10 != 0) intent = static_cast<world::Experiment>(rng() % 3);
+    }
+    TickRecord r;
+    r.report = *w->Step(intents);
+    for (const world::Body& b : w->bodies()) {
+      r.scores.push_back(b.score);
+      r.active.push_back(b.active);
+    }
+    hashes.push_back(r.report.state_hash);
+    ASSERT_EQ(r.report.state_hash, w->StateHash());
+    const world::Maze& maze = w->maze();
+    history.Push(r, {.maze_fingerprint = maze.Fingerprint(),
+                     .width = maze.width(),
+                     .height = maze.height(),
+                     .rng = w->rng().state(),
+                     .food = [&] { return w->Food(); }});
+    if (t % 37 != 0 && t != 399) continue;
+    uint64_t n = 0;
+    history.ForEach([&](const TickRecord& held) {
+      ++n;
+      EXPECT_EQ(held.report.state_hash, hashes[held.report.tick])
+          << "tick " << held.report.tick << ", held at tick " << t;
+    });
+    EXPECT_EQ(n, std::min<uint64_t>(t + 1, 150));
+  }
 }
 
 }  // namespace
