@@ -183,11 +183,12 @@ TEST(TickHistoryTest,
   r.report.outcomes.resize(1);
   r.scores.resize(1);
   r.active = {true};
+  const auto no_food = [] { return std::vector<world::Cell>{}; };
   const AfterTick after{.maze_fingerprint = 1,
                         .width = 8,
                         .height = 10,
                         .rng = {5, 6, 7, 8},
-                        .food = [] { return std::vector<world::Cell>{}; }};
+                        .food = no_food};
   for (uint64_t t = 0; t < 3 * 4096; ++t) {
     r.report.tick = t;
     r.report.outcomes[0].idle = false;
