@@ -15,6 +15,9 @@
 //    rate (target: at least 50 times).
 // 4. The process's CPU time per agent-tick (client and server together)
 //    in each stream run: what batching saves when the machine is busy.
+//
+// Rates are the best of 10 interleaved rounds; ratios are the median of the
+// rounds' ratios (and the ratio of the best rates, in parentheses).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -579,36 +582,54 @@ int main(int argc, char** argv) {
   std::vector<uint64_t> more_ticks(static_cast<size_t>(depth), 0);
 
   // The machine is shared: the measurements are interleaved in rounds, and
-  // each figure is the best of its rounds (rate: highest; CPU time per
-  // agent-tick: lowest).
+  // each rate is the best of its rounds (rate: highest; CPU time per
+  // agent-tick: lowest). A ratio of two rates is the median of the rounds'
+  // ratios, each of two measurements made one after the other: a rate can
+  // swing by a fifth within seconds here, and the best of each alone can
+  // pair one's lucky round with the other's ordinary ones.
   constexpr int kRounds = 10;
   const double slice = seconds / kRounds;
-  double ping_rate = 0, single_rate = 0, batch_rate = 0, piped_rate = 0;
+  std::vector<double> ping_rates, single_rates, batch_rates, piped_rates;
   double single_cpu = 0, batch_cpu = 0, piped_cpu = 0;
   auto lowest = [](double* best, double v) {
     if (*best == 0 || v < *best) *best = v;
   };
   for (int r = 0; r < kRounds; ++r) {
-    if (wanted("ping")) ping_rate = std::max(ping_rate, run_ping(slice));
+    if (wanted("ping")) ping_rates.push_back(run_ping(slice));
     if (wanted("single")) {
       auto [rate, last, cpu] = run_stream(single, &single_tick, slice);
-      single_rate = std::max(single_rate, rate);
+      single_rates.push_back(rate);
       lowest(&single_cpu, cpu);
     }
     if (wanted("batched")) {
       auto [rate, cpu] = run_batched(many, &many_ticks, slice);
-      batch_rate = std::max(batch_rate, rate);
+      batch_rates.push_back(rate);
       lowest(&batch_cpu, cpu);
     }
     if (wanted("pipelined")) {
       auto [rate, cpu] = run_batched(more, &more_ticks, slice);
-      piped_rate = std::max(piped_rate, rate);
+      piped_rates.push_back(rate);
       lowest(&piped_cpu, cpu);
     }
   }
+  auto best = [](const std::vector<double>& rates) {
+    return rates.empty() ? 0.0 : *std::max_element(rates.begin(), rates.end());
+  };
+  const double ping_rate = best(ping_rates), single_rate = best(single_rates),
+               batch_rate = best(batch_rates), piped_rate = best(piped_rates);
 
   // A ratio is printed only when both of its figures were measured.
   auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+  // The median of the rounds' ratios a[r] / b[r].
+  auto paired = [&](const std::vector<double>& a,
+                    const std::vector<double>& b) {
+    if (a.size() != b.size() || a.empty()) return 0.0;
+    std::vector<double> r;
+    for (size_t i = 0; i < a.size(); ++i) r.push_back(ratio(a[i], b[i]));
+    std::sort(r.begin(), r.end());
+    const size_t n = r.size();
+    return n % 2 ? r[n / 2] : (r[n / 2 - 1] + r[n / 2]) / 2;
+  };
   std::printf(
       "umwelt-bench: %.1f s per measurement in %d rounds, %d cores, %u ticks "
       "of history per session\n",
@@ -618,20 +639,23 @@ int main(int argc, char** argv) {
               "world ticks/s in-process (1 agent, paper-8x10)", world_rate);
   std::printf("%-62s %10.0f\n",
               "gRPC ping-pong round trips/s (bidi, same bytes)", ping_rate);
-  std::printf("%-62s %10.0f   %.2f x ping-pong (target >= 0.8)\n",
-              "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
-              ratio(single_rate, ping_rate));
-  std::printf("%-62s %10.0f   %.1f x single agent\n",
+  std::printf(
+      "%-62s %10.0f   %.2f x ping-pong (target >= 0.8; best/best %.2f)\n",
+      "lockstep ticks/s, 1 agent over ExperimentStream", single_rate,
+      paired(single_rates, ping_rates), ratio(single_rate, ping_rate));
+  std::printf("%-62s %10.0f   %.1f x single agent (best/best %.1f)\n",
               ("agent-ticks/s, " + std::to_string(agents) +
                " agents in as many sessions, one stream, batched")
                   .c_str(),
-              batch_rate, ratio(batch_rate, single_rate));
+              batch_rate, paired(batch_rates, single_rates),
+              ratio(batch_rate, single_rate));
   std::printf(
-      "%-62s %10.0f   %.1f x single agent (target >= 50)\n",
+      "%-62s %10.0f   %.1f x single agent (target >= 50; best/best %.1f)\n",
       ("agent-ticks/s, " + std::to_string(pipelined_agents) +
        " agents, one stream, " + std::to_string(depth) + " requests in flight")
           .c_str(),
-      piped_rate, ratio(piped_rate, single_rate));
+      piped_rate, paired(piped_rates, single_rates),
+      ratio(piped_rate, single_rate));
   std::printf("%-62s %10.2f\n",
               "CPU us per agent-tick, 1 agent (client + server)",
               single_cpu * 1e6);
