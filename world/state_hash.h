@@ -4,8 +4,9 @@
 //
 // Feed, in this order: the constructor's maze fingerprint, tick and number
 // of bodies; AddBody for each body, by index; AddFoodCount and then
-// AddFood for each food cell's index, ascending; Finish with the RNG's
-// state. The result equals World::StateHash of that state.
+// AddFood for each food cell's index, ascending (or AddFood of a bitset);
+// Finish with the RNG's state. The result equals World::StateHash of that
+// state.
 #ifndef UMWELT_WORLD_STATE_HASH_H_
 #define UMWELT_WORLD_STATE_HASH_H_
 
@@ -15,6 +16,7 @@
 #include <cstdint>
 #include <cstring>
 
+#include "absl/types/span.h"
 #include "world/rng.h"
 #include "world/world.h"
 
@@ -42,6 +44,16 @@ class StateHasher {
   }
   void AddFoodCount(uint64_t n) { U64(n); }
   void AddFood(int64_t index) { U64(static_cast<uint64_t>(index)); }
+  // AddFoodCount and AddFood for food held as a bit per cell index (bit i
+  // of word w is index 64 w + i) with `count` bits set.
+  void AddFood(absl::Span<const uint64_t> bits, uint64_t count) {
+    AddFoodCount(count);
+    for (size_t w = 0; w < bits.size(); ++w) {
+      for (uint64_t word = bits[w]; word != 0; word &= word - 1) {
+        AddFood(static_cast<int64_t>(w * 64 + std::countr_zero(word)));
+      }
+    }
+  }
   uint64_t Finish(const Rng::State& rng) {
     for (uint64_t word : rng) U64(word);
     return h_;

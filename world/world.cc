@@ -385,12 +385,7 @@ Percept World::Perceive(int agent, double scope) const {
 uint64_t World::StateHash() const {
   StateHasher h(maze().Fingerprint(), tick_, bodies_.size());
   for (const Body& body : bodies_) h.AddBody(body);
-  h.AddFoodCount(static_cast<uint64_t>(food_count_));
-  for (size_t w = 0; w < food_.size(); ++w) {
-    for (uint64_t bits = food_[w]; bits != 0; bits &= bits - 1) {
-      h.AddFood(static_cast<int64_t>(w * 64 + std::countr_zero(bits)));
-    }
-  }
+  h.AddFood(food_, static_cast<uint64_t>(food_count_));
   return h.Finish(rng_.state());
 }
 

@@ -242,17 +242,12 @@ absl::StatusOr<v1::JoinResponse> Session::Join(const v1::JoinRequest& req) {
 
 absl::StatusOr<Session::Agent*> Session::Authenticate(
     const std::string& agent_id, const std::string& token) {
-  Agent* found = nullptr;
-  if (agents_.size() == 1) {  // the most common session: no hashing
-    if (agents_[0].id == agent_id) found = &agents_[0];
-  } else if (auto it = agent_index_.find(agent_id); it != agent_index_.end()) {
-    found = &agents_[it->second];
-  }
-  if (found == nullptr) {
+  auto it = agent_index_.find(agent_id);
+  if (it == agent_index_.end()) {
     return absl::NotFoundError(
         absl::StrCat("session ", id_, " has no agent '", agent_id, "'"));
   }
-  Agent& a = *found;
+  Agent& a = agents_[it->second];
   if (token.empty()) {
     return absl::UnauthenticatedError(absl::StrCat(
         "no agent token for ", agent_id, "; send the token Join returned"));

@@ -1,7 +1,6 @@
 #include "server/service/tick_history.h"
 
 #include <algorithm>
-#include <bit>
 #include <cstring>
 #include <utility>
 
@@ -270,12 +269,7 @@ uint64_t TickHistory::StateHash(const TickRecord& record,
     if (i < record.scores.size()) body.score = record.scores[i];
     hasher.AddBody(body);
   }
-  hasher.AddFoodCount(rest.food_count);
-  for (size_t w = 0; w < rest.food.size(); ++w) {
-    for (uint64_t bits = rest.food[w]; bits != 0; bits &= bits - 1) {
-      hasher.AddFood(static_cast<int64_t>(w * 64 + std::countr_zero(bits)));
-    }
-  }
+  hasher.AddFood(rest.food, rest.food_count);
   return hasher.Finish(rest.rng);
 }
 
