@@ -41,8 +41,10 @@ build_pkgs=(
 # deploy/container-test.sh builds and runs the image with Debian's Docker
 # and compose (and debootstrap where the base image cannot be pulled);
 # deploy/slurm-test.sh runs a one-node Slurm cluster (slurm-wlm, munge);
-# check-deploy.sh reads the Kubernetes manifests with kubectl.
-test_pkgs=(chromium docker.io docker-compose debootstrap slurm-wlm munge)
+# check-deploy.sh reads the Kubernetes manifests with kubectl; the
+# sanitizer builds name frames, and match deploy/tsan.supp and lsan.supp,
+# only through llvm-symbolizer (llvm-14).
+test_pkgs=(chromium docker.io docker-compose debootstrap slurm-wlm munge llvm-14)
 # kubectl may come from elsewhere (a cloud SDK's package); Debian's would conflict.
 if ! command -v kubectl >/dev/null 2>&1; then test_pkgs+=(kubernetes-client); fi
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.

@@ -60,6 +60,38 @@ timings() {
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-12G}"
 
+# The sanitizers name the frames of a report, and match deploy/tsan.supp
+# and lsan.supp, only through LLVM's symbolizer: without it every
+# suppressed race is reported as <null> frames. Checked before an hour of
+# work, not after.
+symbolizer=/usr/lib/llvm-14/bin/llvm-symbolizer
+require_symbolizer() {
+  if [ ! -x "$symbolizer" ]; then
+    echo "run-tests.sh: $symbolizer is missing; the sanitizer steps cannot name what they report or suppress." >&2
+    echo "run-tests.sh: install Debian's llvm-14 (deploy/install-deps.sh --tests), or skip them: --no-tsan --no-asan" >&2
+    exit 1
+  fi
+}
+
+step "the tools the tests use"
+version() {  # NAME COMMAND...: the first line the command prints, or "not installed"
+  local name=$1; shift
+  local v
+  v=$("$@" 2>/dev/null | head -n 1) || true
+  printf '  %-16s %s\n' "$name" "${v:-not installed}"
+}
+version cmake cmake --version
+version g++ g++ --version
+version clang++-14 clang++-14 --version
+version llvm-symbolizer "$symbolizer" --version
+version node node --version
+version playwright-core node -p "require('./tests/web/node_modules/playwright-core/package.json').version"
+version chromium chromium --version
+version docker docker --version
+version slurm env PATH="$PATH:/usr/sbin" slurmctld -V
+version python3 /usr/bin/python3 --version
+if [ "$tsan" = 1 ] || [ "$asan" = 1 ]; then require_symbolizer; fi
+
 step "clang-format (Google style)"
 mapfile -t sources < <(git ls-files -- '*.cc' '*.h')
 clang_format=$(command -v clang-format-14 || command -v clang-format)
@@ -125,6 +157,7 @@ step "fuzz every parser of outside input (30 s each)"
 deploy/fuzz.sh 30
 
 if [ "$tsan" = 1 ]; then
+  require_symbolizer
   step "ThreadSanitizer build (the concurrency-heavy tests)"
   cmake --preset tsan >/dev/null
   cmake --build --preset tsan --target server_test record_test fault_test experiments_test
@@ -133,11 +166,13 @@ if [ "$tsan" = 1 ]; then
 fi
 
 if [ "$asan" = 1 ]; then
+  require_symbolizer
   step "ASan/UBSan build"
   cmake --preset asan >/dev/null
   cmake --build --preset asan
   step "tests (ASan/UBSan)"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:external_symbolizer_path=$symbolizer \
+    UBSAN_OPTIONS=print_stacktrace=1:external_symbolizer_path=$symbolizer \
     LSAN_OPTIONS="suppressions=$PWD/deploy/lsan.supp" ctest --preset asan
 fi
 
