@@ -96,8 +96,21 @@ if ! docker info >/dev/null 2>"$tmp/info.err"; then
 fi
 say "Docker $(docker version -f '{{.Server.Version}}' 2>/dev/null), storage $(docker info -f '{{.Driver}}' 2>/dev/null)"
 
+# A daemon that answers but cannot import or run an image (seen in a chroot
+# that shares the host's mount namespace: "Error processing tar file:
+# remount /, flags: 0x84000: invalid argument") is a machine that cannot
+# run this test, like one with no daemon.
+mkdir "$tmp/probe" && echo probe >"$tmp/probe/probe.txt"
+if ! tar -C "$tmp/probe" -c . | docker import - "umwelt-probe:$$" >/dev/null 2>"$tmp/probe.err"; then
+  skip "the Docker daemon answers but cannot import an image: $(tail -n 1 "$tmp/probe.err")"
+fi
+docker rmi "umwelt-probe:$$" >/dev/null 2>&1 || true
+
 # --- the base images -----------------------------------------------------------
 deploy/make-base-image.sh || die "no base image to build from (see above)"
+if ! docker run --rm debian:bookworm-slim true >/dev/null 2>"$tmp/probe.err"; then
+  skip "the Docker daemon cannot run a container of the base image: $(tail -n 1 "$tmp/probe.err")"
+fi
 
 # --- the build ---------------------------------------------------------------
 build_args=(--network host)

@@ -78,9 +78,12 @@ ctld_port=$(free_port)
 slurmd_port=$(free_port)
 mkdir -p "$tmp/state" "$tmp/spool" "$tmp/work"
 export SLURM_CONF=$tmp/slurm.conf
+# The daemons talk over 127.0.0.1, named in the config: a fresh root's
+# /etc/hosts may not name this host, and a one-node cluster needs no name
+# resolution.
 cat >"$SLURM_CONF" <<EOF
 ClusterName=umwelt-test
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 SlurmctldPort=$ctld_port
@@ -103,24 +106,36 @@ ReturnToService=2
 JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 MinJobAge=3600
-NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 NodeHostname=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 slurmctld -f "$SLURM_CONF" >"$tmp/slurmctld.out" 2>&1 || { cat "$tmp/slurmctld.out" "$tmp/slurmctld.log" >&2; die "slurmctld does not start"; }
-slurmd -f "$SLURM_CONF" >"$tmp/slurmd.out" 2>&1 || { cat "$tmp/slurmd.out" "$tmp/slurmd.log" >&2; die "slurmd does not start"; }
+slurmd -f "$SLURM_CONF" -N "$host" >"$tmp/slurmd.out" 2>&1 || { cat "$tmp/slurmd.out" "$tmp/slurmd.log" >&2; die "slurmd does not start"; }
+# Within a minute, or the log lines that say why not. Each query is bounded
+# too: a client that cannot reach the controller retries for long.
+alive() { [ ! -s "$tmp/$1.pid" ] || kill -0 "$(cat "$tmp/$1.pid")" 2>/dev/null; }
+why_not() {
+  grep -hiE 'error|fatal|unable|refused|resolve' "$tmp/slurmctld.log" "$tmp/slurmd.log" 2>/dev/null | tail -n 15 >&2 ||
+    tail -n 20 "$tmp/slurmctld.log" "$tmp/slurmd.log" >&2
+  grep -qi munge "$tmp/slurmctld.log" "$tmp/slurmd.log" 2>/dev/null &&
+    echo "slurm-test: the logs mention munge: is munged running (munge -n | unmunge)?" >&2
+  return 0
+}
 state=
-for _ in $(seq 1 60); do
-  state=$(sinfo -h -n "$host" -o %t 2>/dev/null || true)
+up_by=$((SECONDS + 60))
+while [ "$SECONDS" -lt "$up_by" ]; do
+  state=$(timeout 5 sinfo -h -n "$host" -o %t 2>/dev/null || true)
   case "$state" in idle*) break ;; esac
+  for d in slurmctld slurmd; do
+    alive "$d" || { why_not; die "$d has exited (log lines above)"; }
+  done
   sleep 1
 done
 case "$state" in
   idle*) ;;
   *)
-    tail -n 20 "$tmp/slurmctld.log" "$tmp/slurmd.log" >&2
-    grep -qi munge "$tmp/slurmctld.log" "$tmp/slurmd.log" 2>/dev/null &&
-      echo "slurm-test: the logs mention munge: is munged running (munge -n | unmunge)?" >&2
-    die "the node $host is '${state:-not known}', not idle, after 60 s (logs above)"
+    why_not
+    die "the node $host is '${state:-not known}', not idle, after 60 s (log lines above)"
     ;;
 esac
 say "a one-node cluster on $host ($cpus CPUs, ports $ctld_port/$slurmd_port): $(sinfo -h -o '%P %a %D %t')"
@@ -161,12 +176,13 @@ fi
 cd "$tmp/work"
 out=$tmp/work/sweep-out
 start=$(date +%s)
-submitted=$(UMWELT=$umwelt "$repo/deploy/slurm/submit.sh" -n "$shards" "$spec" "$out")
+submitted=$(UMWELT=$umwelt timeout 60 "$repo/deploy/slurm/submit.sh" -n "$shards" "$spec" "$out") ||
+  die "deploy/slurm/submit.sh failed or did not return within 60 s"
 echo "  $submitted"
 array=$(sed -nE 's/^sweep array job ([0-9]+).*/\1/p' <<<"$submitted")
 merge=$(sed -nE 's/.*merge job ([0-9]+).*/\1/p' <<<"$submitted")
 if [ -z "$array" ] || [ -z "$merge" ]; then die "submit.sh did not print the two job ids"; fi
-job_state() { scontrol show job "$1" 2>/dev/null | grep -oE 'JobState=[A-Z_]+' | cut -d= -f2 | sort -u | tr '\n' ' '; }
+job_state() { timeout 10 scontrol show job "$1" 2>/dev/null | grep -oE 'JobState=[A-Z_]+' | cut -d= -f2 | sort -u | tr '\n' ' '; }
 while :; do
   ms=$(job_state "$merge")
   case "$ms" in
@@ -178,7 +194,7 @@ while :; do
     die "the array and merge jobs did not finish within $limit s (array: $(job_state "$array"), merge: $ms)"
   fi
   # The merge job waits forever (DependencyNeverSatisfied) if a task failed.
-  if scontrol show job "$merge" 2>/dev/null | grep -q DependencyNeverSatisfied; then
+  if timeout 10 scontrol show job "$merge" 2>/dev/null | grep -q DependencyNeverSatisfied; then
     ms="dependency never satisfied (a shard failed)"
     break
   fi
