@@ -46,6 +46,7 @@ struct Flags {
   double keepalive_s = 60, keepalive_timeout_s = 20;
   double max_age_s = 0, max_age_grace_s = 30;
   double drain_s = 0;
+  int parent_pid = 0;
   bool no_record = false;
   std::string record_sync;
 };
@@ -194,6 +195,10 @@ void AddConnectionOptions(CLI::App& app, Flags& f) {
                  "NOT_SERVING, no new sessions) before they are closed")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
+  app.add_option("--parent-pid", f.parent_pid,
+                 "stop (as on SIGTERM) when process PID, which started this "
+                 "server, ends; for programs that start a server of their own")
+      ->check(CLI::Range(1, 1 << 30));
 }
 
 // The parsed flags into f.config; false (having said why) when the admin
@@ -293,6 +298,7 @@ int Run(int argc, char** argv) {
     std::cerr << "umwelt-server: cannot create a pipe for signals\n";
     return 1;
   }
+  if (flags.parent_pid > 0) umwelt::wire::EndWithParent(flags.parent_pid);
   auto server = umwelt::service::Server::Start(flags.config);
   if (!server.ok()) {
     std::cerr << "umwelt-server: " << server.status().message() << "\n";

@@ -37,15 +37,19 @@ ExperimentStream::~ExperimentStream() {
   }
 }
 
-bool ExperimentStream::Started(absl::Duration timeout) {
-  return Await(kStart, absl::Now() + timeout).value_or(false);
+bool ExperimentStream::Started(absl::Duration timeout,
+                               const std::atomic<bool>* interrupted) {
+  return AwaitSliced(kStart, absl::Now() + timeout, interrupted) ==
+         ReadOutcome::kMessage;
 }
 
 bool ExperimentStream::Write(const v1::ExperimentStreamRequest& request,
-                             absl::Duration timeout) {
+                             absl::Duration timeout,
+                             const std::atomic<bool>* interrupted) {
   call_->Write(request, Tag(kWrite));
   pending_.insert(kWrite);
-  return Await(kWrite, absl::Now() + timeout).value_or(false);
+  return AwaitSliced(kWrite, absl::Now() + timeout, interrupted) ==
+         ReadOutcome::kMessage;
 }
 
 ExperimentStream::ReadOutcome ExperimentStream::Read(
@@ -53,11 +57,15 @@ ExperimentStream::ReadOutcome ExperimentStream::Read(
     const std::atomic<bool>* interrupted) {
   call_->Read(response, Tag(kRead));
   pending_.insert(kRead);
-  const absl::Time deadline = absl::Now() + timeout;
+  return AwaitSliced(kRead, absl::Now() + timeout, interrupted);
+}
+
+ExperimentStream::ReadOutcome ExperimentStream::AwaitSliced(
+    Op op, absl::Time deadline, const std::atomic<bool>* interrupted) {
   while (true) {
     const absl::Time slice =
-        std::min(deadline, absl::Now() + absl::Milliseconds(200));
-    std::optional<bool> ok = Await(kRead, slice);
+        std::min(deadline, absl::Now() + absl::Milliseconds(100));
+    std::optional<bool> ok = Await(op, slice);
     if (ok.has_value()) {
       return *ok ? ReadOutcome::kMessage : ReadOutcome::kClosed;
     }

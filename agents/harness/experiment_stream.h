@@ -46,15 +46,20 @@ class ExperimentStream {
   ExperimentStream(const ExperimentStream&) = delete;
   ExperimentStream& operator=(const ExperimentStream&) = delete;
 
-  // Waits for the call to start; false when it could not.
-  bool Started(absl::Duration timeout);
-  // Writes one request; false when the write failed or timed out.
-  bool Write(const v1::ExperimentStreamRequest& request,
-             absl::Duration timeout);
+  // Each wait below is cut into slices of 100 ms, so that `interrupted`
+  // (may be null; a signal handler sets it) turning true ends it soon.
+
+  // Waits for the call to start; false when it could not (or was
+  // interrupted).
+  bool Started(absl::Duration timeout,
+               const std::atomic<bool>* interrupted = nullptr);
+  // Writes one request; false when the write failed, timed out or was
+  // interrupted.
+  bool Write(const v1::ExperimentStreamRequest& request, absl::Duration timeout,
+             const std::atomic<bool>* interrupted = nullptr);
 
   enum class ReadOutcome { kMessage, kClosed, kTimeout, kInterrupted };
-  // Reads the next response. Waits in slices of 200 ms, so that
-  // `interrupted` (may be null) turning true is noticed soon.
+  // Reads the next response.
   ReadOutcome Read(v1::ExperimentStreamResponse* response,
                    absl::Duration timeout,
                    const std::atomic<bool>* interrupted);
@@ -82,6 +87,9 @@ class ExperimentStream {
   // deadline passes first (the operation stays outstanding). Other
   // operations that complete meanwhile are recorded as done.
   std::optional<bool> Await(Op op, absl::Time deadline);
+  // As Await, in slices; kInterrupted when `interrupted` turned true.
+  ReadOutcome AwaitSliced(Op op, absl::Time deadline,
+                          const std::atomic<bool>* interrupted);
 
   grpc::ClientContext ctx_;
   grpc::CompletionQueue cq_;

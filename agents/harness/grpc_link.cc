@@ -21,6 +21,18 @@ GrpcLinkOptions Isolated(GrpcLinkOptions options) {
   return options;
 }
 
+// Sleeps for `wait`, in slices short enough that a stop signal ends it
+// within 20 ms; false when `interrupted` (may be null) was set.
+bool SleepUnlessInterrupted(absl::Duration wait,
+                            const std::atomic<bool>* interrupted) {
+  const absl::Time until = absl::Now() + wait;
+  for (absl::Time now = absl::Now(); now < until; now = absl::Now()) {
+    if (interrupted != nullptr && interrupted->load()) return false;
+    absl::SleepFor(std::min(until - now, absl::Milliseconds(20)));
+  }
+  return interrupted == nullptr || !interrupted->load();
+}
+
 }  // namespace
 
 GrpcLink::GrpcLink(std::string session_id,
@@ -66,12 +78,23 @@ absl::StatusOr<v1::SessionInfo> GrpcLink::GetSession() {
     if (error.code() != absl::StatusCode::kUnavailable) return error;
     if (attempt == 1) give_up = absl::Now() + options_.resume.give_up_after;
     CloseStream();
-    if (!Reconnect(attempt, give_up, error)) return error;
+    if (absl::Status s = Reconnect(attempt, give_up, error); !s.ok()) {
+      return absl::IsCancelled(s) ? s : error;
+    }
   }
 }
 
 absl::Status GrpcLink::Leave(const std::string& agent_id,
                              const std::string& agent_token) {
+  if (options_.interrupted != nullptr && options_.interrupted->load()) {
+    // After a stop signal the program has a second to end: a server that
+    // does not answer at once is not waited for.
+    client::ConnectOptions quick = options_.connect;
+    quick.timeout = std::min(quick.timeout, absl::Milliseconds(500));
+    return client::Connection::Unchecked(quick)
+        ->Leave(session_id_, agent_id, agent_token)
+        .status();
+  }
   return conn_->Leave(session_id_, agent_id, agent_token).status();
 }
 
@@ -86,7 +109,9 @@ absl::StatusOr<v1::Result> GrpcLink::Enact(const v1::Experiment& e) {
     }
     CloseStream();
     if (attempt == 1) give_up = absl::Now() + options_.resume.give_up_after;
-    if (!Reconnect(attempt, give_up, result.status())) {
+    if (absl::Status s = Reconnect(attempt, give_up, result.status());
+        !s.ok()) {
+      if (absl::IsCancelled(s)) return s;
       return absl::UnavailableError(
           absl::StrCat("lost the connection to the umwelt server at ",
                        options_.connect.server, " and could not resume (tick ",
@@ -119,7 +144,9 @@ absl::StatusOr<v1::Result> GrpcLink::TryEnact(const v1::Experiment& e,
   if (stream_ == nullptr) {
     stream_ = std::make_unique<ExperimentStream>(conn_->agents(),
                                                  options_.stream_lifetime);
-    if (!stream_->Started(rpc_timeout)) return broken("at its start");
+    if (!stream_->Started(rpc_timeout, options_.interrupted)) {
+      return broken("at its start");
+    }
   }
   const auto fault =
       options_.fault ? options_.fault(e) : GrpcLinkOptions::Fault::kNone;
@@ -129,7 +156,9 @@ absl::StatusOr<v1::Result> GrpcLink::TryEnact(const v1::Experiment& e,
   }
   v1::ExperimentStreamRequest request;
   *request.add_experiments() = e;
-  if (!stream_->Write(request, rpc_timeout)) return broken("on a write");
+  if (!stream_->Write(request, rpc_timeout, options_.interrupted)) {
+    return broken("on a write");
+  }
   if (fault == GrpcLinkOptions::Fault::kAfterWrite) stream_->Cancel();
   v1::ExperimentStreamResponse response;
   const absl::Duration wait = ResultTimeout();
@@ -165,10 +194,12 @@ absl::StatusOr<v1::Result> GrpcLink::TryEnact(const v1::Experiment& e,
   return outcome.result();
 }
 
-bool GrpcLink::Reconnect(int attempt, absl::Time give_up,
-                         const absl::Status& why) {
+absl::Status GrpcLink::Reconnect(int attempt, absl::Time give_up,
+                                 const absl::Status& why) {
   const absl::Time now = absl::Now();
-  if (attempt > options_.resume.max_attempts || now >= give_up) return false;
+  if (attempt > options_.resume.max_attempts || now >= give_up) {
+    return absl::UnavailableError("no reconnection left");
+  }
   absl::Duration wait = options_.resume.initial_backoff;
   for (int i = 1; i < attempt && wait < options_.resume.max_backoff; ++i) {
     wait *= 2;
@@ -178,10 +209,14 @@ bool GrpcLink::Reconnect(int attempt, absl::Time give_up,
                absl::StatusCodeToString(why.code()), std::string(why.message()),
                absl::FormatDuration(wait), attempt,
                options_.resume.max_attempts);
-  absl::SleepFor(wait);
+  if (!SleepUnlessInterrupted(wait, options_.interrupted)) {
+    return absl::CancelledError(
+        absl::StrCat("interrupted while waiting to reconnect (attempt ",
+                     attempt, " of ", options_.resume.max_attempts, ")"));
+  }
   conn_ = client::Connection::Unchecked(options_.connect);
   ++reconnects_;
-  return true;
+  return absl::OkStatus();
 }
 
 absl::Duration GrpcLink::ResultTimeout() const {

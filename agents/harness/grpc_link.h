@@ -95,9 +95,11 @@ class GrpcLink final : public SessionLink {
  private:
   // One attempt: the outcome, or a transient failure (`transient` set).
   absl::StatusOr<v1::Result> TryEnact(const v1::Experiment& e, bool* transient);
-  // Waits before attempt `attempt` (1-based) and makes a new channel.
-  // False when the attempts or the overall deadline are used up.
-  bool Reconnect(int attempt, absl::Time give_up, const absl::Status& why);
+  // Waits before attempt `attempt` (1-based) and makes a new channel: OK
+  // to try again; CANCELLED when `interrupted` is set during the wait;
+  // UNAVAILABLE when the attempts or the overall deadline are used up.
+  absl::Status Reconnect(int attempt, absl::Time give_up,
+                         const absl::Status& why);
   absl::Duration ResultTimeout() const;
   void CloseStream();
 

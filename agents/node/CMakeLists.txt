@@ -26,6 +26,7 @@ if(UMWELT_BUILD_TESTS)
       NodeAgent.UsageErrorsExit2=usage=node
       NodeAgent.CatchesUpWithRealtimeClock=realtime=node
       NodeAgent.ResumesAfterLostConnection=resume=node
+      NodeAgent.StopsAtOnceWhileReconnecting=stop-reconnecting=node
       # The Python and the Node agent in one lockstep session (agents: 2).
       PythonNodeAgents.ShareLockstepSession=mixed
       # Equal seeds, equal worlds: both agents make the same choices.

@@ -666,7 +666,7 @@ class Agent {
 
   // Best effort, after a failure or a signal: a body that is gone never
   // makes a lockstep session wait for it again.
-  async leave() {
+  async leave(timeoutS = 3) {
     if (!this.join) return;
     if (this.stream) this.stream.close();
     const j = this.join;
@@ -674,7 +674,7 @@ class Agent {
     try {
       await this.unary(this.agents, 'Leave',
         { session_id: j.session_id, agent_id: j.agent_id, agent_token: j.agent_token },
-        Math.min(this.options.timeout, 3));
+        Math.min(this.options.timeout, timeoutS));
     } catch (_) {
       // Nothing more to do: the session idles an absent agent anyway.
     }
@@ -690,7 +690,8 @@ async function main(argv) {
   const stop = (signal, number) => {
     process.stderr.write(`${PROG}: stopped by ${signal}; leaving the session\n`);
     const done = () => process.exit(128 + number);
-    (agent ? agent.leave() : Promise.resolve()).then(done, done);
+    // A stopped agent ends within a second.
+    (agent ? agent.leave(0.5) : Promise.resolve()).then(done, done);
   };
   process.once('SIGINT', () => stop('SIGINT', 2));
   process.once('SIGTERM', () => stop('SIGTERM', 15));

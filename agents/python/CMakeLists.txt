@@ -56,7 +56,8 @@ if(UMWELT_BUILD_TESTS)
       RpcErrorsExit1=rpc-errors
       UsageErrorsExit2=usage
       CatchesUpWithRealtimeClock=realtime
-      ResumesAfterLostConnection=resume)
+      ResumesAfterLostConnection=resume
+      StopsAtOnceWhileReconnecting=stop-reconnecting)
     string(REPLACE "=" ";" test ${test})
     list(POP_FRONT test name case)
     add_test(NAME PythonAgent.${name} COMMAND ${driver} ${case} python)

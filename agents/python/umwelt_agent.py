@@ -578,7 +578,7 @@ class Agent:
               f"food={score.food} idles={score.idles} missed={missed} "
               f"reconnects={stream.reconnects}", flush=True)
 
-    def leave(self):
+    def leave(self, timeout=3.0):
         """Best effort, after a failure or a signal: a body that is gone never
         makes a lockstep session wait for it again."""
         if self.join is None:
@@ -586,7 +586,7 @@ class Agent:
         try:
             self.agents.Leave(self.pb.LeaveRequest(
                 session_id=self.join.session_id, agent_id=self.join.agent_id,
-                agent_token=self.join.agent_token), timeout=min(self.args.timeout, 3.0))
+                agent_token=self.join.agent_token), timeout=min(self.args.timeout, timeout))
         except self.grpc.RpcError:
             pass
 
@@ -620,7 +620,7 @@ def main(argv):
     except Stopped as why:
         print(f"{PROG}: stopped by {why}; leaving the session", file=sys.stderr, flush=True)
         if agent:
-            agent.leave()
+            agent.leave(timeout=0.5)  # a stopped agent ends within a second
         return 128 + (signal.SIGTERM if str(why) == "SIGTERM" else signal.SIGINT)
 
 

@@ -1,6 +1,7 @@
 // The agent binaries as a user runs them, as subprocesses: --embedded, a
 // session created by one agent and joined by the other, metrics files, and
 // the exit codes of cli.h.
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,8 +14,10 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/time/clock.h"
 #include "gtest/gtest.h"
 #include "tests/agents/test_support.h"
+#include "tests/child_process.h"
 #include "tests/paths.h"
 
 namespace umwelt::harness::testing {
@@ -50,22 +53,9 @@ Output RunCommand(const std::string& command) {
 class Child {
  public:
   explicit Child(const std::vector<std::string>& argv) {
-    // Everything the child needs is made before fork(): after it, only
-    // async-signal-safe calls are allowed in a threaded process.
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     int fds[2];
-    if (pipe(fds) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], 1);
-      dup2(fds[1], 2);
-      close(fds[0]);
-      close(fds[1]);
-      execv(args[0], args.data());
-      _exit(127);
-    }
+    if (pipe2(fds, O_CLOEXEC) != 0) return;
+    pid_ = test_child::Spawn(argv, {.out = fds[1], .err = fds[1]});
     close(fds[1]);
     out_ = fdopen(fds[0], "r");
   }
@@ -259,6 +249,34 @@ TEST(CliTest, InterruptedAgentLeavesItsSession) {
   const v1::SessionInfo info = (*session)->Info();
   ASSERT_EQ(info.agents_size(), 1);
   EXPECT_FALSE(info.agents(0).active()) << "it left the session";
+}
+
+// Told to stop while it waits to reconnect to a server that has gone, an
+// agent stops within a second, with exit code 1.
+TEST(CliTest, StopsAtOnceWhileReconnecting) {
+  for (const std::string& program : {kEl, kRl}) {
+    auto server = StartServer();
+    ASSERT_NE(server, nullptr);
+    Child agent({program, "--server", server->address(), "--create", "--ticks",
+                 "1000000", "--max-retries", "8"});
+    ASSERT_FALSE(ReadSessionId(agent).empty()) << agent.text();
+    std::string line;
+    while (agent.ReadLine(&line) && !absl::StrContains(line, "0-99")) {
+    }
+    ASSERT_TRUE(absl::StrContains(line, "0-99")) << agent.text();
+    server->Shutdown();  // the agent is told UNAVAILABLE, and reconnects
+    // Attempt 5 waits 1.6 s, well past any answer from the server.
+    while (agent.ReadLine(&line) &&
+           !absl::StrContains(line, "(attempt 5 of 8)")) {
+    }
+    ASSERT_TRUE(absl::StrContains(line, "(attempt 5 of 8)")) << agent.text();
+    absl::SleepFor(absl::Milliseconds(300));
+    const absl::Time signalled = absl::Now();
+    agent.Signal(SIGTERM);
+    EXPECT_EQ(agent.Wait(), 1) << agent.text();
+    EXPECT_LT(absl::Now() - signalled, absl::Seconds(1)) << agent.text();
+    EXPECT_TRUE(absl::StrContains(agent.text(), "interrupted")) << agent.text();
+  }
 }
 
 TEST(CliTest, ExitCodes) {

@@ -4,7 +4,6 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,9 +19,8 @@
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
 #include "gtest/gtest.h"
+#include "tests/child_process.h"
 #include "tests/paths.h"
-
-extern char** environ;
 
 namespace umwelt::client::testing {
 namespace {
@@ -47,26 +45,20 @@ std::unique_ptr<Subprocess> Subprocess::Start(
   std::unique_ptr<Subprocess> p(new Subprocess());
   p->out_path_ = TempPath(".out");
   p->err_path_ = TempPath(".err");
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null",
-                                   O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO,
-                                   p->out_path_.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO,
-                                   p->err_path_.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
+  const int flags = O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC;
+  test_child::Stdio stdio = {.in = open("/dev/null", O_RDONLY | O_CLOEXEC),
+                             .out = open(p->out_path_.c_str(), flags, 0644),
+                             .err = open(p->err_path_.c_str(), flags, 0644)};
   p->started_ = absl::Now();
-  const int rc =
-      posix_spawn(&p->pid_, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << args[0] << ": " << strerror(rc);
-    p->pid_ = -1;
+  if (stdio.in >= 0 && stdio.out >= 0 && stdio.err >= 0) {
+    p->pid_ = test_child::Spawn(args, stdio);
+  }
+  const int error = errno;
+  for (int fd : {stdio.in, stdio.out, stdio.err}) {
+    if (fd >= 0) close(fd);
+  }
+  if (p->pid_ < 0) {
+    ADD_FAILURE() << "cannot start " << args[0] << ": " << strerror(error);
     p->reaped_ = true;
   }
   return p;

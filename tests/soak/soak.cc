@@ -49,6 +49,7 @@
 #include "grpcpp/grpcpp.h"
 #include "server/record/recording.h"
 #include "server/record/resimulator.h"
+#include "tests/child_process.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
 namespace {
@@ -78,9 +79,11 @@ struct ServerProcess {
   bool Start(const std::string& bin, const std::string& dir, int max_sessions) {
     const std::string out = dir + "/server.out";
     const std::string log = dir + "/server.log";
+    const pid_t soak = getpid();
     pid = fork();
     if (pid < 0) return false;
     if (pid == 0) {
+      umwelt::test_child::EndWithTest(soak);
       if (!freopen(out.c_str(), "w", stdout)) _exit(127);
       if (!freopen(log.c_str(), "w", stderr)) _exit(127);
       const std::string rec = dir + "/recordings";

@@ -60,9 +60,11 @@ function start(program, args, pattern, ms = 20000) {
   });
 }
 
+// Servers and gateways end with this process, however it ends
+// (--parent-pid).
 async function startServer(recordDir, extra = []) {
   const {child, match} = await start(path.join(bin, 'umwelt-server'),
-      ['--listen', '127.0.0.1:0', '--log-level', 'warn']
+      ['--listen', '127.0.0.1:0', '--log-level', 'warn', '--parent-pid', String(process.pid)]
           .concat(recordDir ? ['--record-dir', recordDir] : ['--no-record'], extra),
       /^listening on (\S+)/);
   return {child, address: match[1]};
@@ -70,7 +72,8 @@ async function startServer(recordDir, extra = []) {
 
 async function startGateway(args) {
   const {child, match} = await start(path.join(bin, 'umwelt'),
-      args.concat(['--listen', '127.0.0.1:0']).filter((a) => a !== null),
+      args.concat(['--listen', '127.0.0.1:0', '--parent-pid', String(process.pid)])
+          .filter((a) => a !== null),
       /^serving (http:\/\/\S+)/);
   return {child, url: match[1]};
 }

@@ -10,6 +10,7 @@
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 #include "tools/web/gateway.h"
+#include "wire/signals.h"
 
 namespace umwelt::web {
 
@@ -51,6 +52,10 @@ WebCommands::WebCommands(CLI::App& app) {
                    "memory for recordings being replayed")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 20));
+  web_->add_option("--parent-pid", parent_pid_,
+                   "stop (as on SIGTERM) when process PID, which started "
+                   "this gateway, ends")
+      ->check(CLI::Range(1, 1 << 30));
   web_->add_option("--log-level", log_level_, "the gateway's log level")
       ->capture_default_str()
       ->check(CLI::IsMember(
@@ -99,6 +104,7 @@ std::optional<int> WebCommands::Run(const client::ConnectOptions& connect,
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  if (parent_pid_ > 0) wire::EndWithParent(parent_pid_);
   // A browser that goes away mid-write must not end the process.
   signal(SIGPIPE, SIG_IGN);
 

@@ -4,7 +4,8 @@
 //   umwelt [--server ADDR] [TLS and token flags] web
 //          [--listen 127.0.0.1:8080] [--insecure-listen]
 //          [--recordings DIR] [--window N] [--valences FILE]
-//          [--max-viewers N] [--recording-cache-mb N] [--log-level L]
+//          [--max-viewers N] [--recording-cache-mb N] [--parent-pid PID]
+//          [--log-level L]
 //
 // Serves the live web viewer (tools/web/gateway.h) until SIGINT or
 // SIGTERM. The first line on stdout is "serving http://HOST:PORT". With
@@ -45,6 +46,7 @@ class WebCommands {
   uint32_t max_viewers_ = 32;
   uint32_t cache_mb_ = 1024;
   uint32_t send_buffer_kb_ = 0;
+  int parent_pid_ = 0;
   std::string log_level_ = "warn";
 };
 

@@ -17,6 +17,9 @@
 #   realtime KIND     a 2 ms realtime clock: missed ticks are caught up
 #   resume KIND       a proxy resets the connection mid-run: the agent
 #                     re-sends the same (tick, seq) and no tick is lost
+#   stop-reconnecting KIND
+#                     the server is killed mid-run; SIGTERM while the agent
+#                     waits to reconnect: it exits 143 within a second
 #   mixed             Python and Node agents in one lockstep session
 #   same-choices      equal seeds: both agents make the same choices
 # Every run is bounded (timeout) and the server is stopped on exit.
@@ -76,7 +79,8 @@ start_listening() {
 }
 
 start_server() {
-  start_listening server "$server_bin" --listen 127.0.0.1:0 --log-level warn
+  # It ends with this script, however the script ends (--parent-pid).
+  start_listening server "$server_bin" --listen 127.0.0.1:0 --log-level warn --parent-pid $$
   address=$listening
 }
 
@@ -268,6 +272,36 @@ EOF
     show_session
     check --status TRUNCATED --ticks 300 --idles 0 --min-reconnects 1 \
       --agent "$work/agent.out" "$work/agent.csv"
+    ;;
+
+  stop-reconnecting)
+    require_agent "$kind"; start_server
+    create_session --ticks 1000000
+    start_agent "$kind" agent --server "$address" --session "$session" --reconnects 8 \
+      --metrics-out "$work/agent.csv"
+    agent_pid=${pids[-1]}
+    for _ in $(seq 400); do
+      [ "$(wc -l 2>/dev/null <"$work/agent.csv" || echo 0)" -gt 20 ] && break
+      sleep 0.05
+    done
+    [ "$(wc -l <"$work/agent.csv")" -gt 20 ] || fail "the agent played no 20 ticks within 20 s"
+    kill -KILL "${pids[0]}"; wait "${pids[0]}" 2>/dev/null || true
+    # Into the backoff before its fourth attempt (1.6 s): well past any
+    # answer from the server.
+    for _ in $(seq 200); do
+      grep -q "attempt 3 of 8" "$work/agent.err" && break
+      sleep 0.05
+    done
+    grep -q "attempt 3 of 8" "$work/agent.err" || fail "the agent did not try to reconnect 3 times within 10 s"
+    sleep 0.3
+    start=$(date +%s%N)
+    kill -TERM "$agent_pid"
+    rc=0; wait "$agent_pid" || rc=$?
+    ms=$((($(date +%s%N) - start) / 1000000))
+    expect_rc 143 agent "SIGTERM while reconnecting"
+    [ "$ms" -lt 1000 ] || fail "the agent took $ms ms to stop after SIGTERM (at most 1000)"
+    grep -q "stopped by SIGTERM" "$work/agent.err" || fail "stderr does not say it was stopped by SIGTERM"
+    echo "ok: stopped $ms ms after SIGTERM, while reconnecting, exit 143"
     ;;
 
   mixed)
