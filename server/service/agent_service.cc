@@ -13,6 +13,7 @@ namespace umwelt::service {
 grpc::ServerUnaryReactor* AgentServiceImpl::Join(
     grpc::CallbackServerContext* ctx, const v1::JoinRequest* req,
     v1::JoinResponse* resp) {
+  gate_->NoteCall();
   auto session = registry_->Get(req->session_id());
   if (!session.ok()) return wire::FinishNow(ctx, session.status());
   auto joined = (*session)->Join(*req);
@@ -29,6 +30,7 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Join(
 grpc::ServerUnaryReactor* AgentServiceImpl::Leave(
     grpc::CallbackServerContext* ctx, const v1::LeaveRequest* req,
     v1::LeaveResponse* resp) {
+  gate_->NoteCall();
   auto session = registry_->Get(req->session_id());
   if (!session.ok()) return wire::FinishNow(ctx, session.status());
   auto score = (*session)->Leave(req->agent_id(), req->agent_token());

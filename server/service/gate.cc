@@ -160,7 +160,27 @@ absl::Status Gate::CheckProtectedRecording(const grpc::ServerContextBase& ctx,
                     "(umwelt --admin-token-file FILE)");
 }
 
+void Gate::NoteCall() {
+  if (draining()) {
+    last_call_ns_.store(absl::GetCurrentTimeNanos(), std::memory_order_relaxed);
+  }
+}
+
+void Gate::WaitForQuiet(absl::Duration quiet, absl::Time until,
+                        bool from_now) const {
+  const absl::Time start = from_now ? absl::Now() : absl::InfinitePast();
+  while (true) {
+    const absl::Time last = std::max(
+        start,
+        absl::FromUnixNanos(last_call_ns_.load(std::memory_order_relaxed)));
+    const absl::Time now = absl::Now();
+    if (now - last >= quiet || now >= until) return;
+    absl::SleepFor(std::min(last + quiet, until) - now);
+  }
+}
+
 absl::Status Gate::AdmitExperiments(const std::string& connection, int n) {
+  NoteCall();
   if (rates_.rate() == 0) return absl::OkStatus();
   if (rates_.Take(connection, n, absl::Now())) return absl::OkStatus();
   return absl::ResourceExhaustedError(absl::StrCat(
@@ -170,6 +190,7 @@ absl::Status Gate::AdmitExperiments(const std::string& connection, int n) {
 }
 
 uint64_t Gate::RegisterStream(std::function<void()> stop) {
+  NoteCall();
   absl::MutexLock lock(&streams_mu_);
   const uint64_t handle = ++next_stream_;
   if (stopped_) {

@@ -123,6 +123,14 @@ class Gate {
   void StartDrain() { draining_.store(true); }
   bool draining() const { return draining_.load(); }
 
+  // While draining: notes that an agent called (an experiment, a stream, a
+  // Join, a Leave, a GetSession), for WaitForQuiet. Cheap otherwise.
+  void NoteCall();
+  // Blocks until no call has been noted for `quiet`, counting from now
+  // too when `from_now`, or until `until`.
+  void WaitForQuiet(absl::Duration quiet, absl::Time until,
+                    bool from_now) const;
+
   // Calls that stay open across sessions (ExperimentStream) register here
   // to be told when the server stops, so that they end themselves with
   // UNAVAILABLE before the gRPC server's grace runs out and cancels them.
@@ -138,6 +146,7 @@ class Gate {
   const std::string admin_token_;
   ConnectionRates rates_;
   std::atomic<bool> draining_{false};
+  std::atomic<int64_t> last_call_ns_{0};  // absl::GetCurrentTimeNanos()
   absl::Mutex streams_mu_;
   bool stopped_ ABSL_GUARDED_BY(streams_mu_) = false;
   uint64_t next_stream_ ABSL_GUARDED_BY(streams_mu_) = 0;

@@ -25,7 +25,7 @@ Registry::Registry(RegistryOptions options) : options_(std::move(options)) {
   ScheduleReap();
 }
 
-Registry::~Registry() { CloseAll("the server is shutting down"); }
+Registry::~Registry() { (void)CloseAll("the server is shutting down"); }
 
 void Registry::ScheduleReap() {
   // The registry outlives its timers (a member), so `this` is safe here.
@@ -144,14 +144,19 @@ void Registry::Reap() {
                order_.end());
 }
 
-void Registry::CloseAll(absl::string_view why) {
+size_t Registry::CloseAll(absl::string_view why) {
   std::vector<std::shared_ptr<Session>> all;
   {
     absl::MutexLock lock(&mu_);
     closed_ = true;
     for (const auto& [_, s] : sessions_) all.push_back(s);
   }
-  for (const auto& s : all) s->Close(why, /*server_stopping=*/true);
+  size_t running = 0;
+  for (const auto& s : all) {
+    running += s->ended() ? 0 : 1;
+    s->Close(why, /*server_stopping=*/true);
+  }
+  return running;
 }
 
 }  // namespace umwelt::service

@@ -53,8 +53,8 @@ class Registry {
   void Reap();
   // Closes every session for shutdown (pending experiments fail
   // UNAVAILABLE, watchers are told the server stops); later Creates fail
-  // UNAVAILABLE.
-  void CloseAll(absl::string_view why);
+  // UNAVAILABLE. The number of sessions that were still running.
+  size_t CloseAll(absl::string_view why);
 
   const RegistryOptions& options() const { return options_; }
 

@@ -241,8 +241,15 @@ void Server::Shutdown(absl::Duration grace) {
     shut_down_ = true;
   }
   StartDrain();
-  registry_->CloseAll("the server is shutting down");
+  const size_t closed = registry_->CloseAll("the server is shutting down");
   gate_->Stop();  // open experiment streams end with UNAVAILABLE
+  // From here on this server answers every agent's call UNAVAILABLE, on
+  // which agents reconnect with a backoff; once gRPC's own shutdown has
+  // begun, it cancels the calls that still arrive (CANCELLED, on which
+  // they give up). So it begins in a pause of the agents' calls, within
+  // the grace.
+  gate_->WaitForQuiet(kQuietBeforeShutdown, absl::Now() + grace,
+                      /*from_now=*/closed > 0);
   server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
   server_->Wait();
 }

@@ -85,10 +85,14 @@ class Server {
   // Sessions not yet ended.
   size_t RunningSessions() const;
 
-  // Drains (StartDrain), ends every session (watchers are told the
-  // server is stopping), stops accepting, and cancels what is still running
-  // after `grace`. Idempotent.
+  // Drains (StartDrain), ends every session (agents are answered
+  // UNAVAILABLE, watchers told the server is stopping), waits within
+  // `grace` for a pause of kQuietBeforeShutdown in the agents' calls (at
+  // least that long when it closed running sessions), stops accepting, and
+  // cancels what is still running after `grace` more. Idempotent.
   void Shutdown(absl::Duration grace = absl::Seconds(2));
+  static constexpr absl::Duration kQuietBeforeShutdown =
+      absl::Milliseconds(250);
   // Blocks until Shutdown() has completed.
   void Wait();
 

@@ -37,6 +37,7 @@ grpc::ServerUnaryReactor* SessionServiceImpl::CreateSession(
 grpc::ServerUnaryReactor* SessionServiceImpl::GetSession(
     grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
     v1::GetSessionResponse* resp) {
+  gate_->NoteCall();
   auto session = registry_->Get(req->session_id());
   if (!session.ok()) return wire::FinishNow(ctx, session.status());
   *resp->mutable_session() = (*session)->Info();

@@ -4,6 +4,7 @@
 # EL and an RL agent in one network namespace playing through TLS against
 # a server in another.
 add_executable(remote_test support.cc tls_test.cc access_test.cc limits_test.cc
+  shutdown_test.cc
   ${PROJECT_SOURCE_DIR}/tests/agents/test_support.cc)
 target_link_libraries(remote_test
   PRIVATE umwelt_harness umwelt_client umwelt_service

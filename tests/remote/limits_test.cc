@@ -1,15 +1,9 @@
 // Every server limit, hit once over gRPC: RESOURCE_EXHAUSTED naming the
 // limit, while a bystander session on its own connection keeps playing.
 // Then keepalive and the maximum connection age (agents resume on a new
-// connection), and the graceful drain of umwelt-server on SIGTERM.
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
+// connection). The drain on SIGTERM is in shutdown_test.cc.
 #include <atomic>
 #include <cstdio>
-#include <future>
 #include <string>
 #include <thread>
 #include <vector>
@@ -17,7 +11,6 @@
 #include "agents/harness/run.h"
 #include "client/connection.h"
 #include "gmock/gmock.h"
-#include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/create_channel.h"
 #include "gtest/gtest.h"
 #include "tests/agents/test_support.h"
@@ -25,37 +18,10 @@
 #include "tests/remote/support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
 
-extern char** environ;
-
 namespace umwelt::remote_test {
 namespace {
 
 using ::testing::HasSubstr;
-
-// A channel on a TCP connection of its own.
-std::shared_ptr<grpc::Channel> OwnChannel(const std::string& address) {
-  grpc::ChannelArguments args;
-  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(),
-                                   args);
-}
-
-std::unique_ptr<grpc::ClientContext> Ctx() {
-  auto ctx = std::make_unique<grpc::ClientContext>();
-  client::SetDeadline(ctx.get(), absl::Seconds(10));
-  return ctx;
-}
-
-v1::Experiment Step(const v1::JoinResponse& j, uint64_t tick) {
-  v1::Experiment e;
-  e.set_session_id(j.session_id());
-  e.set_agent_id(j.agent_id());
-  e.set_agent_token(j.agent_token());
-  e.set_tick(tick);
-  e.set_seq(tick + 1);
-  e.set_experiment(v1::EXPERIMENT_TYPE_TURN_LEFT);
-  return e;
-}
 
 class LimitsTest : public ::testing::Test {
  protected:
@@ -303,229 +269,6 @@ TEST(ConnectionAge, AgentsResumeOnANewConnection) {
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_EQ(report->status, v1::EPISODE_STATUS_TRUNCATED);
   EXPECT_GE(report->reconnects, 1u);
-}
-
-// umwelt-server as a process, its first stdout line read back.
-class ServerProcess {
- public:
-  explicit ServerProcess(std::vector<std::string> args) {
-    int out[2];
-    if (pipe(out) != 0) return;
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
-    posix_spawn_file_actions_addclose(&actions, out[0]);
-    std::vector<char*> argv;
-    args.insert(args.begin(), UMWELT_SERVER_PATH);
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, UMWELT_SERVER_PATH, &actions, nullptr, argv.data(),
-                    environ) != 0) {
-      pid_ = -1;
-    }
-    posix_spawn_file_actions_destroy(&actions);
-    close(out[1]);
-    stdout_ = fdopen(out[0], "r");
-    char line[256] = {};
-    if (stdout_ != nullptr && fgets(line, sizeof line, stdout_) != nullptr) {
-      std::string l(line);
-      const std::string prefix = "listening on ";
-      if (l.rfind(prefix, 0) == 0) {
-        address_ = l.substr(prefix.size(), l.find('\n') - prefix.size());
-      }
-    }
-  }
-  ~ServerProcess() {
-    if (pid_ > 0 && !waited_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (stdout_ != nullptr) fclose(stdout_);
-  }
-  const std::string& address() const { return address_; }
-  void Signal(int sig) { kill(pid_, sig); }
-  // The exit status, or -1 when it has not exited within `timeout`.
-  int WaitExit(absl::Duration timeout) {
-    const absl::Time until = absl::Now() + timeout;
-    while (absl::Now() < until) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        waited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
-      }
-      absl::SleepFor(absl::Milliseconds(20));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  bool waited_ = false;
-  FILE* stdout_ = nullptr;
-  std::string address_;
-};
-
-TEST(Drain, SigtermTurnsHealthNotServingWhileRunningSessionsGoOn) {
-  ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "20",
-                        "--log-level", "warn", "--no-record"});
-  ASSERT_FALSE(server.address().empty());
-  auto channel = OwnChannel(server.address());
-  auto health = grpc::health::v1::Health::NewStub(channel);
-  auto sessions = v1::SessionService::NewStub(channel);
-  auto agents = v1::AgentService::NewStub(channel);
-  auto serving = [&] {
-    grpc::health::v1::HealthCheckResponse resp;
-    grpc::Status s = health->Check(Ctx().get(), {}, &resp);
-    EXPECT_TRUE(s.ok()) << s.error_message();
-    return resp.status();
-  };
-  EXPECT_EQ(serving(), grpc::health::v1::HealthCheckResponse::SERVING);
-
-  v1::CreateSessionRequest create;
-  create.mutable_config()->set_tick_limit(1000);
-  v1::CreateSessionResponse created;
-  ASSERT_TRUE(sessions->CreateSession(Ctx().get(), create, &created).ok());
-  v1::JoinRequest join;
-  join.set_session_id(created.session().session_id());
-  v1::JoinResponse j;
-  ASSERT_TRUE(agents->Join(Ctx().get(), join, &j).ok());
-
-  server.Signal(SIGTERM);
-  // NOT_SERVING first, and it holds while the session runs on.
-  const absl::Time until = absl::Now() + absl::Seconds(5);
-  while (serving() != grpc::health::v1::HealthCheckResponse::NOT_SERVING &&
-         absl::Now() < until) {
-    absl::SleepFor(absl::Milliseconds(10));
-  }
-  for (uint64_t tick = 0; tick < 20; ++tick) {
-    EXPECT_EQ(serving(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
-    v1::ExperimentRequest req;
-    *req.mutable_experiment() = Step(j, tick);
-    v1::ExperimentResponse resp;
-    grpc::Status s = agents->Experiment(Ctx().get(), req, &resp);
-    ASSERT_TRUE(s.ok()) << s.error_message();
-    absl::SleepFor(absl::Milliseconds(20));
-  }
-  grpc::Status refused = sessions->CreateSession(Ctx().get(), create, &created);
-  EXPECT_EQ(refused.error_code(), grpc::StatusCode::UNAVAILABLE);
-  EXPECT_THAT(refused.error_message(), HasSubstr("draining"));
-  EXPECT_EQ(server.WaitExit(absl::Milliseconds(100)), -1);  // still running
-
-  // Once its last session ends the server stops at once.
-  v1::CloseSessionRequest close;
-  close.set_session_id(j.session_id());
-  v1::CloseSessionResponse closed;
-  ASSERT_TRUE(sessions->CloseSession(Ctx().get(), close, &closed).ok());
-  EXPECT_EQ(server.WaitExit(absl::Seconds(5)), 0);
-}
-
-// The drain runs out while a session still runs: the server stops after
-// --drain-timeout; an agent sending experiments back to back on its stream
-// is answered UNAVAILABLE (never CANCELLED, never FAILED_PRECONDITION), and
-// a watcher is told the server is stopping.
-TEST(Drain, TheTimeoutRunsOutAndTheBusyAgentAndWatcherAreToldWhy) {
-  ServerProcess server({"--listen", "127.0.0.1:0", "--drain-timeout", "2",
-                        "--max-experiments-per-second", "0", "--log-level",
-                        "warn", "--no-record"});
-  ASSERT_FALSE(server.address().empty());
-  auto channel = OwnChannel(server.address());
-  auto sessions = v1::SessionService::NewStub(channel);
-  auto agents = v1::AgentService::NewStub(channel);
-  v1::CreateSessionRequest create;
-  create.mutable_config()->set_tick_limit(10'000'000);
-  v1::CreateSessionResponse created;
-  ASSERT_TRUE(sessions->CreateSession(Ctx().get(), create, &created).ok());
-  v1::JoinRequest join;
-  join.set_session_id(created.session().session_id());
-  v1::JoinResponse j;
-  ASSERT_TRUE(agents->Join(Ctx().get(), join, &j).ok());
-
-  std::promise<v1::StreamEnd> watcher_end;
-  std::thread watcher([&] {
-    grpc::ClientContext ctx;
-    client::SetDeadline(&ctx, absl::Seconds(60));
-    v1::StreamTicksRequest req;
-    req.set_session_id(j.session_id());
-    auto stream = sessions->StreamTicks(&ctx, req);
-    v1::StreamTicksResponse msg;
-    v1::StreamEnd end;
-    while (stream->Read(&msg)) {
-      if (msg.has_end()) end = msg.end();
-    }
-    EXPECT_TRUE(stream->Finish().ok());
-    watcher_end.set_value(end);
-  });
-
-  std::atomic<uint64_t> ticks{0};
-  std::vector<grpc::StatusCode> errors;  // every error the agent saw
-  std::thread agent([&] {
-    grpc::ClientContext ctx;
-    client::SetDeadline(&ctx, absl::Seconds(60));
-    auto stream = agents->ExperimentStream(&ctx);
-    for (uint64_t tick = 0;; ++tick) {
-      v1::ExperimentStreamRequest req;
-      *req.add_experiments() = Step(j, tick);
-      v1::ExperimentStreamResponse resp;
-      if (!stream->Write(req) || !stream->Read(&resp)) break;
-      if (resp.outcomes(0).has_error()) {
-        errors.push_back(
-            static_cast<grpc::StatusCode>(resp.outcomes(0).error().code()));
-      } else {
-        ticks = tick + 1;
-      }
-    }
-    errors.push_back(stream->Finish().error_code());
-  });
-
-  // Signal once the agent plays; the session outlives the drain.
-  const absl::Time playing_by = absl::Now() + absl::Seconds(30);
-  while (ticks < 20 && absl::Now() < playing_by) {
-    absl::SleepFor(absl::Milliseconds(5));
-  }
-  ASSERT_GE(ticks.load(), 20u);
-  const absl::Time signalled = absl::Now();
-  server.Signal(SIGTERM);
-  EXPECT_EQ(server.WaitExit(absl::Seconds(20)), 0);
-  EXPECT_GE(absl::Now() - signalled, absl::Seconds(2));  // the whole drain
-  agent.join();
-  watcher.join();
-  ASSERT_FALSE(errors.empty());
-  for (grpc::StatusCode code : errors) {
-    EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
-        << "the agent saw code " << code << " after " << ticks << " ticks";
-  }
-  const v1::StreamEnd end = watcher_end.get_future().get();
-  EXPECT_EQ(end.reason(), v1::StreamEnd::REASON_SERVER_STOPPING)
-      << end.ShortDebugString();
-}
-
-TEST(Drain, ServerFlagsAreChecked) {
-  std::string out;
-  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
-                      " --listen 0.0.0.0:0 --log-level off --no-record",
-                  &out),
-            1);
-  EXPECT_THAT(out, HasSubstr("--insecure-listen"));
-  TempDir dir;
-  // TLS off loopback without an admin token: refused unless --open-admin.
-  Pki pki;
-  const std::string tls = " --tls-cert " + pki.file("server.crt") +
-                          " --tls-key " + pki.file("server.key");
-  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) +
-                      " --listen 0.0.0.0:0 --log-level off --no-record" + tls,
-                  &out),
-            1);
-  EXPECT_THAT(out, HasSubstr("--open-admin"));
-  EXPECT_EQ(Shell(std::string(UMWELT_SERVER_PATH) + " --admin-token-file " +
-                      dir.Write("short", "abc"),
-                  &out),
-            2);
-  EXPECT_THAT(out, HasSubstr("at least 16"));
-  EXPECT_NE(Shell(std::string(UMWELT_SERVER_PATH) + " --tls-cert " +
-                      dir.Write("c.pem", "x"),
-                  &out),
-            0);
-  EXPECT_THAT(out, HasSubstr("--tls-key"));
 }
 
 }  // namespace

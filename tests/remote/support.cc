@@ -1,13 +1,20 @@
 #include "tests/remote/support.h"
 
+#include <fcntl.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 
+#include "absl/time/clock.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
+#include "tests/child_process.h"
 #include "tests/paths.h"
 
 namespace umwelt::remote_test {
@@ -71,6 +78,71 @@ client::ConnectionOptions TlsFlags(const Pki& pki, const std::string& address,
     flags.tls_key = pki.file("client.key");
   }
   return flags;
+}
+
+// A channel on a TCP connection of its own.
+std::shared_ptr<grpc::Channel> OwnChannel(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(),
+                                   args);
+}
+
+std::unique_ptr<grpc::ClientContext> Ctx() {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  client::SetDeadline(ctx.get(), absl::Seconds(10));
+  return ctx;
+}
+
+v1::Experiment Step(const v1::JoinResponse& j, uint64_t tick) {
+  v1::Experiment e;
+  e.set_session_id(j.session_id());
+  e.set_agent_id(j.agent_id());
+  e.set_agent_token(j.agent_token());
+  e.set_tick(tick);
+  e.set_seq(tick + 1);
+  e.set_experiment(v1::EXPERIMENT_TYPE_TURN_LEFT);
+  return e;
+}
+
+ServerProcess::ServerProcess(std::vector<std::string> args) {
+  int out[2];
+  if (pipe2(out, O_CLOEXEC) != 0) return;
+  args.insert(args.begin(), UMWELT_SERVER_PATH);
+  pid_ = test_child::Spawn(args, {.out = out[1]});
+  close(out[1]);
+  stdout_ = fdopen(out[0], "r");
+  char line[256] = {};
+  if (stdout_ != nullptr && fgets(line, sizeof line, stdout_) != nullptr) {
+    std::string l(line);
+    const std::string prefix = "listening on ";
+    if (l.rfind(prefix, 0) == 0) {
+      address_ = l.substr(prefix.size(), l.find('\n') - prefix.size());
+    }
+  }
+}
+
+ServerProcess::~ServerProcess() {
+  if (pid_ > 0 && !waited_) {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  if (stdout_ != nullptr) fclose(stdout_);
+}
+
+void ServerProcess::Signal(int sig) { kill(pid_, sig); }
+
+int ServerProcess::WaitExit(absl::Duration timeout) {
+  const absl::Time until = absl::Now() + timeout;
+  while (absl::Now() < until) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      waited_ = true;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    }
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  return -1;
 }
 
 int Shell(const std::string& command, std::string* output) {

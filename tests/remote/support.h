@@ -4,11 +4,20 @@
 #ifndef UMWELT_TESTS_REMOTE_SUPPORT_H_
 #define UMWELT_TESTS_REMOTE_SUPPORT_H_
 
+#include <sys/types.h>
+
+#include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "absl/time/time.h"
 #include "client/connection.h"
+#include "grpcpp/channel.h"
+#include "grpcpp/client_context.h"
 #include "server/service/server.h"
+#include "umwelt/v1/umwelt.pb.h"
 
 namespace umwelt::remote_test {
 
@@ -50,6 +59,38 @@ std::unique_ptr<service::Server> Start(service::ServerConfig config);
 // certificate when `client_cert`.
 client::ConnectionOptions TlsFlags(const Pki& pki, const std::string& address,
                                    bool client_cert);
+
+// A plaintext channel on a TCP connection of its own (no subchannel shared
+// with other channels to the same address).
+std::shared_ptr<grpc::Channel> OwnChannel(const std::string& address);
+
+// A client context with a 10 s deadline.
+std::unique_ptr<grpc::ClientContext> Ctx();
+
+// The turn_left experiment of the agent `j` for `tick`, with seq tick + 1.
+v1::Experiment Step(const v1::JoinResponse& j, uint64_t tick);
+
+// umwelt-server as a child process (tests/child_process.h), its first
+// stdout line ("listening on ADDRESS") read back; killed with the object.
+class ServerProcess {
+ public:
+  explicit ServerProcess(std::vector<std::string> args);
+  ~ServerProcess();
+  ServerProcess(const ServerProcess&) = delete;
+  ServerProcess& operator=(const ServerProcess&) = delete;
+
+  // Empty when the server printed no address.
+  const std::string& address() const { return address_; }
+  void Signal(int sig);
+  // The exit status, or -1 when it has not exited within `timeout`.
+  int WaitExit(absl::Duration timeout);
+
+ private:
+  pid_t pid_ = -1;
+  bool waited_ = false;
+  FILE* stdout_ = nullptr;
+  std::string address_;
+};
 
 // Runs `command` with /bin/sh; returns its exit status (-1 when it did not
 // exit normally) and puts stdout and stderr together into *output.
