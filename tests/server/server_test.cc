@@ -2,21 +2,29 @@
 // real gRPC clients.
 #include "server/service/server.h"
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <optional>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "google/protobuf/text_format.h"
+#include "google/protobuf/util/json_util.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
+#include "tests/child_process.h"
 #include "tests/paths.h"
 #include "tests/server/test_support.h"
 #include "umwelt/v1/umwelt.grpc.pb.h"
@@ -683,19 +691,72 @@ TEST(ServerStart, BadListenAddressesAreRefused) {
   EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
 }
 
+// A third party computes a keyframe's state hash from the table in
+// docs/determinism.md (tests/server/keyframe_hash.py, from the keyframe as
+// protobuf JSON) and gets the server's, for an enactive body whose
+// score.reward is 0 while the hash covers its reward_sum.
+TEST_F(ServerTest, AKeyframesHashFollowsTheDocsForBothKindsOfBody) {
+  const v1::SessionInfo info = Create("agents: 2 tick_limit: 1000");
+  const v1::JoinResponse enactive = Join(info.session_id());
+  const v1::JoinResponse scoped = Join(info.session_id(), 3);
+  auto ctx = Ctx(30);
+  auto stream = agents_->ExperimentStream(ctx.get());
+  for (uint64_t t = 0; t < 60; ++t) {
+    const auto type =
+        t % 5 == 4 ? v1::EXPERIMENT_TYPE_TURN_LEFT : v1::EXPERIMENT_TYPE_STEP;
+    v1::ExperimentStreamRequest req;
+    *req.add_experiments() = Exp(enactive, t, t + 1, type);
+    *req.add_experiments() = Exp(scoped, t, t + 1, type);
+    v1::ExperimentStreamResponse resp;
+    ASSERT_TRUE(stream->Write(req) && stream->Read(&resp));
+    ASSERT_EQ(resp.outcomes_size(), 2);
+    ASSERT_FALSE(resp.outcomes(0).has_error() || resp.outcomes(1).has_error());
+  }
+  stream->WritesDone();
+  ASSERT_TRUE(stream->Finish().ok());
+
+  auto watch = Ctx();
+  v1::StreamTicksRequest req;
+  req.set_session_id(info.session_id());
+  auto reader = sessions_->StreamTicks(watch.get(), req);
+  v1::StreamTicksResponse first;
+  ASSERT_TRUE(reader->Read(&first) && first.has_keyframe());
+  watch->TryCancel();
+  const v1::Keyframe& kf = first.keyframe();
+  ASSERT_EQ(kf.bodies_size(), 2);
+  EXPECT_EQ(kf.bodies(0).score().reward(), 0);
+  EXPECT_NE(kf.bodies(0).reward_sum(), 0) << "the enactive body has stepped";
+  EXPECT_EQ(kf.bodies(1).score().reward(), kf.bodies(1).reward_sum());
+
+  std::string json;
+  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(kf, &json).ok());
+  const std::string path =
+      absl::StrCat(::testing::TempDir(), "/keyframe_", getpid(), ".json");
+  std::ofstream(path) << json;
+  FILE* py =
+      popen(absl::StrCat("/usr/bin/python3 ",
+                         UMWELT_TEST_SOURCE("tests/server/keyframe_hash.py"),
+                         " ", path, " 2>&1")
+                .c_str(),
+            "r");
+  ASSERT_NE(py, nullptr);
+  char line[256] = {};
+  std::string out;
+  while (fgets(line, sizeof line, py) != nullptr) out += line;
+  EXPECT_EQ(pclose(py), 0) << out;
+  std::remove(path.c_str());
+  const std::string want = absl::StrFormat("%016x", kf.state_hash());
+  EXPECT_EQ(out, want + "\n" + want + "\n");
+}
+
 // The binary: first line names the port, SIGTERM exits 0 promptly.
 TEST(ServerBinary, PrintsPortAndStopsOnSigterm) {
   int out[2];
-  ASSERT_EQ(pipe(out), 0);
-  pid_t pid = fork();
+  ASSERT_EQ(pipe2(out, O_CLOEXEC), 0);
+  const pid_t pid = test_child::Spawn(
+      {UMWELT_SERVER_PATH, "--listen", "127.0.0.1:0", "--log-level", "warn"},
+      {.out = out[1]});
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    dup2(out[1], 1);
-    close(out[0]);
-    execl(UMWELT_SERVER_PATH, UMWELT_SERVER_PATH, "--listen", "127.0.0.1:0",
-          "--log-level", "warn", nullptr);
-    _exit(127);
-  }
   close(out[1]);
   FILE* f = fdopen(out[0], "r");
   char line[256] = {0};
@@ -716,6 +777,41 @@ TEST(ServerBinary, PrintsPortAndStopsOnSigterm) {
   EXPECT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);
   fclose(f);
+}
+
+// --parent-pid: the server ends (as on SIGTERM) when the process that
+// started it ends, here killed with SIGKILL.
+TEST(ServerBinary, EndsWithTheProcessThatStartedIt) {
+  // The server, orphaned, becomes this process's child to reap.
+  ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
+  int out[2];
+  ASSERT_EQ(pipe2(out, O_CLOEXEC), 0);
+  const pid_t shell = test_child::Spawn(
+      {"/bin/sh", "-c",
+       "\"$0\" --listen 127.0.0.1:0 --no-record --log-level warn "
+       "--parent-pid $$ >/dev/null & echo $!; exec sleep 60",
+       UMWELT_SERVER_PATH},
+      {.out = out[1]});
+  ASSERT_GT(shell, 0);
+  close(out[1]);
+  FILE* f = fdopen(out[0], "r");
+  char line[64] = {0};
+  ASSERT_NE(fgets(line, sizeof line, f), nullptr);
+  fclose(f);
+  const pid_t server = static_cast<pid_t>(std::atoi(line));
+  ASSERT_GT(server, 0) << line;
+  kill(shell, SIGKILL);
+  waitpid(shell, nullptr, 0);
+  int status = 0;
+  const absl::Time until = absl::Now() + absl::Seconds(20);
+  pid_t got = 0;
+  while ((got = waitpid(server, &status, WNOHANG)) == 0 &&
+         absl::Now() < until) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  if (got != server) kill(server, SIGKILL);
+  ASSERT_EQ(got, server) << "the server outlived its parent by 20 s";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
 }
 
 }  // namespace
