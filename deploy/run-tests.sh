@@ -74,10 +74,10 @@ require_symbolizer() {
 }
 
 step "the tools the tests use"
-version() {  # NAME COMMAND...: the first line the command prints, or "not installed"
+version() {  # NAME COMMAND...: the first line with a version number it prints, or "not installed"
   local name=$1; shift
   local v
-  v=$("$@" 2>/dev/null | head -n 1) || true
+  v=$("$@" 2>/dev/null | grep -m 1 -E '[0-9]+\.[0-9]+') || true
   printf '  %-16s %s\n' "$name" "${v:-not installed}"
 }
 version cmake cmake --version

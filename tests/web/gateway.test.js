@@ -5,6 +5,7 @@ const test = require('node:test');
 const assert = require('node:assert/strict');
 const fs = require('node:fs');
 const http = require('node:http');
+const net = require('node:net');
 const path = require('node:path');
 const s = require('./support');
 
@@ -33,6 +34,32 @@ async function get(url, headers = {}) {
   let body = null;
   try { body = JSON.parse(text); } catch (_) { /* not JSON */ }
   return {status: res.status, body, text, type: res.headers.get('content-type')};
+}
+
+// On one keep-alive connection: a POST whose body comes after its
+// headers, then a GET; the two status codes.
+function postThenGet(url) {
+  const u = new URL(url);
+  return new Promise((resolve, reject) => {
+    const socket = net.connect(Number(u.port), u.hostname);
+    let text = '';
+    socket.on('error', reject);
+    let asked = false;
+    socket.on('data', (d) => {
+      text += d;
+      const codes = [...text.matchAll(/HTTP\/1\.1 (\d{3}) /g)].map((m) => m[1]);
+      if (codes.length === 1 && !asked && /\}$/.test(text)) {
+        asked = true;  // the 405 and its body, whole: then the GET
+        socket.write(`GET /api/info HTTP/1.1\r\nHost: ${u.host}\r\n\r\n`);
+      } else if (codes.length === 2) {
+        socket.destroy();
+        resolve(codes);
+      }
+    });
+    socket.write(`POST /api/sessions HTTP/1.1\r\nHost: ${u.host}\r\nContent-Length: 2\r\n\r\n`);
+    setTimeout(() => socket.write('{}'), 50);
+    setTimeout(() => { socket.destroy(); resolve([text.slice(0, 200)]); }, 5000);
+  });
 }
 
 // A raw request with any Host header (fetch sets its own).
@@ -99,6 +126,9 @@ test('bad requests get a 4xx naming what is wrong, and nothing else changes', {t
   assert.ok(raw === 404 || raw === 400, `raw traversal: ${raw}`);
   const post = await fetch(`${g}/api/sessions`, {method: 'POST', body: '{}'});
   assert.equal(post.status, 405);
+  // A refused request's body, sent after its headers, is read and dropped:
+  // the next request on the same connection is answered as itself.
+  assert.deepEqual(await postThenGet(g), ['405', '200']);
   // Another site's name for 127.0.0.1 (DNS rebinding): refused.
   const rebound = await rawGet(`${g}/api/info`, 'evil.example:80');
   assert.equal(rebound.status, 403);

@@ -290,15 +290,10 @@ void Gateway::Stop() {
 bool Gateway::Admit(const httplib::Request& req, httplib::Response& res) {
   res.set_header("X-Content-Type-Options", "nosniff");
   res.set_header("Referrer-Policy", "no-referrer");
-  if (req.method != "GET" && req.method != "HEAD") {
-    res.set_header("Allow", "GET, HEAD");
-    SendJson(res, 405,
-             ErrorJson("INVALID_ARGUMENT",
-                       absl::StrCat("method ", req.method.substr(0, 20),
-                                    " is not allowed: the gateway only "
-                                    "answers GET")));
-    return false;
-  }
+  // Other methods are answered 405 by their routes (RefuseMethods), which
+  // read the request's body first: a body left unread here would be taken
+  // for the connection's next request.
+  if (req.method != "GET" && req.method != "HEAD") return true;
   if (loopback_ && !options_.insecure_listen) {
     // A page of another site that got a name of its own to resolve to
     // 127.0.0.1 (DNS rebinding) sends its own name here.
@@ -333,8 +328,11 @@ void Gateway::Route() {
   httplib::Server& s = *http_;
   s.set_pre_routing_handler(
       [this](const httplib::Request& req, httplib::Response& res) {
-        return Admit(req, res) ? httplib::Server::HandlerResponse::Unhandled
-                               : httplib::Server::HandlerResponse::Handled;
+        if (Admit(req, res)) return httplib::Server::HandlerResponse::Unhandled;
+        // The body of a refused request is not read, so what follows it on
+        // the connection is not a request: the connection ends with it.
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
       });
   s.set_exception_handler(
       [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
@@ -354,6 +352,24 @@ void Gateway::Route() {
   s.Get(R"(/.*)", [this](const httplib::Request& req, httplib::Response& res) {
     Static(req, res);
   });
+  RefuseMethods();
+}
+
+void Gateway::RefuseMethods() {
+  httplib::Server& s = *http_;
+  const auto refuse = [](const httplib::Request& req, httplib::Response& res) {
+    res.set_header("Allow", "GET, HEAD");
+    SendJson(res, 405,
+             ErrorJson("INVALID_ARGUMENT",
+                       absl::StrCat("method ", req.method.substr(0, 20),
+                                    " is not allowed: the gateway only "
+                                    "answers GET")));
+  };
+  s.Post(R"(/.*)", refuse);
+  s.Put(R"(/.*)", refuse);
+  s.Patch(R"(/.*)", refuse);
+  s.Delete(R"(/.*)", refuse);
+  s.Options(R"(/.*)", refuse);
 }
 
 void Gateway::RouteApi() {

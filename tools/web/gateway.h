@@ -85,6 +85,8 @@ class Gateway {
   // API (RouteApi) and the page's files.
   void Route();
   // The JSON API under /api/.
+  // 405 for every method but GET and HEAD, after reading the body.
+  void RefuseMethods();
   void RouteApi();
   bool Admit(const httplib::Request& req, httplib::Response& res);
   void Info(httplib::Response& res);
