@@ -32,6 +32,11 @@ option(UMWELT_PCH "Precompile the heavy third-party headers" ON)
 add_library(umwelt_warnings INTERFACE)
 target_compile_options(umwelt_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wno-missing-field-initializers -Werror=unused-result)
+# The invariant checks (world/check.h) are on in debug builds and in the
+# sanitizer and fuzzing builds.
+if(UMWELT_SANITIZE OR UMWELT_TSAN OR UMWELT_FUZZ)
+  add_compile_definitions(UMWELT_CHECKS=1)
+endif()
 if(UMWELT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "world/check.h"
 #include "world/state_hash.h"
 
 namespace umwelt::world {
@@ -197,6 +198,21 @@ absl::StatusOr<int> World::AddAgent() {
   return index;
 }
 
+bool World::BodiesStandApart() const {
+  int64_t food = 0;
+  for (uint64_t word : food_) food += std::popcount(word);
+  if (food != food_count_) return false;
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    const Body& b = bodies_[i];
+    if (!b.active) continue;
+    if (maze().IsWall(b.cell) ||
+        occupant_[maze().Index(b.cell)] != static_cast<int32_t>(i)) {
+      return false;
+    }
+  }
+  return true;
+}
+
 absl::Status World::RemoveAgent(int agent) {
   if (agent < 0 || static_cast<size_t>(agent) >= bodies_.size()) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -235,6 +251,7 @@ absl::StatusOr<TickReport> World::Step(
   const uint64_t next = tick_ + 1;
   PlaceScheduledFood(next, &report);
   tick_ = next;
+  UMWELT_DCHECK(BodiesStandApart());
   if (hash) report.state_hash = StateHash();
   report.ended = tick_ == config_.tick_limit;
   return report;

@@ -248,6 +248,10 @@ class World {
   std::vector<Body> bodies_;
   // Row-major bitset: cell i has food when bit i % 64 of word i / 64 is
   // set. The state hash walks the set bits, so it costs what the food is.
+  // The invariants after a tick (UMWELT_DCHECK): food_count_ counts
+  // food_, and each active body stands on a free cell that names it.
+  bool BodiesStandApart() const;
+
   std::vector<uint64_t> food_;
   int64_t food_count_ = 0;         // set bits in food_
   uint64_t food_placed_ = 0;       // AddFood calls that added a unit

@@ -7,6 +7,7 @@
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
+#include "world/check.h"
 
 namespace umwelt::el {
 namespace {
@@ -100,6 +101,7 @@ std::vector<Proposal> Propose(const Memory& memory,
   }
   for (InteractionId id : activated) {
     const Interaction& composite = memory.at(id);
+    UMWELT_DCHECK(!composite.primitive() && composite.weight >= 1);
     Proposal& p = entry(composite.post);
     p.proposed += composite.weight * memory.at(composite.post).valence;
     p.weight += composite.weight;
@@ -130,6 +132,8 @@ std::vector<Proposal> Propose(const Memory& memory,
 
 InteractionId SelectIntention(absl::Span<const Proposal> proposals,
                               world::Rng& rng) {
+  // Every primitive experiment is proposed, whatever was activated.
+  UMWELT_DCHECK(proposals.size() >= world::kExperimentCount);
   double best = proposals.front().proclivity;
   for (const Proposal& p : proposals) best = std::max(best, p.proclivity);
   std::vector<InteractionId> tied;

@@ -32,6 +32,7 @@ InteractionId Memory::Record(InteractionId pre, InteractionId post) {
   auto [it, inserted] = composites_.try_emplace(
       std::make_pair(pre, post), static_cast<InteractionId>(size()));
   if (!inserted) return it->second;
+  UMWELT_DCHECK(pre < size() && post < size());
   const Interaction& first = interactions_[pre];
   const Interaction& second = interactions_[post];
   Interaction composite;
@@ -66,11 +67,16 @@ void Memory::AddAlternate(InteractionId intended, InteractionId enacted) {
 
 void Memory::AppendSteps(InteractionId id,
                          std::vector<InteractionId>* steps) const {
-  const Interaction& interaction = interactions_[id];
+  const Interaction& interaction = at(id);
   if (interaction.primitive()) {
     steps->push_back(id);
     return;
   }
+  // A well-formed composite: made of interactions learned before it, as
+  // long as they are together.
+  UMWELT_DCHECK(interaction.pre < id && interaction.post < id &&
+                interaction.length ==
+                    at(interaction.pre).length + at(interaction.post).length);
   AppendSteps(interaction.pre, steps);
   AppendSteps(interaction.post, steps);
 }

@@ -35,6 +35,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/types/span.h"
 #include "agents/el/valences.h"
+#include "world/check.h"
 #include "world/world.h"
 
 namespace umwelt::el {
@@ -76,7 +77,10 @@ class Memory {
   static constexpr size_t kPrimitiveCount = 2 * world::kExperimentCount;
 
   // `id` must be < size().
-  const Interaction& at(InteractionId id) const { return interactions_[id]; }
+  const Interaction& at(InteractionId id) const {
+    UMWELT_DCHECK(id < interactions_.size());
+    return interactions_[id];
+  }
   // Interactions in the arena: primitives, learned and weight-0 composites.
   size_t size() const { return interactions_.size(); }
   // Learned composites (weight ≥ 1): the agent's memory size.

@@ -13,6 +13,7 @@
 
 #include "absl/status/status.h"
 #include "gtest/gtest.h"
+#include "world/check.h"
 
 namespace umwelt::world {
 namespace {
@@ -853,6 +854,15 @@ TEST(WorldNames, Experiments) {
   EXPECT_STREQ(ExperimentName(Experiment::kStep), "step");
   EXPECT_STREQ(ExperimentName(Experiment::kTurnLeft), "turn_left");
   EXPECT_STREQ(ExperimentName(Experiment::kTurnRight), "turn_right");
+}
+
+// The invariant checks fail loudly where they are on (debug, sanitizer
+// and fuzzing builds) and cost nothing where they are not.
+TEST(InvariantChecks, AFailedCheckAbortsNamingTheCondition) {
+  if (!UMWELT_CHECKS_ON) GTEST_SKIP() << "checks are off in this build";
+  const int one = 1;
+  EXPECT_DEATH(UMWELT_DCHECK(one == 2), "check failed: one == 2");
+  UMWELT_DCHECK(one == 1);
 }
 
 }  // namespace
