@@ -9,6 +9,7 @@
 #include "absl/time/time.h"
 #include "client/render.h"
 #include "google/protobuf/util/json_util.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
 
 namespace umwelt::client {
@@ -20,11 +21,6 @@ std::string ClockText(const v1::Clock& clock) {
   }
   return absl::StrCat("lockstep, deadline ", clock.deadline_ms(),
                       " ms per tick");
-}
-
-std::string BodyText(const v1::BodySpec& body) {
-  if (body.has_scoped()) return absl::StrCat("scoped ", body.scoped().scope());
-  return "enactive";
 }
 
 int ActiveAgents(const v1::SessionInfo& s) {
@@ -212,16 +208,16 @@ std::string DescribeSession(const v1::SessionInfo& s) {
                                                    "STEPS", "IDLES", "REWARD"}};
   for (const v1::AgentInfo& a : s.agents()) {
     const v1::AgentScore& sc = a.score();
-    agents.push_back(
-        {absl::StrCat("  ", a.agent_id()), a.name().empty() ? "-" : a.name(),
-         BodyText(a.body()),
-         !a.active()   ? "left"
-         : a.lagging() ? "lagging"
-                       : "active",
-         absl::StrCat(sc.food()), absl::StrCat(sc.bumps()),
-         absl::StrCat(sc.steps()), absl::StrCat(sc.idles()),
-         // Enactive bodies receive no reward.
-         a.body().has_scoped() ? absl::StrCat(sc.reward()) : std::string("-")});
+    agents.push_back({absl::StrCat("  ", a.agent_id()),
+                      a.name().empty() ? "-" : a.name(),
+                      wire::BodyName(a.body(), wire::BodyText::kShort),
+                      !a.active()   ? "left"
+                      : a.lagging() ? "lagging"
+                                    : "active",
+                      absl::StrCat(sc.food()), absl::StrCat(sc.bumps()),
+                      absl::StrCat(sc.steps()), absl::StrCat(sc.idles()),
+                      wire::ReceivesReward(a.body()) ? absl::StrCat(sc.reward())
+                                                     : std::string("-")});
   }
   absl::StrAppend(&out, Table(agents));
   return out;

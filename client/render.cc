@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
 
 namespace umwelt::client {
@@ -187,7 +188,7 @@ void AppendBodyLines(const std::vector<BodyView>& bodies, std::string* out) {
                     b.agent_id, "  ", CellText(b.cell), " ",
                     HeadingLetter(b.heading), "  ",
                     ScoreText(b.score, "  ", " "));
-    if (b.spec.has_scoped() || (b.has_event && b.event.has_reward())) {
+    if (wire::ReceivesReward(b.spec) || (b.has_event && b.event.has_reward())) {
       absl::StrAppend(out, "  reward ", b.score.reward());
     }
     if (b.has_event) {

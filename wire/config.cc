@@ -189,13 +189,15 @@ absl::Status ResolveAgents(bool own_max_agents, const Limits& limits,
   return absl::OkStatus();
 }
 
-// config.rewards: the paper's table by default (a turn gets what a free
-// cell does), every reward finite.
+// config.rewards: the paper's table (world::RewardTable) by default, but
+// for a turn, which gets what a free cell does unless set; every reward
+// finite.
 absl::Status ResolveRewards(ResolvedConfig* r) {
+  const world::RewardTable paper;
   auto* rw = r->config.mutable_rewards();
-  if (!rw->has_food()) rw->set_food(5.0);
-  if (!rw->has_free()) rw->set_free(0.04);
-  if (!rw->has_obstacle()) rw->set_obstacle(-9.0);
+  if (!rw->has_food()) rw->set_food(paper.food);
+  if (!rw->has_free()) rw->set_free(paper.free);
+  if (!rw->has_obstacle()) rw->set_obstacle(paper.obstacle);
   if (!rw->has_turn()) rw->set_turn(rw->free());
   for (auto [name, v] : {std::pair{"config.rewards.food", rw->food()},
                          std::pair{"config.rewards.free", rw->free()},
@@ -271,23 +273,6 @@ absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,
   if (absl::Status s = ResolveRewards(&r); !s.ok()) return s;
   if (absl::Status s = ResolveWatching(&r); !s.ok()) return s;
   return r;
-}
-
-absl::Status ValidateBody(const v1::BodySpec& body) {
-  if (body.kind_case() == v1::BodySpec::kScoped) {
-    const double s = body.scoped().scope();
-    if (!std::isfinite(s) || s <= 0 || s > 1e6) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "body.scoped.scope is ", s, "; it must be a number in (0, 1e6]"));
-    }
-  }
-  return absl::OkStatus();
-}
-
-bool SameBody(const v1::BodySpec& a, const v1::BodySpec& b) {
-  const bool scoped = a.kind_case() == v1::BodySpec::kScoped;
-  if (scoped != (b.kind_case() == v1::BodySpec::kScoped)) return false;
-  return !scoped || a.scoped().scope() == b.scoped().scope();
 }
 
 }  // namespace umwelt::wire

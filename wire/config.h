@@ -61,15 +61,6 @@ absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& config,
                                        const Limits& limits,
                                        uint64_t seed_if_unset);
 
-// Checks a body spec: INVALID_ARGUMENT for a scope that is not finite or
-// outside (0, 1e6]. An empty spec means an enactive body.
-absl::Status ValidateBody(const v1::BodySpec& body);
-
-// Whether two specs give the same body: both enactive, or both scoped with
-// the same scope (how percepts are encoded is the agent's choice, not the
-// body's).
-bool SameBody(const v1::BodySpec& a, const v1::BodySpec& b);
-
 }  // namespace umwelt::wire
 
 #endif  // UMWELT_WIRE_CONFIG_H_

@@ -35,6 +35,12 @@ absl::StatusOr<world::Percept> FromProto(const v1::Percept& p);
 
 void ToProto(const world::Score& s, v1::AgentScore* out);
 
+// Whether the episode is over: TRUNCATED (its tick limit) or CLOSED.
+inline bool EpisodeEnded(v1::EpisodeStatus status) {
+  return status == v1::EPISODE_STATUS_TRUNCATED ||
+         status == v1::EPISODE_STATUS_CLOSED;
+}
+
 // "WAITING", "RUNNING", "TRUNCATED", "CLOSED", "UNSPECIFIED"; "status N"
 // for a number the protocol does not define.
 std::string EpisodeStatusName(v1::EpisodeStatus status);

@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
 
 namespace umwelt::harness {
@@ -22,14 +23,6 @@ std::string MazeName(const v1::SessionConfig& config) {
   return "paper-8x10";
 }
 
-std::string BodyName(const v1::BodyDescription& body) {
-  if (body.spec().has_scoped()) {
-    return absl::StrCat("scoped body, scope ", body.spec().scoped().scope(),
-                        " (perceives the cells within it; gets rewards)");
-  }
-  return "enactive body (perceives only its results; no reward)";
-}
-
 }  // namespace
 
 void Console::OnJoined(const v1::JoinResponse& join,
@@ -45,9 +38,9 @@ void Console::OnJoined(const v1::JoinResponse& join,
   for (const auto& a : session.agents()) {
     if (a.agent_id() == join.agent_id()) name = a.name();
   }
-  out_ << "agent " << join.agent_id() << " \"" << name
-       << "\": " << BodyName(join.body()) << ", first tick "
-       << join.next_tick();
+  out_ << "agent " << join.agent_id() << " \"" << name << "\": "
+       << wire::BodyName(join.body().spec(), wire::BodyText::kExplained)
+       << ", first tick " << join.next_tick();
   if (join.status() == v1::EPISODE_STATUS_WAITING) {
     out_ << "; waiting for the session's other agents";
   }

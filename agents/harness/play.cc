@@ -11,10 +11,6 @@
 namespace umwelt::harness {
 namespace {
 
-bool Ended(v1::EpisodeStatus s) {
-  return s == v1::EPISODE_STATUS_TRUNCATED || s == v1::EPISODE_STATUS_CLOSED;
-}
-
 const v1::AgentInfo* FindAgent(const v1::SessionInfo& info,
                                const std::string& agent_id) {
   for (const auto& a : info.agents()) {
@@ -122,7 +118,7 @@ class Game {
       Record(record);
       report_.last_seq = seq;
       report_.last_tick = r.tick();
-      if (Ended(r.status())) {
+      if (wire::EpisodeEnded(r.status())) {
         report_.status = r.status();
         return absl::OkStatus();
       }
@@ -164,7 +160,7 @@ class Game {
           *tick);
     }
     const v1::AgentInfo* me = FindAgent(*info, join_.agent_id());
-    if (Ended(info->status())) {
+    if (wire::EpisodeEnded(info->status())) {
       report_.status = info->status();
       return Refusal::kEnded;
     }

@@ -5,6 +5,7 @@
 #include "absl/strings/str_format.h"
 #include "wire/config.h"
 #include "wire/convert.h"
+#include "wire/keyframe.h"
 
 namespace umwelt::record {
 namespace {
@@ -45,33 +46,12 @@ absl::StatusOr<std::unique_ptr<Resimulator>> Resimulator::Create(
     return r;
   }
   const v1::Keyframe& state = header.initial_state();
-  world::Snapshot snap;
-  snap.tick = state.tick();
-  for (int i = 0; i < state.bodies_size(); ++i) {
-    const v1::BodyState& b = state.bodies(i);
-    world::Body body;
-    body.cell = wire::FromProto(b.position());
-    auto heading = wire::FromProto(b.heading());
-    if (!heading.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "initial_state.bodies[", i, "]: ", heading.status().message()));
-    }
-    body.heading = *heading;
-    body.active = b.active();
-    body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
-                  b.score().idles(),
-                  b.has_reward_sum() ? b.reward_sum() : b.score().reward()};
-    snap.bodies.push_back(body);
+  auto snap = wire::SnapshotOf(state, "initial_state");
+  if (!snap.ok()) return snap.status();
+  for (const v1::BodyState& b : state.bodies()) {
     r->agents_.push_back({b.agent_id(), b.spec()});
   }
-  for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
-  if (state.rng_state_size() != 4) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("initial_state.rng_state has ", state.rng_state_size(),
-                     " words; the RNG state is 4"));
-  }
-  for (int i = 0; i < 4; ++i) snap.rng[i] = state.rng_state(i);
-  auto world = world::World::Restore(resolved->world, snap);
+  auto world = world::World::Restore(resolved->world, *snap);
   if (!world.ok()) return world.status();
   r->world_ = *std::move(world);
   return r;
@@ -203,30 +183,11 @@ absl::Status Resimulator::ApplyKeyframe(const v1::Keyframe& kf) {
 
 v1::Keyframe Resimulator::State() const {
   v1::Keyframe kf;
-  kf.set_tick(world_->tick());
-  kf.set_maze_text(world_->maze().ToText());
-  kf.set_width(static_cast<uint32_t>(world_->maze().width()));
-  kf.set_height(static_cast<uint32_t>(world_->maze().height()));
-  for (const auto& c : world_->Food()) *kf.add_food() = wire::ToProto(c);
+  wire::FillKeyframe(*world_, world_->maze().ToText(), std::nullopt, &kf);
   for (size_t i = 0; i < agents_.size(); ++i) {
-    const world::Body& b = world_->bodies()[i];
-    auto* bs = kf.add_bodies();
-    bs->set_agent_id(agents_[i].id);
-    *bs->mutable_position() = wire::ToProto(b.cell);
-    bs->set_heading(wire::ToProto(b.heading));
-    bs->mutable_score()->set_agent_id(agents_[i].id);
-    wire::ToProto(b.score, bs->mutable_score());
-    // As a live keyframe: an enactive body receives no reward, but the
-    // world's sum, which the hash covers, travels in reward_sum.
-    if (agents_[i].body.kind_case() != v1::BodySpec::kScoped) {
-      bs->mutable_score()->set_reward(0);
-    }
-    bs->set_reward_sum(b.score.reward);
-    bs->set_active(b.active);
-    *bs->mutable_spec() = agents_[i].body;
+    wire::AddBody(*world_, static_cast<int>(i), agents_[i].id, agents_[i].body,
+                  &kf);
   }
-  for (uint64_t w : world_->rng().state()) kf.add_rng_state(w);
-  kf.set_state_hash(world_->StateHash());
   kf.set_status(v1::EPISODE_STATUS_RUNNING);
   return kf;
 }

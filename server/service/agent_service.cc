@@ -6,6 +6,7 @@
 #include "server/service/experiment_stream_reactor.h"
 #include "server/service/service.h"
 #include "spdlog/spdlog.h"
+#include "wire/body_kind.h"
 #include "wire/status.h"
 
 namespace umwelt::service {
@@ -19,11 +20,8 @@ grpc::ServerUnaryReactor* AgentServiceImpl::Join(
   auto joined = (*session)->Join(*req);
   if (!joined.ok()) return wire::FinishNow(ctx, joined.status());
   *resp = *std::move(joined);
-  spdlog::info(
-      "session {}: {} joined ({})", resp->session_id(), resp->agent_id(),
-      req->body().has_scoped()
-          ? absl::StrCat("scoped body, scope ", req->body().scoped().scope())
-          : std::string("enactive body"));
+  spdlog::info("session {}: {} joined ({})", resp->session_id(),
+               resp->agent_id(), wire::BodyName(req->body()));
   return wire::FinishNow(ctx, absl::OkStatus());
 }
 

@@ -9,7 +9,10 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/service/gate.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
+#include "wire/keyframe.h"
+#include "world/check.h"
 
 namespace umwelt::service {
 namespace {
@@ -47,8 +50,6 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
     std::string id, wire::ResolvedConfig config, const v1::Keyframe& state,
     SessionOptions options, Timers* timers,
     std::unique_ptr<SessionRecorder> recorder) {
-  world::Snapshot snap;
-  snap.tick = state.tick();
   size_t active = 0;
   for (int i = 0; i < state.bodies_size(); ++i) {
     const v1::BodyState& b = state.bodies(i);
@@ -66,19 +67,6 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
       return absl::InvalidArgumentError(
           absl::StrCat(where, ".spec: ", st.message()));
     }
-    auto heading = wire::FromProto(b.heading());
-    if (!heading.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(where, ".heading: ", heading.status().message()));
-    }
-    world::Body body;
-    body.cell = wire::FromProto(b.position());
-    body.heading = *heading;
-    body.active = b.active();
-    body.score = {b.score().food(), b.score().bumps(), b.score().steps(),
-                  b.score().idles(),
-                  b.has_reward_sum() ? b.reward_sum() : b.score().reward()};
-    snap.bodies.push_back(body);
     active += b.active() ? 1 : 0;
   }
   if (active == 0) {
@@ -91,14 +79,9 @@ absl::StatusOr<std::shared_ptr<Session>> Session::CreateFromState(
         " bodies, more than the session's max_agents=", config.max_agents,
         " (the server's max_agents_per_session unless the config sets it)"));
   }
-  for (const auto& p : state.food()) snap.food.push_back(wire::FromProto(p));
-  if (state.rng_state_size() != 4) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("state.rng_state has ", state.rng_state_size(),
-                     " words; the world's RNG state is 4"));
-  }
-  for (int i = 0; i < 4; ++i) snap.rng[i] = state.rng_state(i);
-  auto world = world::World::Restore(config.world, snap);
+  auto snap = wire::SnapshotOf(state, "state");
+  if (!snap.ok()) return snap.status();
+  auto world = world::World::Restore(config.world, *snap);
   if (!world.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("state: ", world.status().message()));
@@ -161,8 +144,7 @@ absl::Status Session::EndedError(absl::string_view what_next) const {
 }
 
 absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
-  if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
-      status_ == v1::EPISODE_STATUS_CLOSED) {
+  if (wire::EpisodeEnded(status_)) {
     return EndedError("create a new one");
   }
   // A forked session's bodies are taken over first, by spec.
@@ -173,12 +155,8 @@ absl::StatusOr<Session::Agent*> Session::PlaceBody(const v1::BodySpec& body) {
       other.body = body;  // with the joining agent's choice of percept form
       return &other;
     }
-    absl::StrAppend(
-        &waiting, waiting.empty() ? "" : ", ", other.id, " (",
-        other.body.has_scoped()
-            ? absl::StrCat("scoped body, scope ", other.body.scoped().scope())
-            : std::string("enactive body"),
-        ")");
+    absl::StrAppend(&waiting, waiting.empty() ? "" : ", ", other.id, " (",
+                    wire::BodyName(other.body), ")");
   }
   if (!waiting.empty()) {
     return absl::InvalidArgumentError(
@@ -331,8 +309,7 @@ void Session::SubmitLocked(const v1::Experiment& e, ResultCallback done_cb,
              e.tick() == a.last_result->tick()) {
     // A repeat (for example after a reconnect): answered, not re-applied.
     done.emplace_back(std::move(done_cb), a.last_result);
-  } else if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
-             status_ == v1::EPISODE_STATUS_CLOSED) {
+  } else if (wire::EpisodeEnded(status_)) {
     fail(EndedError("no more experiments are accepted"));
   } else if (e.tick() != world_->tick()) {
     fail(absl::FailedPreconditionError(absl::StrCat(
@@ -368,6 +345,7 @@ void Session::MaybeResolve(Completions& done, Wakes& wakes) {
     return;
   }
   const size_t active = ActiveAgents();
+  UMWELT_DCHECK(pending_ <= agents_.size());
   if (active > 0 && pending_ >= active) Resolve(done, wakes);
 }
 
@@ -438,7 +416,7 @@ void Session::RecordInputs(uint64_t tick) {
 }
 
 void Session::FillResults(const world::TickReport& report,
-                          v1::EpisodeStatus after, TickRecord& record,
+                          v1::EpisodeStatus after, ResolvedTick& record,
                           Completions& done) {
   record.active.clear();
   record.scores.clear();
@@ -466,13 +444,7 @@ void Session::FillResults(const world::TickReport& report,
     v1::Result& r = *a.last_result;
     r.set_tick(report.tick);
     r.set_seq(a.pending->seq);
-    r.set_experiment(wire::ToProto(a.pending->experiment));
-    r.set_success(o.success);
-    if (a.body.kind_case() == v1::BodySpec::kScoped) {
-      wire::ToProto(world_->Perceive(a.index, a.body.scoped().scope()),
-                    r.mutable_percept(), a.body.scoped().packed_percept());
-      r.set_reward(o.reward);
-    }
+    wire::FillResult(*world_, a.index, a.body, o, &r);
     r.set_status(after);
     a.last_seq = a.pending->seq;
     a.pending.reset();
@@ -516,7 +488,7 @@ void Session::Resolve(Completions& done, Wakes& wakes) {
       hashed ? std::optional<uint64_t>(report->state_hash) : std::nullopt;
   const v1::EpisodeStatus after =
       ended ? v1::EPISODE_STATUS_TRUNCATED : v1::EPISODE_STATUS_RUNNING;
-  TickRecord& record = feed_.NewRecord();
+  ResolvedTick& record = feed_.NewRecord();
   FillResults(*report, after, record, done);
   record.report = *std::move(report);
   record.status = after;
@@ -589,10 +561,7 @@ void Session::Close(absl::string_view why, bool server_stopping) {
   Wakes wakes;
   {
     absl::MutexLock lock(&mu_);
-    if (status_ == v1::EPISODE_STATUS_TRUNCATED ||
-        status_ == v1::EPISODE_STATUS_CLOSED) {
-      return;
-    }
+    if (wire::EpisodeEnded(status_)) return;
     End(v1::EPISODE_STATUS_CLOSED, why, done, wakes, server_stopping);
   }
   Finish(done, wakes);
@@ -608,15 +577,14 @@ absl::StatusOr<std::shared_ptr<Watcher>> Session::Watch(
   source.keyframe = [this]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
     return MakeKeyframe();
   };
-  source.tick_of = [this](const TickRecord& r)
+  source.tick_of = [this](const ResolvedTick& r)
                        ABSL_NO_THREAD_SAFETY_ANALYSIS { return TickProto(r); };
   return feed_.Watch(from_tick, source, std::move(wake));
 }
 
 bool Session::ended() const {
   absl::MutexLock lock(&mu_);
-  return status_ == v1::EPISODE_STATUS_TRUNCATED ||
-         status_ == v1::EPISODE_STATUS_CLOSED;
+  return wire::EpisodeEnded(status_);
 }
 
 absl::Time Session::ended_at() const {

@@ -191,7 +191,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // and the watchers.
   void RecordInputs(uint64_t tick) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void FillResults(const world::TickReport& report, v1::EpisodeStatus after,
-                   TickRecord& record, Completions& done)
+                   ResolvedTick& record, Completions& done)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void PublishKeyframe(std::optional<uint64_t> hash, Wakes& wakes)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -203,7 +203,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<const v1::Keyframe> MakeKeyframe(
       std::optional<uint64_t> hash = std::nullopt) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  std::shared_ptr<const v1::Tick> TickProto(const TickRecord& record) const
+  std::shared_ptr<const v1::Tick> TickProto(const ResolvedTick& record) const
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   size_t ActiveAgents() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Join's steps: the body a joining agent gets (a forked session's

@@ -2,7 +2,9 @@
 // scores, its SessionInfo and its recording's header.
 #include "server/service/session.h"
 #include "umwelt/version.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
+#include "wire/keyframe.h"
 
 namespace umwelt::service {
 
@@ -37,38 +39,23 @@ void Session::ScoreToProto(const Agent& agent, const world::Score& score,
                            v1::AgentScore* out) {
   out->set_agent_id(agent.id);
   wire::ToProto(score, out);
-  // The world sums rewards for every body; only scoped bodies receive them.
-  if (agent.body.kind_case() != v1::BodySpec::kScoped) out->set_reward(0);
+  wire::ApplyRewardRule(agent.body, out);
 }
 
 std::shared_ptr<const v1::Keyframe> Session::MakeKeyframe(
     std::optional<uint64_t> hash) const {
   auto kf = std::make_shared<v1::Keyframe>();
   kf->set_session_id(id_);
-  kf->set_tick(world_->tick());
-  kf->set_maze_text(maze_text_);
-  kf->set_width(static_cast<uint32_t>(world_->maze().width()));
-  kf->set_height(static_cast<uint32_t>(world_->maze().height()));
-  for (const auto& c : world_->Food()) *kf->add_food() = wire::ToProto(c);
+  wire::FillKeyframe(*world_, maze_text_, hash, kf.get());
   for (const auto& a : agents_) {
-    const world::Body& b = world_->bodies()[a.index];
-    auto* bs = kf->add_bodies();
-    bs->set_agent_id(a.id);
-    *bs->mutable_position() = wire::ToProto(b.cell);
-    bs->set_heading(wire::ToProto(b.heading));
-    ScoreToProto(a, b.score, bs->mutable_score());
-    bs->set_reward_sum(b.score.reward);  // the hash covers it for every body
-    bs->set_active(a.active);
-    *bs->mutable_spec() = a.body;
+    wire::AddBody(*world_, a.index, a.id, a.body, kf.get());
   }
-  for (uint64_t w : world_->rng().state()) kf->add_rng_state(w);
-  kf->set_state_hash(hash ? *hash : world_->StateHash());
   kf->set_status(status_);
   return kf;
 }
 
 std::shared_ptr<const v1::Tick> Session::TickProto(
-    const TickRecord& record) const {
+    const ResolvedTick& record) const {
   auto tick = std::make_shared<v1::Tick>();
   tick->set_session_id(id_);
   tick->set_tick(record.report.tick);
@@ -82,7 +69,7 @@ std::shared_ptr<const v1::Tick> Session::TickProto(
     if (!o.idle) {
       ev->set_experiment(wire::ToProto(o.experiment));
       ev->set_success(o.success);
-      if (a.body.kind_case() == v1::BodySpec::kScoped) ev->set_reward(o.reward);
+      if (wire::ReceivesReward(a.body)) ev->set_reward(o.reward);
     }
     ev->set_ate_food(o.ate_food);
     *ev->mutable_position() = wire::ToProto(o.cell);
@@ -140,20 +127,9 @@ void Session::JoinResponseOf(const Agent& a, v1::JoinResponse* resp) const {
   resp->set_session_id(id_);
   resp->set_agent_id(a.id);
   resp->set_agent_token(a.token);
-  auto* desc = resp->mutable_body();
-  *desc->mutable_spec() = a.body;
-  desc->add_experiments(v1::EXPERIMENT_TYPE_STEP);
-  desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_LEFT);
-  desc->add_experiments(v1::EXPERIMENT_TYPE_TURN_RIGHT);
-  const bool scoped = a.body.kind_case() == v1::BodySpec::kScoped;
-  desc->set_has_percept(scoped);
-  desc->set_has_reward(scoped);
+  wire::DescribeBody(*world_, a.index, a.body, resp);
   resp->set_next_tick(world_->tick());
   resp->set_tick_limit(world_->config().tick_limit);
-  if (scoped) {
-    wire::ToProto(world_->Perceive(a.index, a.body.scoped().scope()),
-                  resp->mutable_percept(), a.body.scoped().packed_percept());
-  }
 }
 
 }  // namespace umwelt::service

@@ -108,7 +108,7 @@ std::vector<TickEvent> TickFeed::Backlog(
   const uint64_t first = (*kf)->tick();
   std::vector<TickEvent> backlog{*kf};
   auto next = std::next(kf);
-  history_.ForEach([&](const TickRecord& record) {
+  history_.ForEach([&](const ResolvedTick& record) {
     if (record.report.tick < first) return;
     backlog.push_back(source.tick_of(record));
     // The keyframes that follow in the stream, as a live watcher sees them.

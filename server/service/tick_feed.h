@@ -79,7 +79,7 @@ class TickFeed {
 
   // The record of a newly resolved tick, for the session to fill (its
   // storage is reused from tick to tick), then to Hold.
-  TickRecord& NewRecord() { return record_; }
+  ResolvedTick& NewRecord() { return record_; }
   // Holds the record filled since NewRecord, with `after` (the world after
   // its tick), for late watchers if ticks are kept, and forgets the
   // keyframes older than the oldest tick held.
@@ -107,7 +107,7 @@ class TickFeed {
     // The keyframe of the current state.
     std::function<std::shared_ptr<const v1::Keyframe>()> keyframe;
     // The message of a held record.
-    std::function<std::shared_ptr<const v1::Tick>(const TickRecord&)> tick_of;
+    std::function<std::shared_ptr<const v1::Tick>(const ResolvedTick&)> tick_of;
   };
   // A new watcher from the newest keyframe at or before `from_tick` (unset:
   // the current state): that keyframe, every held tick after it with the
@@ -126,7 +126,7 @@ class TickFeed {
       const Source& source) const;
 
   const SessionOptions options_;
-  TickRecord record_;
+  ResolvedTick record_;
   TickHistory history_;
   // By tick, ascending: a new keyframe is never older than the newest.
   // Each is useful while every tick after it is held.

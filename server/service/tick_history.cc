@@ -4,6 +4,7 @@
 #include <cstring>
 #include <utility>
 
+#include "world/check.h"
 #include "world/state_hash.h"
 
 namespace umwelt::service {
@@ -85,11 +86,12 @@ world::Outcome Unpack(const PackedOutcome& packed) {
 
 }  // namespace
 
-void TickHistory::Push(const TickRecord& record, const AfterTick& after) {
+void TickHistory::Push(const ResolvedTick& record, const AfterTick& after) {
   if (capacity_ == 0) return;
   const world::TickReport& report = record.report;
   const auto& outcomes = report.outcomes;
   const size_t n = outcomes.size();
+  UMWELT_DCHECK(record.scores.size() == n && record.active.size() == n);
   if (size_ > 0 && report.tick != first_tick_ + size_) {
     blocks_.clear();  // not the next tick: start over
     size_ = 0;
@@ -233,7 +235,7 @@ void TickHistory::Carry(const std::byte* entry, Scores& scores,
 }
 
 size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& scores,
-                         Rest& rest, TickRecord* out) const {
+                         Rest& rest, ResolvedTick* out) const {
   Header h;
   const std::byte* p = Get(entry, &h);
   world::TickReport& report = out->report;
@@ -256,7 +258,7 @@ size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& scores,
   return EntryBytes(h);
 }
 
-uint64_t TickHistory::StateHash(const TickRecord& record,
+uint64_t TickHistory::StateHash(const ResolvedTick& record,
                                 const Rest& rest) const {
   const auto& outcomes = record.report.outcomes;
   world::StateHasher hasher(maze_fingerprint_, record.report.tick + 1,
@@ -273,8 +275,9 @@ uint64_t TickHistory::StateHash(const TickRecord& record,
   return hasher.Finish(rest.rng);
 }
 
-void TickHistory::ForEach(absl::FunctionRef<void(const TickRecord&)> f) const {
-  TickRecord record;
+void TickHistory::ForEach(
+    absl::FunctionRef<void(const ResolvedTick&)> f) const {
+  ResolvedTick record;
   Scores scores = base_;
   Rest rest = base_rest_;
   uint64_t tick = first_tick_;

@@ -4,7 +4,8 @@
 // possibly a thousand sessions, and most are written and never read: every
 // byte of a record is memory the process must first fault in. So a tick is
 // held as a packed entry, about 40 bytes for one agent against 264 for a
-// TickRecord, and made back into a TickRecord only when a late watcher asks:
+// ResolvedTick, and made back into a ResolvedTick only when a late watcher
+// asks:
 //
 //  - per agent only its outcome and whether it was active. Its score after
 //    the tick is the one before plus Score::Add of the outcome (the world's
@@ -39,7 +40,7 @@
 namespace umwelt::service {
 
 // One resolved tick, as the session fills it and messages are made of it.
-struct TickRecord {
+struct ResolvedTick {
   world::TickReport report;
   absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
   absl::InlinedVector<bool, 8> active;          // by agent index, at
@@ -66,7 +67,7 @@ class TickHistory {
   // held. Its scores and active flags are by agent index, as many as its
   // outcomes, and its outcomes' cells are in the maze of `after`; its
   // report's state_hash is not used (ForEach works it out).
-  void Push(const TickRecord& record, const AfterTick& after);
+  void Push(const ResolvedTick& record, const AfterTick& after);
 
   size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
@@ -74,7 +75,7 @@ class TickHistory {
   uint64_t oldest_tick() const { return first_tick_; }
   // Calls `f` on each held tick, oldest first, as it was pushed, with the
   // state hash of the state after it. The record is reused between calls.
-  void ForEach(absl::FunctionRef<void(const TickRecord&)> f) const;
+  void ForEach(absl::FunctionRef<void(const ResolvedTick&)> f) const;
 
   // Bytes of the blocks allocated (for tests).
   size_t bytes_allocated() const;
@@ -107,7 +108,7 @@ class TickHistory {
   void SetFood(const world::Cell& c, bool food, Rest& rest) const;
   // World::StateHash of the state after `record`'s tick, whose other parts
   // are `rest`.
-  uint64_t StateHash(const TickRecord& record, const Rest& rest) const;
+  uint64_t StateHash(const ResolvedTick& record, const Rest& rest) const;
   // Moves `scores` and `rest`, the state after the tick before `entry`'s,
   // on to the state after it.
   void Carry(const std::byte* entry, Scores& scores, Rest& rest) const;
@@ -115,7 +116,7 @@ class TickHistory {
   // (which becomes the state after it; the oldest entry's is base_ as it
   // is). Returns the entry's size.
   size_t Read(const std::byte* entry, bool oldest, Scores& scores, Rest& rest,
-              TickRecord* out) const;
+              ResolvedTick* out) const;
 
   const size_t capacity_;
   std::deque<Block> blocks_;  // oldest first

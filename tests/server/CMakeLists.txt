@@ -1,4 +1,5 @@
-add_executable(server_test config_test.cc session_test.cc tick_history_test.cc server_test.cc)
+add_executable(server_test body_kind_test.cc config_test.cc session_test.cc
+  tick_history_test.cc server_test.cc)
 target_link_libraries(server_test PRIVATE umwelt_service GTest::gtest_main umwelt_warnings)
 umwelt_use_pch(server_test TEST)
 add_dependencies(server_test umwelt-server)

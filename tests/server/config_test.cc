@@ -2,6 +2,7 @@
 
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
 
 namespace umwelt::wire {

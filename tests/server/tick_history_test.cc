@@ -16,7 +16,7 @@ namespace umwelt::service {
 namespace {
 
 // Every field of two records, with the failing one named.
-void ExpectSame(const TickRecord& want, const TickRecord& got) {
+void ExpectSame(const ResolvedTick& want, const ResolvedTick& got) {
   const auto& w = want.report;
   const auto& g = got.report;
   EXPECT_EQ(g.tick, w.tick);
@@ -55,7 +55,7 @@ class Ticks {
   }
 
   // Pushes `r`, made by the last Next(), with the model's state after it.
-  void Push(TickHistory& history, const TickRecord& r) const {
+  void Push(TickHistory& history, const ResolvedTick& r) const {
     history.Push(r, {.maze_fingerprint = kFingerprint,
                      .width = kSide,
                      .height = kSide,
@@ -70,8 +70,8 @@ class Ticks {
                      }});
   }
 
-  TickRecord Next() {
-    TickRecord r;
+  ResolvedTick Next() {
+    ResolvedTick r;
     r.report.tick = tick_++;
     if (scores_.empty() || Chance(0.02)) {
       scores_.push_back({Below(9), Below(9), Below(9), Below(9), 0.25});
@@ -124,7 +124,7 @@ class Ticks {
 
  public:
   // The hash of the model's state after `r`'s tick.
-  uint64_t Hash(const TickRecord& r) const {
+  uint64_t Hash(const ResolvedTick& r) const {
     world::StateHasher h(kFingerprint, r.report.tick + 1, scores_.size());
     for (size_t i = 0; i < scores_.size(); ++i) {
       world::Body body;
@@ -148,9 +148,9 @@ class Ticks {
   world::Rng::State state_{1, 2, 3, 4};
 };
 
-std::vector<TickRecord> Held(const TickHistory& h) {
-  std::vector<TickRecord> out;
-  h.ForEach([&](const TickRecord& r) { out.push_back(r); });
+std::vector<ResolvedTick> Held(const TickHistory& h) {
+  std::vector<ResolvedTick> out;
+  h.ForEach([&](const ResolvedTick& r) { out.push_back(r); });
   return out;
 }
 
@@ -159,7 +159,7 @@ TEST(TickHistoryTest, GivesBackTheLastTicksAsTheyWerePushed) {
     SCOPED_TRACE(testing::Message() << "capacity " << capacity);
     TickHistory history(capacity);
     Ticks ticks(static_cast<uint32_t>(capacity));
-    std::vector<TickRecord> pushed;
+    std::vector<ResolvedTick> pushed;
     for (int t = 0; t < 1500; ++t) {
       pushed.push_back(ticks.Next());
       ticks.Push(history, pushed.back());
@@ -179,7 +179,7 @@ TEST(TickHistoryTest, GivesBackTheLastTicksAsTheyWerePushed) {
 TEST(TickHistoryTest,
      OneAgentTicksTakeAQuarterOfARecordAndTheRingReusesItsBlocks) {
   TickHistory single(4096);
-  TickRecord r;
+  ResolvedTick r;
   r.report.outcomes.resize(1);
   r.scores.resize(1);
   r.active = {true};
@@ -196,10 +196,10 @@ TEST(TickHistoryTest,
     r.scores[0].Add(r.report.outcomes[0]);
     single.Push(r, after);
     if (t == 4095) {
-      EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(TickRecord) / 4);
+      EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(ResolvedTick) / 4);
     }
   }
-  EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(TickRecord) / 4);
+  EXPECT_LE(single.bytes_allocated(), 4096 * sizeof(ResolvedTick) / 4);
   auto held = Held(single);
   ASSERT_EQ(held.size(), 4096u);
   EXPECT_EQ(held.back().scores[0].steps, 3 * 4096u);
@@ -219,7 +219,7 @@ TEST(TickHistoryTest, ATickThatIsNotTheNextStartsItOver) {
   TickHistory history(10);
   Ticks ticks(4);
   for (int t = 0; t < 5; ++t) ticks.Push(history, ticks.Next());
-  TickRecord later = ticks.Next();
+  ResolvedTick later = ticks.Next();
   // The same state after a later tick: its hash covers the tick.
   later.report.tick += 50;
   later.report.state_hash = ticks.Hash(later);
@@ -254,7 +254,7 @@ TEST(TickHistoryTest, WorksOutTheHashesTheWorldGave) {
     for (auto& intent : intents) {
       if (rng() % 10 != 0) intent = static_cast<world::Experiment>(rng() % 3);
     }
-    TickRecord r;
+    ResolvedTick r;
     r.report = *w->Step(intents);
     for (const world::Body& b : w->bodies()) {
       r.scores.push_back(b.score);
@@ -270,7 +270,7 @@ TEST(TickHistoryTest, WorksOutTheHashesTheWorldGave) {
                      .food = [&] { return w->Food(); }});
     if (t % 37 != 0 && t != 399) continue;
     uint64_t n = 0;
-    history.ForEach([&](const TickRecord& held) {
+    history.ForEach([&](const ResolvedTick& held) {
       ++n;
       EXPECT_EQ(held.report.state_hash, hashes[held.report.tick])
           << "tick " << held.report.tick << ", held at tick " << t;

@@ -19,6 +19,7 @@
 #include "tools/umwelt/cli_checks.h"
 #include "tools/umwelt/commands.h"
 #include "umwelt/v1/recording.grpc.pb.h"
+#include "wire/body_kind.h"
 #include "wire/convert.h"
 
 namespace umwelt::client {
@@ -40,13 +41,6 @@ void Warnings(std::ostream& err, const std::string& file,
   if (auto w = reader.warning()) {
     err << "umwelt: warning: " << file << ": " << *w << std::endl;
   }
-}
-
-std::string BodyName(const v1::BodySpec& body) {
-  if (body.has_scoped()) {
-    return absl::StrCat("scoped body, scope ", body.scoped().scope());
-  }
-  return "enactive body";
 }
 
 std::string ClockName(const v1::Clock& clock) {
@@ -134,7 +128,7 @@ void PrintSetup(const std::string& file, const record::RecordingReader& reader,
 void PrintPlay(const Contents& c, std::ostream& out) {
   out << "agents      " << c.agents.size() << "\n";
   for (const auto& a : c.agents) {
-    out << "  " << a.agent_id() << "  " << BodyName(a.body());
+    out << "  " << a.agent_id() << "  " << wire::BodyName(a.body());
     if (!a.name().empty()) out << "  \"" << a.name() << "\"";
     out << "  joined at tick " << a.joined_tick();
     if (auto it = c.left.find(a.agent_id()); it != c.left.end()) {
@@ -453,7 +447,7 @@ void PrintFork(const ForkFlags& flags, const v1::ForkSessionRequest& req,
       << "; agents join as usual and take over these bodies in order:\n";
   for (const auto& b : req.state().bodies()) {
     if (!b.active()) continue;
-    out << "  " << b.agent_id() << "  " << BodyName(b.spec()) << "\n";
+    out << "  " << b.agent_id() << "  " << wire::BodyName(b.spec()) << "\n";
   }
   out.flush();
 }
