@@ -25,7 +25,7 @@ void AddBearer(grpc::ClientContext* ctx, const std::string& token) {
 
 }  // namespace
 
-void AddConnectionFlags(CLI::App& app, ConnectionOptions* o) {
+void AddConnectionFlags(CLI::App& app, ConnectionFlags* o) {
   app.add_option("--server", o->address, "the server's HOST:PORT")
       ->capture_default_str();
   app.add_flag("--tls", o->tls,
@@ -53,13 +53,13 @@ void AddConnectionFlags(CLI::App& app, ConnectionOptions* o) {
                  "that needs one)");
 }
 
-absl::StatusOr<ConnectOptions> ResolveConnection(const ConnectionOptions& flags,
+absl::StatusOr<ConnectOptions> ResolveConnection(const ConnectionFlags& flags,
                                                  absl::Duration timeout) {
   ConnectOptions options;
   options.server = flags.address;
   options.timeout = timeout;
   if (flags.tls || !flags.tls_ca.empty() || !flags.tls_cert.empty()) {
-    options.transport = Transport::kTls;
+    options.security = ChannelSecurity::kTls;
     if (!flags.tls_ca.empty()) {
       auto ca = wire::ReadCertificates("--tls-ca", flags.tls_ca);
       if (!ca.ok()) return ca.status();
@@ -105,10 +105,10 @@ namespace {
 
 std::shared_ptr<grpc::ChannelCredentials> MakeCredentials(
     const ConnectOptions& options) {
-  switch (options.transport) {
-    case Transport::kInsecure:
+  switch (options.security) {
+    case ChannelSecurity::kInsecure:
       return grpc::InsecureChannelCredentials();
-    case Transport::kTls: {
+    case ChannelSecurity::kTls: {
       grpc::SslCredentialsOptions ssl;
       ssl.pem_root_certs = options.tls.ca;
       ssl.pem_private_key = options.tls.private_key;
@@ -132,7 +132,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const ConnectOptions& options) {
     args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
     args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
   }
-  if (options.transport == Transport::kTls &&
+  if (options.security == ChannelSecurity::kTls &&
       !options.tls.server_name.empty()) {
     args.SetSslTargetNameOverride(options.tls.server_name);
   }
@@ -234,7 +234,7 @@ absl::StatusOr<v1::GetServerInfoResponse> Connection::GetServerInfo() const {
                          absl::StrContains(detail, "certificate");
   const bool closed = absl::StrContains(detail, "socket closed") ||
                       absl::StrContains(detail, "reset");
-  const bool tls = options_.transport == Transport::kTls;
+  const bool tls = options_.security == ChannelSecurity::kTls;
   if (tls && handshake) {
     return absl::UnavailableError(absl::StrCat(
         s.message(),

@@ -3,7 +3,7 @@
 // method per RPC, each with its deadline, the token it needs and its error
 // mapped to an absl::Status that names the server.
 //
-//   ConnectionOptions flags;                 // a tool's command line
+//   ConnectionFlags flags;                 // a tool's command line
 //   AddConnectionFlags(app, &flags);         // --server --tls-ca … tokens
 //   …parse…
 //   auto options = ResolveConnection(flags, absl::Seconds(10));
@@ -44,7 +44,7 @@ using ::umwelt::kProtocolRevision;
 
 // How the channel is secured: plaintext, or TLS (the server checked
 // against a CA bundle, optionally a client certificate for mutual TLS).
-enum class Transport { kInsecure, kTls };
+enum class ChannelSecurity { kInsecure, kTls };
 
 // TLS material, PEM text (not file names: ResolveConnection reads and
 // checks the files once, so that making a channel cannot fail).
@@ -65,7 +65,7 @@ struct ConnectOptions {
   std::string server = "127.0.0.1:50051";
   // The deadline of each unary call, including the connect-time check.
   absl::Duration timeout = absl::Seconds(10);
-  Transport transport = Transport::kInsecure;
+  ChannelSecurity security = ChannelSecurity::kInsecure;
   // Used when transport is kTls.
   TlsCredentials tls;
   // Sent as "authorization: Bearer …" with CreateSession and CloseSession
@@ -87,7 +87,7 @@ struct ConnectOptions {
 
 // The connection flags of a command line, as given: file names, not yet
 // read. AddConnectionFlags binds them; ResolveConnection reads the files.
-struct ConnectionOptions {
+struct ConnectionFlags {
   std::string address = "127.0.0.1:50051";  // --server HOST:PORT
   std::string tls_ca;                       // --tls-ca FILE
   bool tls = false;              // --tls: TLS with the system's roots
@@ -101,15 +101,15 @@ struct ConnectionOptions {
 // Adds --server, --tls, --tls-ca, --tls-cert, --tls-key, --tls-server-name,
 // --admin-token-file and --watch-token-file to `app`, bound to `*options`
 // (which must outlive the parse). --tls-cert and --tls-key need each other.
-void AddConnectionFlags(CLI::App& app, ConnectionOptions* options);
+void AddConnectionFlags(CLI::App& app, ConnectionFlags* options);
 
 // The ConnectOptions of parsed flags, with each file read and checked:
 // INVALID_ARGUMENT naming the flag and the file when one cannot be read,
 // holds no PEM certificate or key, the key is not the certificate's, or a
 // token file is empty. TLS is on when --tls, --tls-ca or --tls-cert is
 // given.
-absl::StatusOr<ConnectOptions> ResolveConnection(
-    const ConnectionOptions& options, absl::Duration timeout);
+absl::StatusOr<ConnectOptions> ResolveConnection(const ConnectionFlags& options,
+                                                 absl::Duration timeout);
 
 // Adds the admin token (if any) to a call's metadata; for CreateSession,
 // CloseSession, ForkSession and ListRecordings.

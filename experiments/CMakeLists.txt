@@ -3,16 +3,23 @@
 # the CSV files, merging shards, and `umwelt reproduce`'s report.
 add_library(umwelt_experiments STATIC
   agent_command.cc
+  agent_kinds.cc
   batch_driver.cc
+  claims.cc
+  figures.cc
   in_process_trial.cc
+  paper_data.cc
   progress.cc
   report.cc
   results.cc
   runner.cc
+  sensitivity.cc
+  settings.cc
   spec.cc
+  spec_words.cc
+  statistics.cc
   subprocess.cc
-  tick_meter.cc
-  trial_policy.cc)
+  tick_meter.cc)
 target_include_directories(umwelt_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(umwelt_experiments
   PUBLIC umwelt_client umwelt_harness umwelt_service umwelt_wire umwelt_world

@@ -10,17 +10,13 @@
 #include "absl/strings/str_cat.h"
 #include "agents/harness/experiment_stream.h"
 #include "agents/harness/policy.h"
-#include "experiments/trial_policy.h"
+#include "experiments/agent_kinds.h"
 #include "google/protobuf/arena.h"
 #include "spdlog/spdlog.h"
 #include "wire/convert.h"
 
 namespace umwelt::experiments {
 namespace {
-
-bool Ended(v1::EpisodeStatus s) {
-  return s == v1::EPISODE_STATUS_TRUNCATED || s == v1::EPISODE_STATUS_CLOSED;
-}
 
 // Resumption after a broken stream, as the agent harness does it.
 constexpr int kMaxAttempts = 8;
@@ -435,7 +431,7 @@ absl::Status BatchDriver::TakeResult(const v1::Result& r, Lane& lane) {
   lane.meter->Enacted(
       r.tick(), lane.experiment, r.success(),
       lane.results_tell_food && record.ate_food.value_or(false));
-  const bool ended = Ended(r.status());
+  const bool ended = wire::EpisodeEnded(r.status());
   // At the end every lane asks, for the food placed.
   if (ended ||
       (!lane.results_tell_food && (r.tick() + 1) % lane.meter->window() == 0)) {

@@ -4,75 +4,59 @@
 #include <optional>
 #include <utility>
 
-#include "experiments/trial_policy.h"
+#include "agents/harness/policy.h"
+#include "experiments/agent_kinds.h"
+#include "wire/body_kind.h"
 #include "wire/config.h"
 #include "world/world.h"
 
 namespace umwelt::experiments {
 namespace {
 
-// The world of the trial with the agent's body placed, as a session makes
-// it at Join.
-absl::StatusOr<std::unique_ptr<world::World>> TrialWorld(
-    const Sweep& sweep, const Trial& trial, world::RewardTable* rewards) {
+// The trial's world, the policy's body placed in it as a session places it
+// at Join, and what the Join and GetSession would have told the policy.
+struct TrialWorld {
+  std::unique_ptr<world::World> world;
+  v1::BodySpec body;
+  v1::JoinResponse join;
+  v1::SessionInfo session;
+};
+
+absl::StatusOr<TrialWorld> MakeTrialWorld(const Sweep& sweep,
+                                          const Trial& trial,
+                                          const harness::Policy& policy) {
   auto resolved =
       wire::Resolve(TrialSession(sweep.spec, trial), wire::Limits(), 0);
   if (!resolved.ok()) return resolved.status();
-  *rewards = resolved->world.rewards;
+  TrialWorld t;
   auto world = world::World::Create(resolved->world);
   if (!world.ok()) return world.status();
-  if (auto index = (*world)->AddAgent(); !index.ok()) return index.status();
-  return world;
+  t.world = *std::move(world);
+  auto index = t.world->AddAgent();
+  if (!index.ok()) return index.status();
+  t.body = policy.Body();
+  wire::DescribeBody(*t.world, *index, t.body, &t.join);
+  t.join.set_next_tick(t.world->tick());
+  t.join.set_tick_limit(t.world->config().tick_limit);
+  *t.session.mutable_config() = resolved->config;
+  t.session.set_status(v1::EPISODE_STATUS_RUNNING);
+  return t;
 }
 
-absl::StatusOr<world::Outcome> Step(world::World& world, world::Experiment e) {
+// The tick's Result as the session would send it: the body's kind decides
+// what it carries (wire/body_kind.h).
+absl::Status Enact(TrialWorld& t, world::Experiment e, v1::Result* result,
+                   world::Outcome* outcome) {
   const std::optional<world::Experiment> intents[] = {e};
-  auto report = world.Step(intents);
+  const uint64_t tick = t.world->tick();
+  auto report = t.world->Step(intents);
   if (!report.ok()) return report.status();
-  return report->outcomes[0];
-}
-
-absl::Status PlayEl(const el::Options& options, world::World& world,
-                    Meter& meter, TrialResult& result) {
-  auto agent = el::Agent::Create(options);
-  if (!agent.ok()) return agent.status();
-  while (!world.ended()) {
-    const uint64_t tick = world.tick();
-    const world::Experiment e = agent->NextExperiment();
-    auto outcome = Step(world, e);
-    if (!outcome.ok()) return outcome.status();
-    if (auto step = agent->OnResult(outcome->success); !step.ok()) {
-      return step.status();
-    }
-    meter.Enacted(tick, e, outcome->success, outcome->ate_food);
-  }
-  result.memory = agent->memory().learned_count();
-  return absl::OkStatus();
-}
-
-absl::Status PlayRl(const rl::Options& options, world::World& world,
-                    Meter& meter, TrialResult& result) {
-  auto agent = rl::Agent::Create(options);
-  if (!agent.ok()) return agent.status();
-  std::optional<rl::Result> last;
-  // Like the harness's policy, the agent takes each result with the percept
-  // that follows it, the last one included.
-  do {
-    const uint64_t tick = world.tick();
-    auto e = (*agent)->Act(last, world.Perceive(0, options.scope));
-    if (!e.ok()) return e.status();
-    auto outcome = Step(world, *e);
-    if (!outcome.ok()) return outcome.status();
-    last = rl::Result{*e, outcome->success, outcome->reward};
-    meter.Enacted(tick, *e, outcome->success, outcome->ate_food);
-  } while (!world.ended());
-  if (auto e = (*agent)->Act(last, world.Perceive(0, options.scope)); !e.ok()) {
-    return e.status();
-  }
-  const rl::Statistics& s = (*agent)->statistics();
-  result.memory = options.algo == rl::Algo::kQ
-                      ? s.q_states
-                      : static_cast<uint64_t>(s.states);
+  *outcome = report->outcomes[0];
+  wire::FillResult(*t.world, 0, t.body, *outcome, result);
+  result->set_tick(tick);
+  result->set_seq(tick + 1);
+  result->set_status(t.world->ended() ? v1::EPISODE_STATUS_TRUNCATED
+                                      : v1::EPISODE_STATUS_RUNNING);
   return absl::OkStatus();
 }
 
@@ -81,25 +65,30 @@ absl::Status PlayRl(const rl::Options& options, world::World& world,
 absl::StatusOr<TrialResult> RunTrialInProcess(const Sweep& sweep,
                                               const Trial& trial) {
   const sweep::v1::SweepArm& arm = sweep.spec.arms(trial.arm);
-  if (!BuiltIn(arm)) {
-    return absl::FailedPreconditionError(
-        "the arm's agent is not built in: it runs as a command");
-  }
-  world::RewardTable rewards;
-  auto world = TrialWorld(sweep, trial, &rewards);
-  if (!world.ok()) return world.status();
+  auto policy = MakeTrialPolicy(arm, trial);
+  if (!policy.ok()) return policy.status();
+  auto t = MakeTrialWorld(sweep, trial, **policy);
+  if (!t.ok()) return t.status();
+  auto e = (*policy)->Start(t->join, t->session);
   Meter meter(arm.valences(), sweep.spec.window());
-  TrialResult result;
-  const absl::Status played =
-      arm.agent() == sweep::v1::AGENT_KIND_EL
-          ? PlayEl(TrialElOptions(arm, trial), **world, meter, result)
-          : PlayRl(TrialRlOptions(arm, trial, rewards), **world, meter, result);
-  if (!played.ok()) return played;
-  std::optional<uint64_t> memory = result.memory;
-  result = std::move(meter.result());
-  result.memory = memory;
-  result.food_placed = (*world)->food_placed();
-  return result;
+  v1::Result result;
+  world::Outcome outcome;
+  while (e.ok()) {
+    const uint64_t tick = t->world->tick();
+    if (absl::Status s = Enact(*t, *e, &result, &outcome); !s.ok()) return s;
+    harness::TickRecord record;
+    if (absl::Status s = (*policy)->Observe(result, &record); !s.ok()) {
+      return s;
+    }
+    meter.Enacted(tick, *e, outcome.success, outcome.ate_food);
+    if (t->world->ended()) break;
+    e = (*policy)->Decide();
+  }
+  if (!e.ok()) return e.status();
+  TrialResult measured = std::move(meter.result());
+  measured.memory = (*policy)->Summarize().memory;
+  measured.food_placed = t->world->food_placed();
+  return measured;
 }
 
 }  // namespace umwelt::experiments

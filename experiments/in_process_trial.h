@@ -1,6 +1,7 @@
 // A trial of a built-in agent with no server and no RPC at all: the world
-// core stepped and the agent library called directly, exactly as a session
-// and the harness would (the same config, seeds and order of calls). It is
+// core stepped, and the agent's own policy (agent_kinds.h, the one every
+// transport drives) told what a session would tell it — the same Join, the
+// same Results (wire/body_kind.h), in the same order. It is
 // the reference for the runner's determinism — its rows equal those of a
 // run over gRPC — and the benchmark's measure of the agents' own work
 // (umwelt sweep --transport in-process).

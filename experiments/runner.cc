@@ -18,11 +18,11 @@
 #include "agents/harness/run.h"
 #include "client/connection.h"
 #include "experiments/agent_command.h"
+#include "experiments/agent_kinds.h"
 #include "experiments/batch_driver.h"
 #include "experiments/in_process_trial.h"
 #include "experiments/progress.h"
 #include "experiments/tick_meter.h"
-#include "experiments/trial_policy.h"
 #include "server/service/server.h"
 #include "spdlog/spdlog.h"
 #include "wire/convert.h"
@@ -55,8 +55,8 @@ class InFlight {
 // progress and the summary. Thread-safe.
 class TrialSink {
  public:
-  TrialSink(const RunOptions& options, ResultsDir* results, Progress* progress,
-            RunSummary* summary)
+  TrialSink(const SweepOptions& options, ResultsDir* results,
+            Progress* progress, RunSummary* summary)
       : options_(options),
         results_(results),
         progress_(progress),
@@ -111,7 +111,7 @@ class TrialSink {
     }
   }
 
-  const RunOptions& options_;
+  const SweepOptions& options_;
   ResultsDir* const results_;
   Progress* const progress_;
   absl::Mutex mu_;
@@ -138,7 +138,7 @@ class TrialQueue {
 // making one round trip per tick; measured by a watcher on its tick stream.
 class PerTrialRunner {
  public:
-  PerTrialRunner(const Sweep& sweep, const RunOptions& options,
+  PerTrialRunner(const Sweep& sweep, const SweepOptions& options,
                  const client::Connection& conn, const std::string& logs)
       : sweep_(sweep), options_(options), conn_(conn), logs_(logs) {}
 
@@ -224,7 +224,7 @@ class PerTrialRunner {
                                              const std::string& session) {
     auto policy = MakeTrialPolicy(arm, trial);
     if (!policy.ok()) return policy.status();
-    harness::RunOptions run;
+    harness::AgentRunOptions run;
     run.link.connect = conn_.options();
     run.link.interrupted = options_.interrupted;
     run.session_id = session;
@@ -253,7 +253,7 @@ class PerTrialRunner {
   }
 
   const Sweep& sweep_;
-  const RunOptions& options_;
+  const SweepOptions& options_;
   const client::Connection& conn_;
   const std::string logs_;
   InFlight in_flight_;
@@ -294,7 +294,7 @@ void RunPerTrial(PerTrialRunner& runner, TrialQueue& queue, size_t concurrency,
 // Runs the queue's trials on `streams` batched streams sharing
 // `concurrency` lanes.
 void RunBatched(const Sweep& sweep, const client::ConnectOptions& connect,
-                const RunOptions& options, TrialQueue& queue,
+                const SweepOptions& options, TrialQueue& queue,
                 size_t concurrency, size_t streams, TrialSink& sink) {
   streams = std::max<size_t>(1, std::min({streams, queue.size(), concurrency}));
   size_t depth = options.depth;
@@ -342,7 +342,7 @@ void RunInProcess(const Sweep& sweep, TrialQueue& queue, size_t workers,
 // The server the trials run on: an embedded one on 127.0.0.1 (returned in
 // `embedded`), or the one options.server names.
 absl::StatusOr<client::ConnectOptions> TrialServer(
-    const RunOptions& options, size_t in_flight, bool watched,
+    const SweepOptions& options, size_t in_flight, bool watched,
     std::unique_ptr<service::Server>* embedded) {
   if (!options.server.empty()) {
     client::ConnectOptions connect = options.remote;
@@ -369,7 +369,7 @@ absl::StatusOr<client::ConnectOptions> TrialServer(
   return connect;
 }
 
-absl::Status CheckOptions(const RunOptions& options) {
+absl::Status CheckOptions(const SweepOptions& options) {
   if (options.over_tcp && !options.server.empty()) {
     return absl::InvalidArgumentError(
         "--over-tcp chooses how the batched streams reach the embedded "
@@ -381,7 +381,7 @@ absl::Status CheckOptions(const RunOptions& options) {
         "--record records the trials of the embedded server; a server given "
         "with --server records them as its own --record-dir says");
   }
-  if (options.transport == Transport::kInProcess &&
+  if (options.transport == TrialTransport::kInProcess &&
       (options.record || !options.server.empty())) {
     return absl::InvalidArgumentError(
         "--transport in-process runs the built-in agents without a server: "
@@ -398,7 +398,7 @@ struct PendingTrials {
 
 // The trials to run now: those of the shard that `results` does not hold
 // yet. Counts the shard's trials, and those done before, in `summary`.
-PendingTrials FindPending(const Sweep& sweep, const RunOptions& options,
+PendingTrials FindPending(const Sweep& sweep, const SweepOptions& options,
                           const ResultsDir& results, RunSummary* summary) {
   PendingTrials pending;
   for (const Trial& trial : sweep.trials) {
@@ -423,13 +423,14 @@ struct Parallelism {
   size_t streams = 0;   // batched streams, or in-process threads
 };
 
-Parallelism PlanParallelism(const Sweep& sweep, const RunOptions& options,
+Parallelism PlanParallelism(const Sweep& sweep, const SweepOptions& options,
                             const PendingTrials& pending) {
   Parallelism p;
   // The per-trial transport spends a thread per trial, as commands do.
   p.built_in = std::min<size_t>(
       pending.built_in.size(),
-      TrialsInFlight(sweep.spec, options.transport != Transport::kPerTrial));
+      TrialsInFlight(sweep.spec,
+                     options.transport != TrialTransport::kPerTrial));
   p.commands = std::min<size_t>(pending.commands.size(),
                                 TrialsInFlight(sweep.spec, /*built_in=*/false));
   const size_t cores = std::max(1u, std::thread::hardware_concurrency());
@@ -465,14 +466,15 @@ struct TrialConnection {
 };
 
 absl::StatusOr<TrialConnection> ConnectTrialServer(
-    const RunOptions& options, const PendingTrials& pending,
+    const SweepOptions& options, const PendingTrials& pending,
     const Parallelism& parallelism) {
   TrialConnection c;
-  if (pending.commands.empty() && options.transport == Transport::kInProcess) {
+  if (pending.commands.empty() &&
+      options.transport == TrialTransport::kInProcess) {
     return c;
   }
-  const bool watched =
-      !pending.commands.empty() || options.transport == Transport::kPerTrial;
+  const bool watched = !pending.commands.empty() ||
+                       options.transport == TrialTransport::kPerTrial;
   auto server =
       TrialServer(options, parallelism.built_in + parallelism.commands, watched,
                   &c.embedded);
@@ -493,7 +495,7 @@ absl::StatusOr<TrialConnection> ConnectTrialServer(
 // Runs the pending trials until all have ended or the sweep is
 // interrupted: the commands' on a thread of their own, the built-in
 // agents' on options.transport. `per_trial` is null without a server.
-void RunPending(const Sweep& sweep, const RunOptions& options,
+void RunPending(const Sweep& sweep, const SweepOptions& options,
                 const client::ConnectOptions& batched,
                 PerTrialRunner* per_trial, PendingTrials pending,
                 const Parallelism& parallelism, TrialSink& sink) {
@@ -505,14 +507,14 @@ void RunPending(const Sweep& sweep, const RunOptions& options,
     }
   });
   switch (options.transport) {
-    case Transport::kBatched:
+    case TrialTransport::kBatched:
       RunBatched(sweep, batched, options, built_in_queue, parallelism.built_in,
                  parallelism.streams, sink);
       break;
-    case Transport::kPerTrial:
+    case TrialTransport::kPerTrial:
       RunPerTrial(*per_trial, built_in_queue, parallelism.built_in, sink);
       break;
-    case Transport::kInProcess:
+    case TrialTransport::kInProcess:
       RunInProcess(sweep, built_in_queue, parallelism.streams, sink);
       break;
   }
@@ -521,10 +523,10 @@ void RunPending(const Sweep& sweep, const RunOptions& options,
 
 }  // namespace
 
-absl::StatusOr<Transport> ParseTransport(absl::string_view name) {
-  if (name == "batched") return Transport::kBatched;
-  if (name == "per-trial") return Transport::kPerTrial;
-  if (name == "in-process") return Transport::kInProcess;
+absl::StatusOr<TrialTransport> ParseTransport(absl::string_view name) {
+  if (name == "batched") return TrialTransport::kBatched;
+  if (name == "per-trial") return TrialTransport::kPerTrial;
+  if (name == "in-process") return TrialTransport::kInProcess;
   return absl::InvalidArgumentError(
       absl::StrCat("unknown transport '", name,
                    "' (expected batched, per-trial or in-process)"));
@@ -539,7 +541,7 @@ std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd) {
 }
 
 absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
-                                    const RunOptions& options) {
+                                    const SweepOptions& options) {
   if (absl::Status s = CheckOptions(options); !s.ok()) return s;
   auto results =
       ResultsDir::Open(options.out_dir, sweep,
@@ -551,9 +553,10 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
   const Parallelism parallelism = PlanParallelism(sweep, options, pending);
   auto server = ConnectTrialServer(options, pending, parallelism);
   if (!server.ok()) return server.status();
-  summary.server = options.transport == Transport::kInProcess && !server->conn
-                       ? "in process"
-                       : server->connect.server;
+  summary.server =
+      options.transport == TrialTransport::kInProcess && !server->conn
+          ? "in process"
+          : server->connect.server;
 
   const absl::Time start = absl::Now();
   Progress progress(options.progress, options.progress_is_terminal,

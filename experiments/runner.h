@@ -5,7 +5,7 @@
 // The built-in EL and RL agents run in this process and share a few
 // batched ExperimentStreams (batch_driver.h): one request per round carries
 // one experiment of every trial in flight. On the embedded server these
-// streams use gRPC's in-process channel (RunOptions.over_tcp: the loopback
+// streams use gRPC's in-process channel (SweepOptions.over_tcp: the loopback
 // port instead). They are measured from their
 // Results and the server's count of their food. An external program (an
 // agent command) is one process per trial, measured by a watcher on the
@@ -17,7 +17,7 @@
 // all (in_process_trial.h). All three write the same rows.
 //
 //   auto sweep = ResolveSweep(*LoadSweepSpec(path));
-//   RunOptions options{.out_dir = "out/rl"};
+//   SweepOptions options{.out_dir = "out/rl"};
 //   auto summary = RunSweep(*sweep, options);
 //
 // Trials run `concurrency` at a time; rows are appended as each trial ends
@@ -44,17 +44,17 @@ namespace umwelt::experiments {
 
 // How the built-in agents reach their trials (agent commands always run as
 // processes against the server).
-enum class Transport {
+enum class TrialTransport {
   kBatched,   // a few batched streams (the default)
   kPerTrial,  // a thread, a stream and a watcher per trial
   kInProcess  // no server: the world and the agents called directly
 };
 // "batched", "per-trial", "in-process"; INVALID_ARGUMENT otherwise.
-absl::StatusOr<Transport> ParseTransport(absl::string_view name);
+absl::StatusOr<TrialTransport> ParseTransport(absl::string_view name);
 
-struct RunOptions {
+struct SweepOptions {
   std::string out_dir = "sweep-out";
-  Transport transport = Transport::kBatched;
+  TrialTransport transport = TrialTransport::kBatched;
   // Batched streams (kBatched) or worker threads (kInProcess); 0: one per
   // core of this machine.
   uint32_t streams = 0;
@@ -110,7 +110,7 @@ struct RunSummary {
 // trial that fails is reported in RunSummary::failures and not written; the
 // others go on.
 absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
-                                    const RunOptions& options);
+                                    const SweepOptions& options);
 
 // The text of spec.txtpb for `sweep` run with `agent_cmd`.
 std::string SpecFileText(const Sweep& sweep, const std::string& agent_cmd);

@@ -9,7 +9,9 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "agents/el/valences.h"
 #include "client/config_file.h"
+#include "experiments/agent_kinds.h"
 #include "google/protobuf/text_format.h"
 #include "wire/config.h"
 #include "world/rng.h"
@@ -65,11 +67,6 @@ absl::StatusOr<std::vector<double>> ExpandParam(
   return expanded;
 }
 
-bool HasAny(const sweep::v1::ParameterValues& values) {
-  return values.values_size() > 0 || values.ranges_size() > 0 ||
-         values.has_powers_of_two();
-}
-
 void SetValues(sweep::v1::ParameterValues* values,
                const std::vector<double>& list) {
   values->Clear();
@@ -101,99 +98,12 @@ absl::Status CheckTemplate(absl::string_view command, const std::string& path,
   return absl::OkStatus();
 }
 
-// The EL arm's choices: defaults named, values known, and its depths
-// (resolved before) allowed by what they count.
-absl::Status ResolveElChoices(const std::string& path,
-                              sweep::v1::SweepArm* arm) {
-  if (arm->proclivity() == sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
-    arm->set_proclivity(sweep::v1::EL_PROCLIVITY_EXPECTED_VALENCE);
-  }
-  if (!sweep::v1::ElProclivity_IsValid(arm->proclivity())) {
-    return Invalid(path + ".proclivity",
-                   absl::StrCat("unknown value ", arm->proclivity()));
-  }
-  if (arm->depth_counts() == sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
-    arm->set_depth_counts(sweep::v1::EL_DEPTH_COUNTS_INTENDED_STEPS);
-  }
-  if (!sweep::v1::ElDepthCounts_IsValid(arm->depth_counts())) {
-    return Invalid(path + ".depth_counts",
-                   absl::StrCat("unknown value ", arm->depth_counts()));
-  }
-  if (arm->depth_counts() == sweep::v1::EL_DEPTH_COUNTS_LEARNED_STEPS) {
-    for (double d : arm->depth().values()) {
-      if (d < 2) {
-        return Invalid(path + ".depth",
-                       "depth 1 counts no learned composite; with "
-                       "EL_DEPTH_COUNTS_LEARNED_STEPS depth is 2 … 64");
-      }
-    }
-  }
-  return absl::OkStatus();
-}
-
-// The RL arm's choices: defaults named, values known.
-absl::Status ResolveRlChoices(const std::string& path,
-                              sweep::v1::SweepArm* arm) {
-  if (arm->rl_algorithm() == sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
-    arm->set_rl_algorithm(sweep::v1::RL_ALGORITHM_PLANNER);
-  }
-  if (!sweep::v1::RlAlgorithm_IsValid(arm->rl_algorithm())) {
-    return Invalid(path + ".rl_algorithm",
-                   absl::StrCat("unknown algorithm ",
-                                static_cast<int>(arm->rl_algorithm())));
-  }
-  if (!arm->has_gamma()) arm->set_gamma(0.9);
-  if (!(arm->gamma() >= 0 && arm->gamma() < 1)) {
-    return Invalid(path + ".gamma", absl::StrCat(FormatNumber(arm->gamma()),
-                                                 " is not in [0, 1)"));
-  }
-  if (arm->ties() == sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
-    arm->set_ties(sweep::v1::RL_TIE_ORDER_STEP_FIRST);
-  }
-  if (!sweep::v1::RlTieOrder_IsValid(arm->ties())) {
-    return Invalid(path + ".ties", absl::StrCat("unknown value ", arm->ties()));
-  }
-  if (arm->scope_mode() == sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
-    arm->set_scope_mode(sweep::v1::RL_SCOPE_MODE_MOVING);
-  }
-  if (!sweep::v1::RlScopeMode_IsValid(arm->scope_mode())) {
-    return Invalid(path + ".scope_mode",
-                   absl::StrCat("unknown value ", arm->scope_mode()));
-  }
-  if (arm->has_frontier_value() && !std::isfinite(arm->frontier_value())) {
-    return Invalid(path + ".frontier_value", "not finite");
-  }
-  return absl::OkStatus();
-}
-
-// The arm's agent kind is one of the three.
-absl::Status CheckAgentKind(const sweep::v1::SweepArm& arm,
-                            const std::string& path) {
-  switch (arm.agent()) {
-    case sweep::v1::AGENT_KIND_EL:
-    case sweep::v1::AGENT_KIND_RL:
-    case sweep::v1::AGENT_KIND_COMMAND:
-      return absl::OkStatus();
-    case sweep::v1::AGENT_KIND_UNSPECIFIED:
-      return Invalid(path + ".agent",
-                     "missing; use AGENT_KIND_EL, AGENT_KIND_RL or "
-                     "AGENT_KIND_COMMAND");
-    default:
-      return Invalid(
-          path + ".agent",
-          absl::StrCat("unknown agent kind ", static_cast<int>(arm.agent())));
-  }
-}
-
 // The arm's label: its kind's name by default, valid, and not in `labels`
 // (the earlier arms'), to which it is added.
-absl::Status ResolveLabel(sweep::v1::SweepArm* arm, const std::string& path,
+absl::Status ResolveLabel(const AgentKind& kind, sweep::v1::SweepArm* arm,
+                          const std::string& path,
                           absl::flat_hash_set<std::string>* labels) {
-  const bool el = arm->agent() == sweep::v1::AGENT_KIND_EL;
-  const bool rl = arm->agent() == sweep::v1::AGENT_KIND_RL;
-  if (arm->label().empty()) {
-    arm->set_label(el ? "el" : rl ? "rl" : "command");
-  }
+  if (arm->label().empty()) arm->set_label(kind.label);
   if (!ValidLabel(arm->label())) {
     return Invalid(path + ".label",
                    absl::StrCat("'", arm->label(),
@@ -209,57 +119,10 @@ absl::Status ResolveLabel(sweep::v1::SweepArm* arm, const std::string& path,
   return absl::OkStatus();
 }
 
-// Every field the arm sets belongs to its kind of agent.
-absl::Status CheckFieldsOfKind(const sweep::v1::SweepArm& arm,
-                               const std::string& path) {
-  const bool el = arm.agent() == sweep::v1::AGENT_KIND_EL;
-  const bool rl = arm.agent() == sweep::v1::AGENT_KIND_RL;
-  const bool command = arm.agent() == sweep::v1::AGENT_KIND_COMMAND;
-  if (el && HasAny(arm.scope())) {
-    return Invalid(path + ".scope",
-                   "an EL arm has no scope (the enactive body perceives "
-                   "nothing); vary depth instead");
-  }
-  if (rl && HasAny(arm.depth())) {
-    return Invalid(path + ".depth",
-                   "an RL arm has no depth (that is the EL agent's d); vary "
-                   "scope instead");
-  }
-  if (!rl && arm.rl_algorithm() != sweep::v1::RL_ALGORITHM_UNSPECIFIED) {
-    return Invalid(path + ".rl_algorithm", "applies to RL arms only");
-  }
-  if (!rl && arm.has_gamma()) {
-    return Invalid(path + ".gamma", "applies to RL arms only");
-  }
-  if (!rl && arm.ties() != sweep::v1::RL_TIE_ORDER_UNSPECIFIED) {
-    return Invalid(path + ".ties", "applies to RL arms only");
-  }
-  if (!rl && arm.scope_mode() != sweep::v1::RL_SCOPE_MODE_UNSPECIFIED) {
-    return Invalid(path + ".scope_mode", "applies to RL arms only");
-  }
-  if (!rl && arm.has_frontier_value()) {
-    return Invalid(path + ".frontier_value", "applies to RL arms only");
-  }
-  if (!el && arm.proclivity() != sweep::v1::EL_PROCLIVITY_UNSPECIFIED) {
-    return Invalid(path + ".proclivity", "applies to EL arms only");
-  }
-  if (!el && arm.depth_counts() != sweep::v1::EL_DEPTH_COUNTS_UNSPECIFIED) {
-    return Invalid(path + ".depth_counts", "applies to EL arms only");
-  }
-  if (!command && !arm.command().empty()) {
-    return Invalid(path + ".command",
-                   "applies to AGENT_KIND_COMMAND arms only (to run every "
-                   "arm through a program, use --agent-cmd)");
-  }
-  return absl::OkStatus();
-}
-
-// The arm's grid: its alpha, depth and scope values expanded into lists,
-// with the defaults (alpha 0, an EL arm's depth 4, an RL arm's scope 2);
-// an arm without depth or scope values has no such field.
+// The arm's grid: its alpha, depth and scope values expanded into lists
+// (alpha 0 by default; its kind fills in its own parameter's default); an
+// arm without depth or scope values has no such field.
 absl::Status ResolveGrid(sweep::v1::SweepArm* arm, const std::string& path) {
-  const bool el = arm->agent() == sweep::v1::AGENT_KIND_EL;
-  const bool rl = arm->agent() == sweep::v1::AGENT_KIND_RL;
   auto alpha = ExpandParam(arm->alpha(), path + ".alpha", Param::kAlpha);
   if (!alpha.ok()) return alpha.status();
   if (alpha->empty()) alpha->push_back(0);
@@ -267,13 +130,11 @@ absl::Status ResolveGrid(sweep::v1::SweepArm* arm, const std::string& path) {
 
   auto depth = ExpandParam(arm->depth(), path + ".depth", Param::kDepth);
   if (!depth.ok()) return depth.status();
-  if (el && depth->empty()) depth->push_back(4);
   SetValues(arm->mutable_depth(), *depth);
   if (depth->empty()) arm->clear_depth();
 
   auto scope = ExpandParam(arm->scope(), path + ".scope", Param::kScope);
   if (!scope.ok()) return scope.status();
-  if (rl && scope->empty()) scope->push_back(2);
   SetValues(arm->mutable_scope(), *scope);
   if (scope->empty()) arm->clear_scope();
   return absl::OkStatus();
@@ -283,15 +144,19 @@ absl::Status ResolveGrid(sweep::v1::SweepArm* arm, const std::string& path) {
 absl::Status ResolveValences(sweep::v1::SweepArm* arm,
                              const std::string& path) {
   auto* val = arm->mutable_valences();
+  const el::Valences paper;
   for (auto [has, set, get, name, fallback] :
        {std::tuple{val->has_step_ok(), &sweep::v1::Valences::set_step_ok,
-                   &sweep::v1::Valences::step_ok, "step_ok", 10.0},
+                   &sweep::v1::Valences::step_ok, "step_ok", paper.step_ok},
         std::tuple{val->has_step_fail(), &sweep::v1::Valences::set_step_fail,
-                   &sweep::v1::Valences::step_fail, "step_fail", -1.0},
+                   &sweep::v1::Valences::step_fail, "step_fail",
+                   paper.step_fail},
         std::tuple{val->has_turn_left(), &sweep::v1::Valences::set_turn_left,
-                   &sweep::v1::Valences::turn_left, "turn_left", -0.3},
+                   &sweep::v1::Valences::turn_left, "turn_left",
+                   paper.turn_left},
         std::tuple{val->has_turn_right(), &sweep::v1::Valences::set_turn_right,
-                   &sweep::v1::Valences::turn_right, "turn_right", -0.3}}) {
+                   &sweep::v1::Valences::turn_right, "turn_right",
+                   paper.turn_right}}) {
     if (!has) (val->*set)(fallback);
     if (!std::isfinite((val->*get)())) {
       return Invalid(absl::StrCat(path, ".valences.", name), "not finite");
@@ -326,16 +191,14 @@ absl::Status CheckCommand(const sweep::v1::SweepArm& arm,
 absl::Status ResolveArm(sweep::v1::SweepArm* arm, const std::string& path,
                         absl::string_view agent_cmd,
                         absl::flat_hash_set<std::string>* labels) {
-  if (absl::Status s = CheckAgentKind(*arm, path); !s.ok()) return s;
-  if (absl::Status s = ResolveLabel(arm, path, labels); !s.ok()) return s;
+  auto kind = KindOf(arm->agent(), path);
+  if (!kind.ok()) return kind.status();
+  if (absl::Status s = ResolveLabel(**kind, arm, path, labels); !s.ok()) {
+    return s;
+  }
   if (absl::Status s = CheckFieldsOfKind(*arm, path); !s.ok()) return s;
   if (absl::Status s = ResolveGrid(arm, path); !s.ok()) return s;
-  if (arm->agent() == sweep::v1::AGENT_KIND_EL) {
-    if (absl::Status s = ResolveElChoices(path, arm); !s.ok()) return s;
-  }
-  if (arm->agent() == sweep::v1::AGENT_KIND_RL) {
-    if (absl::Status s = ResolveRlChoices(path, arm); !s.ok()) return s;
-  }
+  if (absl::Status s = (*kind)->resolve(path, arm); !s.ok()) return s;
   if (absl::Status s = ResolveValences(arm, path); !s.ok()) return s;
   return CheckCommand(*arm, path, agent_cmd);
 }
@@ -375,7 +238,7 @@ absl::Status ResolveSettings(sweep::v1::SweepSpec* spec) {
                    absl::StrCat(spec->repetitions(), " is not in 1 … 100000"));
   }
   if (!spec->has_base_seed()) spec->set_base_seed(1);
-  if (!spec->has_ticks()) spec->set_ticks(1000);
+  if (!spec->has_ticks()) spec->set_ticks(world::WorldConfig().tick_limit);
   if (spec->ticks() < 1 || spec->ticks() > 10'000'000) {
     return Invalid("ticks",
                    absl::StrCat(spec->ticks(), " is not in 1 … 10000000"));

@@ -207,8 +207,8 @@ std::optional<int> Parse(CLI::App& app, int argc, char** argv) {
 // What Run is to do, but for where the server is (see Connect): the
 // link's patience, the play options, and the session to join or create.
 // INVALID_ARGUMENT (exit code 2) for a session config that cannot be made.
-absl::StatusOr<RunOptions> RunOptionsFor(const CommonFlags& f) {
-  RunOptions options;
+absl::StatusOr<AgentRunOptions> RunOptionsFor(const CommonFlags& f) {
+  AgentRunOptions options;
   options.link.connect.timeout = absl::Seconds(f.rpc_timeout_s);
   options.link.resume.max_attempts = f.max_retries;
   options.link.resume.give_up_after = absl::Seconds(f.resume_deadline_s);
@@ -304,7 +304,7 @@ int Main(int argc, char** argv, AgentCommand& agent,
   }
   auto policy = agent.MakePolicy(f);
   if (!policy.ok()) return Fail(program, policy.status(), client::kExitUsage);
-  absl::StatusOr<RunOptions> options = RunOptionsFor(f);
+  absl::StatusOr<AgentRunOptions> options = RunOptionsFor(f);
   if (!options.ok()) {
     return Fail(program, options.status(), client::kExitUsage);
   }

@@ -36,7 +36,7 @@ namespace umwelt::harness {
 // The flags every agent has, as parsed.
 struct CommonFlags {
   // --server, TLS and tokens (client::AddConnectionFlags).
-  client::ConnectionOptions connection;
+  client::ConnectionFlags connection;
   std::string session;  // --session ID
   bool create = false;
   bool embedded = false;

@@ -50,7 +50,7 @@ bool IsUsageError(const absl::Status& status) {
   return !status.ok() && status.GetPayload(kUsagePayload).has_value();
 }
 
-absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
+absl::StatusOr<Report> Run(Policy& policy, const AgentRunOptions& options,
                            PlayObserver* observer) {
   if (options.session_id.has_value() == options.create.has_value()) {
     return AsUsageError(absl::InvalidArgumentError(

@@ -2,7 +2,7 @@
 // create a session or find the one named, join, play over ExperimentStream
 // (resuming after broken connections), and read the final score.
 //
-//   RunOptions options;
+//   AgentRunOptions options;
 //   options.link.connect.server = "127.0.0.1:50051";
 //   options.create = v1::SessionConfig();  // the paper's defaults
 //   absl::StatusOr<Report> report = Run(policy, options);
@@ -28,7 +28,7 @@
 
 namespace umwelt::harness {
 
-struct RunOptions {
+struct AgentRunOptions {
   GrpcLinkOptions link;
   PlayOptions play;
   // Join this session …
@@ -42,7 +42,7 @@ struct RunOptions {
 // exactly one of session_id and create; the connect-time check's
 // (client::Connection::Open); CreateSession's and Join's (usage errors when
 // the config or the session is at fault); Play's.
-absl::StatusOr<Report> Run(Policy& policy, const RunOptions& options,
+absl::StatusOr<Report> Run(Policy& policy, const AgentRunOptions& options,
                            PlayObserver* observer = nullptr);
 
 // The state of a session now, as a keyframe (StreamTicks without

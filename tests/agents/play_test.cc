@@ -37,10 +37,10 @@ class PlayTest : public ::testing::Test {
     Recorder recorder;
   };
   Played PlayGrpc(Policy& policy, const std::string& config,
-                  std::function<void(RunOptions&)> tweak = nullptr) {
+                  std::function<void(AgentRunOptions&)> tweak = nullptr) {
     Played out;
     const std::string id = CreateSession(address_, Config(config));
-    RunOptions options = JoinOptions(address_, id);
+    AgentRunOptions options = JoinOptions(address_, id);
     if (tweak) tweak(options);
     auto report = harness::Run(policy, options, &out.recorder);
     EXPECT_TRUE(report.ok()) << report.status();
@@ -163,7 +163,7 @@ TEST_F(PlayTest, ResumesAfterBrokenStreamsWithTheSameTicks) {
   const std::set<uint64_t> after = {0, 3, 250, 251, 600, 999};
   const std::set<uint64_t> before = {100, 700};
   auto broken = MakeEl(3);
-  Played resumed = PlayGrpc(*broken, "seed: 4", [&](RunOptions& o) {
+  Played resumed = PlayGrpc(*broken, "seed: 4", [&](AgentRunOptions& o) {
     o.link.fault = [&](const v1::Experiment& e) {
       if (!done.insert(e.tick()).second) return Fault::kNone;  // a resend
       if (after.count(e.tick())) return Fault::kAfterWrite;
@@ -192,7 +192,7 @@ TEST_F(PlayTest, ResumesAfterTheConnectionIsCut) {
   std::set<uint64_t> done;
   auto cut = MakeRl(2, 4);
   Played resumed =
-      PlayGrpc(*cut, "seed: 12 tick_limit: 500", [&](RunOptions& o) {
+      PlayGrpc(*cut, "seed: 12 tick_limit: 500", [&](AgentRunOptions& o) {
         o.link.connect.server = proxy->address();
         o.link.fault = [&](const v1::Experiment& e) {
           if ((e.tick() == 123 || e.tick() == 321) &&
@@ -218,7 +218,7 @@ TEST_F(PlayTest, TicksMissedWhileAwayAreCountedAndTheDecisionResent) {
   auto el = MakeEl(1);
   // Away for a second, while the session resolves a tick every 250 ms.
   Played p = PlayGrpc(*el, "seed: 2 tick_limit: 300 clock { deadline_ms: 250 }",
-                      [&](RunOptions& o) {
+                      [&](AgentRunOptions& o) {
                         o.link.resume.initial_backoff = absl::Seconds(1);
                         o.link.resume.max_backoff = absl::Seconds(1);
                         o.link.fault = [&](const v1::Experiment& e) {
@@ -361,7 +361,7 @@ TEST(IncompatibleServerTest, IsRefusedWithAClearMessage) {
     auto server = builder.BuildAndStart();
     ASSERT_NE(server, nullptr);
     auto el = MakeEl(1);
-    RunOptions options;
+    AgentRunOptions options;
     options.link.connect.server = absl::StrCat("127.0.0.1:", port);
     options.create = v1::SessionConfig();
     auto report = harness::Run(*el, options);
@@ -381,7 +381,7 @@ TEST_F(PlayTest, UserErrorsAreUsageErrorsAndOthersAreNot) {
   EXPECT_EQ(unknown.status().code(), absl::StatusCode::kNotFound);
   EXPECT_TRUE(IsUsageError(unknown.status())) << unknown.status();
 
-  RunOptions create = JoinOptions(address_, "");
+  AgentRunOptions create = JoinOptions(address_, "");
   create.session_id.reset();
   create.create = Config("tick_limit: 0");
   auto refused = harness::Run(*el, create);
@@ -392,7 +392,7 @@ TEST_F(PlayTest, UserErrorsAreUsageErrorsAndOthersAreNot) {
       << refused.status();
 
   // Nothing listens on port 1.
-  RunOptions nowhere = JoinOptions("127.0.0.1:1", "s-x");
+  AgentRunOptions nowhere = JoinOptions("127.0.0.1:1", "s-x");
   nowhere.link.connect.timeout = absl::Seconds(2);
   auto unreachable = harness::Run(*el, nowhere);
   ASSERT_FALSE(unreachable.ok());

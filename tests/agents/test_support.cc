@@ -138,9 +138,9 @@ std::unique_ptr<RlPolicy> MakeRl(uint64_t seed, double scope, rl::Algo algo) {
   return policy.ok() ? *std::move(policy) : nullptr;
 }
 
-RunOptions JoinOptions(const std::string& address,
-                       const std::string& session_id) {
-  RunOptions options;
+AgentRunOptions JoinOptions(const std::string& address,
+                            const std::string& session_id) {
+  AgentRunOptions options;
   options.link.connect.server = address;
   options.link.connect.timeout = absl::Seconds(10);
   options.link.resume.initial_backoff = absl::Milliseconds(10);

@@ -63,8 +63,8 @@ std::unique_ptr<RlPolicy> MakeRl(uint64_t seed, double scope,
 
 // Options for Run against `address`, joining `session_id`, with short
 // timeouts and backoffs fit for tests.
-RunOptions JoinOptions(const std::string& address,
-                       const std::string& session_id);
+AgentRunOptions JoinOptions(const std::string& address,
+                            const std::string& session_id);
 
 // A TCP forwarder from 127.0.0.1:<port()> to an upstream HOST:PORT, one
 // connection upstream per connection accepted. CutAll() shuts every open

@@ -28,14 +28,14 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/time/clock.h"
-#include "experiments/report.h"
 #include "experiments/runner.h"
+#include "experiments/settings.h"
 #include "spdlog/spdlog.h"
 
 namespace {
 
 using umwelt::experiments::ReadTable;
-using umwelt::experiments::Transport;
+using umwelt::experiments::TrialTransport;
 
 double CpuSeconds() {
   rusage u{};
@@ -64,10 +64,10 @@ struct Timing {
   std::string dir;
 };
 
-Timing Run(const umwelt::experiments::Sweep& sweep, Transport transport,
+Timing Run(const umwelt::experiments::Sweep& sweep, TrialTransport transport,
            uint32_t streams, uint32_t depth, const std::string& dir,
            bool over_tcp = false) {
-  umwelt::experiments::RunOptions options;
+  umwelt::experiments::SweepOptions options;
   options.streams = streams;
   options.depth = depth;
   options.over_tcp = over_tcp;
@@ -122,14 +122,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   const Timing in_process =
-      Run(*sweep, Transport::kInProcess, 0, 0, out + "/in-process");
+      Run(*sweep, TrialTransport::kInProcess, 0, 0, out + "/in-process");
   const Timing batched =
-      Run(*sweep, Transport::kBatched, streams, depth, out + "/batched");
-  const Timing batched_tcp = Run(*sweep, Transport::kBatched, streams, depth,
-                                 out + "/batched-tcp", /*over_tcp=*/true);
+      Run(*sweep, TrialTransport::kBatched, streams, depth, out + "/batched");
+  const Timing batched_tcp =
+      Run(*sweep, TrialTransport::kBatched, streams, depth,
+          out + "/batched-tcp", /*over_tcp=*/true);
   Timing per_trial;
   if (!skip_per_trial) {
-    per_trial = Run(*sweep, Transport::kPerTrial, 0, 0, out + "/per-trial");
+    per_trial =
+        Run(*sweep, TrialTransport::kPerTrial, 0, 0, out + "/per-trial");
   }
   bool same = true;
   for (const Timing* t :

@@ -11,6 +11,8 @@
 #include "absl/strings/str_split.h"
 #include "client/config_file.h"
 #include "experiments/report.h"
+#include "experiments/sensitivity.h"
+#include "experiments/statistics.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -363,7 +365,7 @@ TEST(ClaimsTest, SeedSetsAndDecidingChoices) {
 }
 
 TEST(StatsTest, MeanAndSampleStandardDeviation) {
-  const Stats s = Summarize({2, 4, 4, 4, 5, 5, 7, 9});
+  const SampleStats s = Summarize({2, 4, 4, 4, 5, 5, 7, 9});
   EXPECT_EQ(s.n, 8u);
   EXPECT_DOUBLE_EQ(s.mean, 5);
   EXPECT_NEAR(s.sd, 2.138, 1e-3);

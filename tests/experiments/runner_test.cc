@@ -58,8 +58,8 @@ std::string TempDir(const std::string& name) {
                       absl::ToUnixMicros(absl::Now()));
 }
 
-RunOptions Options(const std::string& dir) {
-  RunOptions options;
+SweepOptions Options(const std::string& dir) {
+  SweepOptions options;
   options.out_dir = dir;
   options.progress = nullptr;
   return options;
@@ -101,7 +101,7 @@ std::vector<std::string> Rows(const std::string& dir, const std::string& file,
   return out;
 }
 
-RunSummary RunOk(const Sweep& sweep, const RunOptions& options) {
+RunSummary RunOk(const Sweep& sweep, const SweepOptions& options) {
   auto summary = RunSweep(sweep, options);
   EXPECT_TRUE(summary.ok()) << summary.status();
   if (!summary.ok()) return {};
@@ -165,7 +165,7 @@ TEST(RunnerTest, ResumeAfterAnInterruptionGivesTheUninterruptedRows) {
   // three trials are done (a progress stream that counts, fopencookie):
   // no race with a thread that polls the results.
   std::atomic<bool> interrupted{false};
-  RunOptions options = Options(parts);
+  SweepOptions options = Options(parts);
   options.interrupted = &interrupted;
   cookie_io_functions_t io = {};
   io.write = [](void* cookie, const char* buf, size_t size) -> ssize_t {
@@ -187,7 +187,7 @@ TEST(RunnerTest, ResumeAfterAnInterruptionGivesTheUninterruptedRows) {
   EXPECT_TRUE(first->failures.empty());
   EXPECT_LT(first->done, 12u);
 
-  RunOptions resume = Options(parts);
+  SweepOptions resume = Options(parts);
   resume.mode = ResultsDir::Mode::kResume;
   const RunSummary second = RunOk(sweep, resume);
   EXPECT_EQ(second.done_before, first->done);
@@ -203,7 +203,7 @@ TEST(RunnerTest, ShardsMergedEqualTheUnshardedRun) {
   std::vector<std::string> shards;
   for (uint32_t i = 0; i < 3; ++i) {
     shards.push_back(TempDir(absl::StrCat("shard", i)));
-    RunOptions options = Options(shards.back());
+    SweepOptions options = Options(shards.back());
     options.shard = {i, 3};
     const RunSummary summary = RunOk(sweep, options);
     EXPECT_EQ(summary.total, 4u);
@@ -237,16 +237,16 @@ void ExpectTheSameRowsOnEveryTransport(const Sweep& sweep,
   std::vector<std::string> dirs;
   // Batched on the embedded server's in-process channel and over its
   // loopback port.
-  const std::vector<std::tuple<Transport, uint32_t, bool>> runs = {
-      {Transport::kBatched, 2, false},
-      {Transport::kBatched, 1, false},
-      {Transport::kBatched, 1, true},
-      {Transport::kPerTrial, 1, false},
-      {Transport::kInProcess, 1, false}};
+  const std::vector<std::tuple<TrialTransport, uint32_t, bool>> runs = {
+      {TrialTransport::kBatched, 2, false},
+      {TrialTransport::kBatched, 1, false},
+      {TrialTransport::kBatched, 1, true},
+      {TrialTransport::kPerTrial, 1, false},
+      {TrialTransport::kInProcess, 1, false}};
   for (const auto& [t, depth, over_tcp] : runs) {
     dirs.push_back(TempDir(absl::StrCat(name, static_cast<int>(t), "_", depth,
                                         over_tcp ? "_tcp" : "")));
-    RunOptions options = Options(dirs.back());
+    SweepOptions options = Options(dirs.back());
     options.transport = t;
     options.depth = depth;
     options.over_tcp = over_tcp;
@@ -322,8 +322,8 @@ TEST(RunnerTest, BatchedStreamsResumeAfterTheirConnectionsAreCut) {
   )");
   ASSERT_EQ(sweep.trials.size(), 8u);
   const std::string uncut = TempDir("uncut"), cut = TempDir("cut");
-  RunOptions in_process = Options(uncut);
-  in_process.transport = Transport::kInProcess;
+  SweepOptions in_process = Options(uncut);
+  in_process.transport = TrialTransport::kInProcess;
   RunOk(sweep, in_process);
 
   service::ServerConfig config;
@@ -331,7 +331,7 @@ TEST(RunnerTest, BatchedStreamsResumeAfterTheirConnectionsAreCut) {
   auto server = service::Server::Start(config);
   ASSERT_TRUE(server.ok()) << server.status();
   auto proxy = harness::testing::TcpProxy::Start((*server)->address());
-  RunOptions options = Options(cut);
+  SweepOptions options = Options(cut);
   options.server = proxy->address();
   options.streams = 2;
   options.depth = 2;
@@ -375,7 +375,7 @@ TEST(RunnerTest, BatchedStreamsGiveUpOnAServerOutOfReach) {
   auto server = service::Server::Start(config);
   ASSERT_TRUE(server.ok()) << server.status();
   auto proxy = harness::testing::TcpProxy::Start((*server)->address());
-  RunOptions options = Options(TempDir("unreachable"));
+  SweepOptions options = Options(TempDir("unreachable"));
   options.server = proxy->address();
   absl::StatusOr<RunSummary> summary;
   std::thread run([&] { summary = RunSweep(sweep, options); });
@@ -398,13 +398,13 @@ TEST(RunnerTest, BatchedStreamsGiveUpOnAServerOutOfReach) {
 }
 
 TEST(RunnerTest, ParsesTransports) {
-  EXPECT_EQ(*ParseTransport("batched"), Transport::kBatched);
-  EXPECT_EQ(*ParseTransport("per-trial"), Transport::kPerTrial);
-  EXPECT_EQ(*ParseTransport("in-process"), Transport::kInProcess);
+  EXPECT_EQ(*ParseTransport("batched"), TrialTransport::kBatched);
+  EXPECT_EQ(*ParseTransport("per-trial"), TrialTransport::kPerTrial);
+  EXPECT_EQ(*ParseTransport("in-process"), TrialTransport::kInProcess);
   EXPECT_THAT(std::string(ParseTransport("fast").status().message()),
               HasSubstr("unknown transport 'fast'"));
-  RunOptions options = Options(TempDir("refused"));
-  options.transport = Transport::kInProcess;
+  SweepOptions options = Options(TempDir("refused"));
+  options.transport = TrialTransport::kInProcess;
   options.server = "127.0.0.1:1";
   EXPECT_TRUE(absl::IsInvalidArgument(RunSweep(MakeSweep(), options).status()));
 }
@@ -416,7 +416,7 @@ TEST(RunnerTest, RunsOnAGivenServer) {
   ASSERT_TRUE(server.ok()) << server.status();
   const Sweep sweep = MakeSweep(
       "ticks: 30 arms { agent: AGENT_KIND_RL alpha { values: [0, 0.5] } }");
-  RunOptions options = Options(TempDir("remote"));
+  SweepOptions options = Options(TempDir("remote"));
   options.server = (*server)->address();
   const RunSummary summary = RunOk(sweep, options);
   EXPECT_EQ(summary.done, 2u);
@@ -437,7 +437,7 @@ TEST(RunnerTest, ExternalAgentMeasuresLikeTheBuiltInOne) {
       UMWELT_EL_PATH,
       " --server {server} --session {session} --seed {agent_seed} --alpha "
       "{alpha} --depth {depth} --log-level error");
-  RunOptions options = Options(external);
+  SweepOptions options = Options(external);
   options.agent_cmd = cmd;
   const RunSummary summary = RunOk(MakeSweep(spec, cmd), options);
   EXPECT_EQ(summary.done, 4u);
@@ -461,7 +461,7 @@ TEST(RunnerTest, PythonAgentIsSweptEndToEnd) {
       "\"python\" alpha { values: [0, 0.5] } }",
       cmd);
   const std::string dir = TempDir("python");
-  RunOptions options = Options(dir);
+  SweepOptions options = Options(dir);
   options.agent_cmd = cmd;
   const RunSummary summary = RunOk(sweep, options);
   EXPECT_EQ(summary.done, 2u);
@@ -482,7 +482,7 @@ TEST(RunnerTest, AFailingAgentFailsItsTrialOnlyAndLeavesItResumable) {
       std::string(UMWELT_EL_PATH) +
       " --server {server} --session {session} --log-level error'";
   const std::string dir = TempDir("failing");
-  RunOptions options = Options(dir);
+  SweepOptions options = Options(dir);
   options.agent_cmd = cmd;
   auto summary = RunSweep(MakeSweep(spec, cmd), options);
   ASSERT_TRUE(summary.ok()) << summary.status();
@@ -499,7 +499,7 @@ TEST(RunnerTest, AHangingAgentIsStoppedAtTheTrialTimeout) {
   const std::string spec =
       "ticks: 20 trial_timeout_s: 1 arms { agent: AGENT_KIND_COMMAND "
       "command: \"sleep 30\" }";
-  RunOptions options = Options(TempDir("hanging"));
+  SweepOptions options = Options(TempDir("hanging"));
   const absl::Time start = absl::Now();
   auto summary = RunSweep(MakeSweep(spec), options);
   ASSERT_TRUE(summary.ok()) << summary.status();
@@ -514,7 +514,7 @@ TEST(RunnerTest, RecordsEveryTrial) {
   const Sweep sweep = MakeSweep(
       "ticks: 40 arms { agent: AGENT_KIND_EL alpha { values: [0, 0.5] } }");
   const std::string dir = TempDir("record");
-  RunOptions options = Options(dir);
+  SweepOptions options = Options(dir);
   options.record = true;
   RunOk(sweep, options);
   for (int trial = 0; trial < 2; ++trial) {
@@ -544,7 +544,7 @@ TEST(RunnerTest, RecordsEveryTrial) {
 }
 
 TEST(RunnerTest, AnUnreachableServerIsAnError) {
-  RunOptions options = Options(TempDir("unreachable"));
+  SweepOptions options = Options(TempDir("unreachable"));
   options.server = "127.0.0.1:1";
   auto summary = RunSweep(MakeSweep(), options);
   ASSERT_FALSE(summary.ok());

@@ -7,7 +7,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/config_file.h"
-#include "experiments/report.h"
+#include "experiments/agent_kinds.h"
+#include "experiments/settings.h"
+#include "experiments/spec_words.h"
 #include "gmock/gmock.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "gtest/gtest.h"
@@ -361,6 +363,70 @@ TEST(SweepSpecTest, ExampleSpecsResolve) {
     auto sweep = ResolveSweep(*spec);
     EXPECT_TRUE(sweep.ok()) << name << ": " << sweep.status();
   }
+}
+
+// The report's words for a resolved spec's numbers (spec_words.h).
+TEST(SpecWords, ValueSetsAndSignedNumbers) {
+  auto values = [](std::vector<double> v) {
+    sweep::v1::ParameterValues p;
+    for (double x : v) p.add_values(x);
+    return p;
+  };
+  EXPECT_EQ(ValueSet(values({0, 0.5})), "{0, 0.5}");
+  EXPECT_EQ(ValueSet(values({2, 3, 4, 5})), "{2 … 5}");
+  EXPECT_EQ(ValueSet(values({2, 4, 8, 16})), "{2^1 … 2^4}");
+  EXPECT_EQ(ValueSet(values({2, 4})), "{2, 4}");
+  EXPECT_EQ(ValueSet(values({3, 6, 12})), "{3, 6, 12}");
+  EXPECT_EQ(ValueSet(values({})), "{}");
+  EXPECT_EQ(FirstValue(values({10})), "10");
+  EXPECT_EQ(Signed(10), "+10");
+  EXPECT_EQ(Signed(-0.3), "−0.3");
+  EXPECT_EQ(Signed(0), "0");
+  // The paper's experiments in words, from their resolved spec.
+  auto sweep = ResolveSweep(PaperSpec(2, 1));
+  ASSERT_TRUE(sweep.ok());
+  const auto* rl = ArmNamed(sweep->spec, kRlForagingArm);
+  const auto* el = ArmNamed(sweep->spec, kElForagingArm);
+  ASSERT_TRUE(rl != nullptr && el != nullptr);
+  EXPECT_EQ(ValueSet(rl->scope()), "{2^1 … 2^11}");
+  EXPECT_EQ(ValueSet(el->depth()), "{2 … 20}");
+  EXPECT_EQ(ValueSet(el->alpha()), "{0, 0.5}");
+  EXPECT_EQ(ArmNamed(sweep->spec, "nope"), nullptr);
+}
+
+// Each kind of arm refuses the fields that are another kind's, naming
+// them; an arm of no kind is refused too.
+TEST(SweepSpecTest, AgentKindsOwnTheirFields) {
+  auto refusal = [](const std::string& arm) {
+    auto spec = ParseSweepSpec(absl::StrCat("arms { ", arm, " }"), "t.txtpb");
+    EXPECT_TRUE(spec.ok());
+    auto sweep = ResolveSweep(*spec);
+    return sweep.ok() ? std::string() : std::string(sweep.status().message());
+  };
+  EXPECT_EQ(refusal("agent: AGENT_KIND_EL scope { values: 2 }"),
+            "arms[0].scope: an EL arm has no scope (the enactive body "
+            "perceives nothing); vary depth instead");
+  EXPECT_EQ(refusal("agent: AGENT_KIND_RL depth { values: 2 }"),
+            "arms[0].depth: an RL arm has no depth (that is the EL agent's "
+            "d); vary scope instead");
+  EXPECT_EQ(refusal("agent: AGENT_KIND_EL gamma: 0.5"),
+            "arms[0].gamma: applies to RL arms only");
+  EXPECT_EQ(refusal("agent: AGENT_KIND_RL depth_counts: "
+                    "EL_DEPTH_COUNTS_LEARNED_STEPS"),
+            "arms[0].depth_counts: applies to EL arms only");
+  EXPECT_EQ(refusal("agent: AGENT_KIND_EL command: \"x\""),
+            "arms[0].command: applies to AGENT_KIND_COMMAND arms only (to "
+            "run every arm through a program, use --agent-cmd)");
+  EXPECT_EQ(refusal("label: \"x\""),
+            "arms[0].agent: missing; use AGENT_KIND_EL, AGENT_KIND_RL or "
+            "AGENT_KIND_COMMAND");
+  EXPECT_EQ(refusal("agent: AGENT_KIND_RL ties: 9"),
+            "arms[0].ties: unknown value 9");
+  auto el = ResolveSweep(*ParseSweepSpec("arms { agent: AGENT_KIND_EL }", ""));
+  ASSERT_TRUE(el.ok());
+  EXPECT_EQ(el->spec.arms(0).label(), "el");
+  EXPECT_EQ(el->spec.arms(0).depth().values(0), el::Options().depth);
+  EXPECT_TRUE(BuiltIn(el->spec.arms(0)));
 }
 
 }  // namespace

@@ -68,9 +68,9 @@ std::unique_ptr<service::Server> Start(service::ServerConfig config) {
   return *std::move(server);
 }
 
-client::ConnectionOptions TlsFlags(const Pki& pki, const std::string& address,
-                                   bool client_cert) {
-  client::ConnectionOptions flags;
+client::ConnectionFlags TlsFlags(const Pki& pki, const std::string& address,
+                                 bool client_cert) {
+  client::ConnectionFlags flags;
   flags.address = address;
   flags.tls_ca = pki.file("ca.crt");
   if (client_cert) {

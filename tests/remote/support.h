@@ -57,8 +57,8 @@ std::unique_ptr<service::Server> Start(service::ServerConfig config);
 
 // Client options for a TLS server of `pki`: the CA, and the client
 // certificate when `client_cert`.
-client::ConnectionOptions TlsFlags(const Pki& pki, const std::string& address,
-                                   bool client_cert);
+client::ConnectionFlags TlsFlags(const Pki& pki, const std::string& address,
+                                 bool client_cert);
 
 // A plaintext channel on a TCP connection of its own (no subchannel shared
 // with other channels to the same address).

@@ -109,7 +109,7 @@ TEST(ServerListen, BadTlsFilesAreNamed) {
 TEST(ClientFlags, BadFilesAreNamed) {
   Pki pki;
   TempDir dir;
-  client::ConnectionOptions flags = TlsFlags(pki, "127.0.0.1:1", true);
+  client::ConnectionFlags flags = TlsFlags(pki, "127.0.0.1:1", true);
   flags.tls_ca = dir.Write("ca.pem", "-----BEGIN NOTHING-----\n");
   auto r = client::ResolveConnection(flags, absl::Seconds(1));
   ASSERT_FALSE(r.ok());
@@ -148,7 +148,7 @@ void PlayBothAgents(bool mutual) {
   const std::string id = created->session().session_id();
 
   auto play = [&](harness::Policy* policy) {
-    harness::RunOptions options =
+    harness::AgentRunOptions options =
         harness::testing::JoinOptions(server->address(), id);
     options.link.connect = *connect;
     return harness::Run(*policy, options);
@@ -169,7 +169,7 @@ TEST(TlsEndToEnd, ElAndRlAgentsPlayThroughTls) { PlayBothAgents(false); }
 
 TEST(TlsEndToEnd, ElAndRlAgentsPlayThroughMutualTls) { PlayBothAgents(true); }
 
-absl::Status OpenWith(const client::ConnectionOptions& flags) {
+absl::Status OpenWith(const client::ConnectionFlags& flags) {
   auto connect = client::ResolveConnection(flags, absl::Seconds(5));
   if (!connect.ok()) return connect.status();
   auto conn = client::Connection::Open(*connect);
@@ -180,7 +180,7 @@ TEST(TlsEndToEnd, WrongCaFailsWithAClearMessage) {
   Pki pki;
   auto server = Start(TlsConfig(pki, false));
   ASSERT_NE(server, nullptr);
-  client::ConnectionOptions flags = TlsFlags(pki, server->address(), false);
+  client::ConnectionFlags flags = TlsFlags(pki, server->address(), false);
   flags.tls_ca = pki.file("other-ca.crt");
   absl::Status s = OpenWith(flags);
   EXPECT_EQ(s.code(), absl::StatusCode::kUnavailable);
@@ -193,7 +193,7 @@ TEST(TlsEndToEnd, WrongServerNameFails) {
   Pki pki;
   auto server = Start(TlsConfig(pki, false));
   ASSERT_NE(server, nullptr);
-  client::ConnectionOptions flags = TlsFlags(pki, server->address(), false);
+  client::ConnectionFlags flags = TlsFlags(pki, server->address(), false);
   flags.tls_server_name = "umwelt.example.org";
   absl::Status s = OpenWith(flags);
   EXPECT_EQ(s.code(), absl::StatusCode::kUnavailable);
@@ -210,7 +210,7 @@ TEST(TlsEndToEnd, MutualTlsRefusesClientsWithoutAnAcceptedCertificate) {
   EXPECT_EQ(none.code(), absl::StatusCode::kUnavailable);
   EXPECT_THAT(Message(none), HasSubstr("may require a client certificate"));
 
-  client::ConnectionOptions stranger = TlsFlags(pki, server->address(), true);
+  client::ConnectionFlags stranger = TlsFlags(pki, server->address(), true);
   stranger.tls_cert = pki.file("other-client.crt");
   stranger.tls_key = pki.file("other-client.key");
   absl::Status refused = OpenWith(stranger);
@@ -226,7 +226,7 @@ TEST(TlsEndToEnd, PlaintextClientOfATlsServerIsToldAboutTls) {
   Pki pki;
   auto server = Start(TlsConfig(pki, false));
   ASSERT_NE(server, nullptr);
-  client::ConnectionOptions flags;
+  client::ConnectionFlags flags;
   flags.address = server->address();
   absl::Status s = OpenWith(flags);
   EXPECT_EQ(s.code(), absl::StatusCode::kUnavailable);

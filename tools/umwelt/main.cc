@@ -16,7 +16,7 @@
 //     sweep SPEC [--out DIR] [--resume] [--shard I/N] [--agent-cmd CMD]
 //     merge --out DIR SHARD_DIR…
 //     reproduce [--out DIR] [--reps N] [--concurrency N] [--resume]
-//     (client/sweep/commands.h)
+//     (tools/umwelt/sweep_commands.h)
 //     replay FILE [--speed N] [--from-tick N] [--to-tick N] [--summary]
 //                 [--export jsonl] [--salvage] [--lines]
 //     verify FILE
@@ -46,7 +46,7 @@ using umwelt::client::kExitOk;
 using umwelt::client::kExitUsage;
 
 int Run(int argc, char** argv) {
-  umwelt::client::ConnectionOptions connection;
+  umwelt::client::ConnectionFlags connection;
   double timeout_s = 10;
 
   CLI::App app{

@@ -15,6 +15,7 @@
 #include "client/exit_codes.h"
 #include "experiments/report.h"
 #include "experiments/runner.h"
+#include "experiments/sensitivity.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 #include "wire/signals.h"
@@ -41,7 +42,8 @@ void SetLogLevel(const std::string& level) {
 }
 
 // Runs the sweep and prints the outcome; the exit code.
-int RunAndReport(const Sweep& sweep, RunOptions options, absl::Duration* wall) {
+int RunAndReport(const Sweep& sweep, SweepOptions options,
+                 absl::Duration* wall) {
   options.interrupted = &interrupted;
   wire::HandleStopSignals(OnSignal);
   auto summary = RunSweep(sweep, options);
@@ -229,7 +231,7 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
     std::cerr << "umwelt sweep: " << shard.status().message() << "\n";
     return kExitUsage;
   }
-  RunOptions options;
+  SweepOptions options;
   options.out_dir = out_.empty() ? "sweep-out" : out_;
   options.server = server_given ? connect.server : "";
   options.remote = connect;
@@ -292,11 +294,11 @@ int ExperimentCommands::ReproduceSetting(const Setting& setting,
       std::cerr << "umwelt reproduce: " << sweep.status().message() << "\n";
       return kExitUsage;
     }
-    RunOptions options;
+    SweepOptions options;
     options.out_dir = SeedSetDir(dir, static_cast<int>(k));
     std::cerr << "reproduce: " << setting.name << ", seed set " << k << " of "
-              << seed_sets_ << ": " << sweep->trials.size()
-              << " trials of 1000 ticks (" << reps_
+              << seed_sets_ << ": " << sweep->trials.size() << " trials of "
+              << sweep->spec.ticks() << " ticks (" << reps_
               << " runs per setting) into " << options.out_dir << "\n";
     mkdir(dir.c_str(), 0755);
     options.server = server_given ? connect.server : "";

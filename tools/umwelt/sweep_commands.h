@@ -65,7 +65,7 @@ class ExperimentCommands {
   bool record_ = false;
   std::string log_level_ = "warn";
   std::vector<std::string> merge_dirs_;
-  uint32_t reps_ = 15;
+  uint32_t reps_ = experiments::kPaperRepetitions;
   uint32_t concurrency_ = 0;
   uint64_t base_seed_ = 1;
   uint32_t seed_sets_ = 3;

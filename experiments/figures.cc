@@ -1,0 +1,207 @@
+#include "experiments/figures.h"
+
+#include <cstdint>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "experiments/results.h"
+#include "experiments/settings.h"
+#include "experiments/spec_words.h"
+#include "experiments/statistics.h"
+#include "experiments/subprocess.h"
+
+namespace umwelt::experiments {
+namespace {
+
+std::string Num(double v) { return FormatNumber(v); }
+
+// What a figure's data and commands are made from.
+struct FigureContext {
+  const Sweep& sweep;
+  const PaperData& data;
+
+  uint32_t reps() const { return sweep.spec.repetitions(); }
+  uint64_t ticks() const { return sweep.spec.ticks(); }
+  const sweep::v1::SweepArm& arm(const char* label) const {
+    static const sweep::v1::SweepArm kNone;
+    const sweep::v1::SweepArm* a = ArmNamed(sweep.spec, label);
+    return a != nullptr ? *a : kNone;
+  }
+};
+
+struct FigureSpec {
+  FigureId id;
+  FigureName name;
+  const char* data_file;
+  std::string (*data)(const FigureContext&);
+  // Its gnuplot commands, from `set output` on.
+  std::string (*commands)(const FigureContext&);
+};
+
+std::string RunsOf(const FigureContext& f) {
+  return absl::StrCat("(mean ± sd of ", f.reps(), " runs)");
+}
+
+std::string NegativeValenceData(const FigureContext& f) {
+  std::string out = "# window tick_begin mean sd n\n";
+  for (size_t k = 0; k < f.data.negative_valence.size(); ++k) {
+    const SampleStats s = Summarize(f.data.negative_valence[k]);
+    absl::StrAppend(&out, k + 1, " ", k * kReportWindow, " ", Num(s.mean), " ",
+                    Num(s.sd), " ", s.n, "\n");
+  }
+  return out;
+}
+
+std::string NegativeValenceCommands(const FigureContext& f) {
+  const sweep::v1::SweepArm& arm = f.arm(kNegativeValenceArm);
+  const std::string d = FirstValue(arm.depth());
+  return absl::StrCat(
+      "set output 'fig1-negative-valence.png'\n",
+      "set title 'EL agent, α = ", FirstValue(arm.alpha()), ", d = ", d,
+      ": negative-valence enactions per window ", RunsOf(f), "'\n",
+      "set xlabel 'window of ", kReportWindow,
+      " ticks'\nset ylabel 'negative-valence count'\nset xrange [0.5:",
+      f.data.negative_valence.size() + 0.5, "]\nset yrange [0:*]\n",
+      "plot 'negative-valence.dat' using 1:3:4 with yerrorlines lw 2 pt 7 "
+      "title 'EL, d = ",
+      d, "'\n");
+}
+
+// The food of a foraging arm by x, one block per alpha of the arm.
+std::string FoodData(const FoodByPoint& food, const sweep::v1::SweepArm& arm) {
+  std::vector<std::string> alphas;
+  for (double alpha : arm.alpha().values()) alphas.push_back(Num(alpha));
+  std::string out = absl::StrCat("# x mean sd n; one block per alpha (",
+                                 absl::StrJoin(alphas, ", then "), ")\n");
+  for (double alpha : arm.alpha().values()) {
+    absl::StrAppend(&out, "# alpha ", Num(alpha), "\n");
+    for (const auto& [key, values] : food) {
+      if (key.first != alpha) continue;
+      const SampleStats s = Summarize(values);
+      absl::StrAppend(&out, Num(key.second), " ", Num(s.mean), " ", Num(s.sd),
+                      " ", s.n, "\n");
+    }
+    absl::StrAppend(&out, "\n\n");
+  }
+  return out;
+}
+
+// `plot` of FoodData's blocks, one line per alpha.
+std::string PlotFood(const char* data_file, const sweep::v1::SweepArm& arm) {
+  static constexpr int kPointTypes[] = {7, 5, 9, 11, 13};
+  std::vector<std::string> lines;
+  for (int k = 0; k < arm.alpha().values_size(); ++k) {
+    lines.push_back(absl::StrCat(
+        k == 0 ? absl::StrCat("'", data_file, "'") : std::string("''"),
+        " index ", k, " using 1:2:3 with yerrorlines lw 2 pt ",
+        kPointTypes[k % 5], " title 'α = ", Num(arm.alpha().values(k)), "'"));
+  }
+  return absl::StrCat("plot ", absl::StrJoin(lines, ", "), "\n");
+}
+
+std::string RlFoodData(const FigureContext& f) {
+  return FoodData(f.data.rl_food, f.arm(kRlForagingArm));
+}
+
+std::string RlFoodCommands(const FigureContext& f) {
+  return absl::StrCat(
+      "set output 'fig2-rl-foraging.png'\n",
+      "set title 'RL agent: food eaten in ", f.ticks(),
+      " ticks against the scope δ ", RunsOf(f), "'\n",
+      "set xlabel 'scope δ (cells)'\nset ylabel 'food'\nset logscale x 2\n"
+      "set yrange [0:100]\nset xrange [1.6:2600]\nset key below\n",
+      PlotFood("rl-foraging.dat", f.arm(kRlForagingArm)), "unset logscale x\n");
+}
+
+std::string ElFoodData(const FigureContext& f) {
+  return FoodData(f.data.el_food, f.arm(kElForagingArm));
+}
+
+std::string ElFoodCommands(const FigureContext& f) {
+  return absl::StrCat("set output 'fig3-el-foraging.png'\n",
+                      "set title 'EL agent: food eaten in ", f.ticks(),
+                      " ticks against the depth d ", RunsOf(f), "'\n",
+                      "set xlabel 'depth d'\nset key below\nset xrange "
+                      "[1.5:20.5]\n",
+                      PlotFood("el-foraging.dat", f.arm(kElForagingArm)));
+}
+
+const FigureSpec kFigures[] = {
+    {FigureId::kNegativeValence,
+     {"fig1-negative-valence.png", "negative valence per window"},
+     "negative-valence.dat",
+     NegativeValenceData,
+     NegativeValenceCommands},
+    {FigureId::kRlForaging,
+     {"fig2-rl-foraging.png", "RL foraging against scope"},
+     "rl-foraging.dat",
+     RlFoodData,
+     RlFoodCommands},
+    {FigureId::kElForaging,
+     {"fig3-el-foraging.png", "EL foraging against depth"},
+     "el-foraging.dat",
+     ElFoodData,
+     ElFoodCommands},
+};
+
+constexpr char kPreamble[] =
+    "set terminal pngcairo size 800,500 font ',11'\nset grid\nset key below\n";
+
+// Runs `gnuplot script` in `dir`; its messages go to dir/gnuplot.log.
+absl::Status RunGnuplot(const std::string& gnuplot, const std::string& dir,
+                        const std::string& script) {
+  auto child = Subprocess::Start(
+      {.argv = {gnuplot, script}, .dir = dir, .log = "gnuplot.log"});
+  if (!child.ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("cannot run ", gnuplot, ": ", child.status().message(),
+                     " (deploy/install-deps.sh installs gnuplot)"));
+  }
+  if (!DescribeExit(child->Wait()).empty()) {
+    return absl::InternalError(absl::StrCat(gnuplot, " failed on ", dir, "/",
+                                            script, "; see ", dir,
+                                            "/gnuplot.log"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+const FigureName& NameOf(FigureId id) {
+  for (const FigureSpec& f : kFigures) {
+    if (f.id == id) return f.name;
+  }
+  return kFigures[0].name;  // every FigureId has an entry
+}
+
+std::vector<std::string> FigurePaths(const std::string& figures_dir) {
+  std::vector<std::string> out;
+  for (const FigureSpec& f : kFigures) {
+    out.push_back(absl::StrCat(figures_dir, "/", f.name.png));
+  }
+  return out;
+}
+
+absl::Status WriteFigures(const Sweep& sweep, const PaperData& data,
+                          const std::string& figures_dir,
+                          const std::string& gnuplot) {
+  const FigureContext context{sweep, data};
+  std::string script = kPreamble;
+  for (const FigureSpec& f : kFigures) {
+    absl::StrAppend(&script, f.commands(context));
+    if (absl::Status s = WriteFileAtomically(
+            absl::StrCat(figures_dir, "/", f.data_file), f.data(context));
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (absl::Status s =
+          WriteFileAtomically(absl::StrCat(figures_dir, "/figures.gp"), script);
+      !s.ok()) {
+    return s;
+  }
+  if (gnuplot.empty()) return absl::FailedPreconditionError("no gnuplot given");
+  return RunGnuplot(gnuplot, figures_dir, "figures.gp");
+}
+
+}  // namespace umwelt::experiments
