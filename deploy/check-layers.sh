@@ -12,6 +12,8 @@
 #   agents/el, agents/rl   the agents' logic (world only)
 #   agents/harness   the agents' gRPC harness (client, el, rl; no server)
 #   experiments      sweeps, the runner, the report
+#   tools/web        the web viewer's gateway (proto, world, wire,
+#                    server/record, client, agents/el only)
 #   tools            umwelt, umwelt-el, umwelt-rl
 #
 # tests/, fuzz/ and the benchmarks may include anything. Prints each
@@ -33,6 +35,7 @@ layer_of() {
     agents/rl/*) echo agents/rl ;;
     agents/harness/*) echo agents/harness ;;
     experiments/*) echo experiments ;;
+    tools/web/*) echo tools/web ;;
     tools/*) echo tools ;;
     tests/* | fuzz/*) echo tests ;;
     umwelt/* | grpc/health/*) echo proto ;;
@@ -52,7 +55,8 @@ allowed() {
     agents/el | agents/rl) echo "world" ;;
     agents/harness) echo "proto world wire client agents/el agents/rl" ;;
     experiments) echo "proto world wire server/record server/service client agents/el agents/rl agents/harness" ;;
-    tools) echo "proto world wire server/record server/service server client agents/el agents/rl agents/harness experiments" ;;
+    tools/web) echo "proto world wire server/record client agents/el" ;;
+    tools) echo "proto world wire server/record server/service server client agents/el agents/rl agents/harness experiments tools/web" ;;
     *) echo "*" ;;
   esac
 }
