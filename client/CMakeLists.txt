@@ -16,3 +16,6 @@ target_link_libraries(umwelt_client
          absl::synchronization absl::time CLI11::CLI11
   PRIVATE umwelt_wire Threads::Threads umwelt_warnings)
 umwelt_use_pch(umwelt_client)
+
+# The Python package `umwelt` (a client from proto/ alone, no C++).
+add_subdirectory(python)
