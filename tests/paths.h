@@ -77,7 +77,7 @@ inline const char* Join(const std::string& dir, const char* rel) {
 #define UMWELT_FAULT_AGENT_PATH UMWELT_TEST_BIN("umwelt-fault-agent")
 #define UMWELT_PY_STUBS                                         \
   (::umwelt::test_paths::Join(::umwelt::test_paths::BuildDir(), \
-                              "agents/python/gen"))
+                              "client/python/lib"))
 #define UMWELT_SOURCE_DIR (::umwelt::test_paths::SourceDir().c_str())
 #define UMWELT_MAKE_PKI UMWELT_TEST_SOURCE("tests/remote/make_pki.sh")
 #define UMWELT_PY_AGENT UMWELT_TEST_SOURCE("agents/python/umwelt_agent.py")

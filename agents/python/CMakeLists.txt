@@ -1,42 +1,11 @@
-# The Python example agent (umwelt_agent.py). Its gRPC stubs are generated
-# from proto/ at build time into ${CMAKE_CURRENT_BINARY_DIR}/gen and never
-# committed: run the agent with --stubs <that dir> or UMWELT_PY_STUBS=<dir>.
-# grpc_python_plugin comes from the same Debian package as grpc_cpp_plugin
-# (protobuf-compiler-grpc).
-find_program(UMWELT_GRPC_PYTHON_PLUGIN grpc_python_plugin REQUIRED)
-
-set(UMWELT_PY_STUBS_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
-set(py_protos world session umwelt)
-set(py_proto_files)
-set(py_stubs
-  ${UMWELT_PY_STUBS_DIR}/umwelt/__init__.py
-  ${UMWELT_PY_STUBS_DIR}/umwelt/v1/__init__.py)
-foreach(stem ${py_protos})
-  list(APPEND py_proto_files ${PROJECT_SOURCE_DIR}/proto/umwelt/v1/${stem}.proto)
-  list(APPEND py_stubs
-    ${UMWELT_PY_STUBS_DIR}/umwelt/v1/${stem}_pb2.py
-    ${UMWELT_PY_STUBS_DIR}/umwelt/v1/${stem}_pb2_grpc.py)
-endforeach()
-list(TRANSFORM py_protos PREPEND umwelt/v1/ OUTPUT_VARIABLE py_proto_args)
-list(TRANSFORM py_proto_args APPEND .proto)
-
-# The modules import one another as `umwelt.v1.world_pb2`; the two
-# __init__.py files make gen/ a regular package tree.
-add_custom_command(
-  OUTPUT ${py_stubs}
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${UMWELT_PY_STUBS_DIR}
-  COMMAND protobuf::protoc
-    --proto_path=${PROJECT_SOURCE_DIR}/proto
-    --python_out=${UMWELT_PY_STUBS_DIR}
-    --grpc_python_out=${UMWELT_PY_STUBS_DIR}
-    --plugin=protoc-gen-grpc_python=${UMWELT_GRPC_PYTHON_PLUGIN}
-    ${py_proto_args}
-  COMMAND ${CMAKE_COMMAND} -E touch ${UMWELT_PY_STUBS_DIR}/umwelt/__init__.py
-          ${UMWELT_PY_STUBS_DIR}/umwelt/v1/__init__.py
-  DEPENDS ${py_proto_files} protobuf::protoc ${UMWELT_GRPC_PYTHON_PLUGIN}
-  COMMENT "protoc --python_out, grpc_python_plugin: umwelt.v1 stubs for agents/python"
-  VERBATIM)
-add_custom_target(umwelt_python_stubs ALL DEPENDS ${py_stubs})
+# The Python example agent (umwelt_agent.py), a short program on the Python
+# package `umwelt` (client/python). It runs from the package's build-tree
+# copy, made by the target umwelt_python_stubs: --stubs <that dir> or
+# UMWELT_PY_STUBS=<dir>; or with the package installed.
+if(NOT DEFINED UMWELT_PY_PACKAGE_DIR)
+  message(FATAL_ERROR "client/python must be added before agents/python")
+endif()
+set(UMWELT_PY_STUBS_DIR ${UMWELT_PY_PACKAGE_DIR})
 
 # For the mixed tests in agents/node.
 set(UMWELT_PY_AGENT ${CMAKE_CURRENT_SOURCE_DIR}/umwelt_agent.py PARENT_SCOPE)

@@ -3,19 +3,23 @@
 umwelt-server over gRPC, with a rule set that uses nothing but the results of
 its own experiments.
 
-The gRPC stubs are generated from proto/ at build time by the CMake target
-`umwelt_python_stubs` into <build>/agents/python/gen; they are never
-committed. Tell the agent where they are with --stubs DIR or the environment
-variable UMWELT_PY_STUBS=DIR (default: build/agents/python/gen of this
-checkout, the release preset's build tree). Run it with Debian's interpreter,
-/usr/bin/python3, which has python3-grpcio and python3-protobuf.
+A short program on the Python package `umwelt` (client/python,
+docs/python.md): umwelt.Client calls the server, umwelt.Agent joins and
+plays with exactly-once (tick, seq) and resumption after a lost connection.
+Where the package is: --stubs DIR or UMWELT_PY_STUBS=DIR, a directory that
+holds it (the build tree's copy, <build>/client/python/lib, made by the
+CMake target umwelt_python_stubs; default: that of this checkout's release
+build), else the package installed in the running Python. Run it with
+Debian's interpreter, /usr/bin/python3, which has python3-grpcio and
+python3-protobuf.
 
     /usr/bin/python3 agents/python/umwelt_agent.py \\
-        --stubs build/agents/python/gen --create --ticks 300 --seed 7
+        --stubs build/client/python/lib --create --ticks 300 --seed 7
     /usr/bin/python3 agents/python/umwelt_agent.py --session s-0001-3fd4b1
 
 Exit status: 0 when the episode ended (TRUNCATED or CLOSED), 1 when an RPC
-failed or the server cannot be used, 2 for a usage error.
+failed or the server cannot be used, 2 for a usage error, 128 + the signal
+after SIGINT or SIGTERM.
 
 The policy and its random draws are specified in docs/agents.md ("The example
 agents"); agents/node/umwelt-agent.js implements the same one, so with equal
@@ -23,21 +27,16 @@ seeds both make the same choices.
 """
 
 import argparse
+import logging
 import os
-import queue
 import signal
 import sys
-import threading
-import time
 
 PROG = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "umwelt_agent.py"
-PROTOCOL = "umwelt.v1"
-# The protocol revision this agent was written against.
-PROTOCOL_REVISION = 1
 EXIT_OK, EXIT_RPC, EXIT_USAGE = 0, 1, 2
 
 # ExperimentType and EpisodeStatus numbers (umwelt/v1/world.proto); the
-# policy and the RNG need no stubs, so that they can be tested without them.
+# policy and the RNG need no package, so that they can be tested without it.
 STEP, TURN_LEFT, TURN_RIGHT = 1, 2, 3
 EXPERIMENTS = (STEP, TURN_LEFT, TURN_RIGHT)
 EXPERIMENT_NAMES = {STEP: "step", TURN_LEFT: "turn_left", TURN_RIGHT: "turn_right"}
@@ -221,130 +220,40 @@ class AgentError(Exception):
         self.status = status
 
 
-def rpc_error(what, error):
-    """AgentError naming the call, the gRPC status code and the server's
-    sentence."""
-    code = error.code().name if error.code() is not None else "UNKNOWN"
-    return AgentError(f"{what} failed: {code}: {error.details()}")
-
-
 class Stopped(Exception):
     """SIGINT or SIGTERM arrived."""
 
 
-# --- The experiment stream -------------------------------------------------
+# --- The package -------------------------------------------------------------
 
-_END = object()
-
-
-class ExperimentStream:
-    """One agent's experiments on AgentService.ExperimentStream: one request
-    per experiment, each answered with one outcome. When the stream breaks
-    (UNAVAILABLE) it opens a new one and sends the same experiment again,
-    with the same (tick, seq): the server applies it at most once and answers
-    it with the same Result."""
-
-    def __init__(self, stub, pb, wait_s, reconnects, log):
-        self._stub = stub
-        self._pb = pb
-        self._wait_s = wait_s
-        self._max_reconnects = reconnects
-        self._log = log
-        self._call = None
-        self._requests = None
-        self._responses = None
-        self.reconnects = 0
-
-    def _open(self):
-        requests = queue.Queue()
-        responses = queue.Queue()
-        # No deadline on the stream itself (it lasts the whole episode);
-        # every answer has one instead (wait_s in send()).
-        call = self._stub.ExperimentStream(iter(requests.get, _END))
-
-        def read():
-            try:
-                for response in call:
-                    responses.put(response)
-                responses.put(_END)
-            except Exception as error:  # pylint: disable=broad-except
-                responses.put(error)
-
-        threading.Thread(target=read, daemon=True).start()
-        self._call, self._requests, self._responses = call, requests, responses
-
-    def close(self):
-        if self._call is not None:
-            self._requests.put(_END)
-            self._call.cancel()
-            self._call = None
-
-    def send(self, experiment):
-        """The ExperimentOutcome of one experiment."""
-        import grpc  # pylint: disable=import-outside-toplevel
-        failures = 0
-        while True:
-            if self._call is None:
-                self._open()
-            self._requests.put(self._pb.ExperimentStreamRequest(experiments=[experiment]))
-            try:
-                item = self._responses.get(timeout=self._wait_s)
-            except queue.Empty:
-                self.close()
-                raise AgentError(f"ExperimentStream failed: DEADLINE_EXCEEDED: no answer for "
-                                 f"tick {experiment.tick} within {self._wait_s:g} s "
-                                 f"(see --wait)") from None
-            if isinstance(item, self._pb.ExperimentStreamResponse):
-                if len(item.outcomes) != 1:
-                    raise AgentError(f"ExperimentStream answered one experiment with "
-                                     f"{len(item.outcomes)} outcomes")
-                return item.outcomes[0]
-            self.close()
-            if item is _END:
-                raise AgentError("ExperimentStream failed: the server ended the stream "
-                                 f"before answering the experiment for tick {experiment.tick}")
-            if not isinstance(item, grpc.RpcError):
-                raise AgentError(f"ExperimentStream failed: {item!r}")
-            if item.code() != grpc.StatusCode.UNAVAILABLE or failures >= self._max_reconnects:
-                raise rpc_error("ExperimentStream", item)
-            failures += 1
-            self.reconnects += 1
-            delay = min(0.1 * 2 ** failures, 2.0)
-            self._log(f"stream lost ({item.code().name}: {item.details()}); re-sending tick "
-                      f"{experiment.tick} seq {experiment.seq} in {delay:g} s "
-                      f"(attempt {failures} of {self._max_reconnects})")
-            time.sleep(delay)
-
-
-# --- The run ---------------------------------------------------------------
-
-def load_stubs(stubs_dir):
-    """Imports grpc and the generated modules; AgentError (usage) naming what
-    is missing."""
-    try:
-        import grpc  # pylint: disable=import-outside-toplevel
-    except ImportError as error:
-        raise AgentError(f"cannot import grpc ({error}); run with /usr/bin/python3 and install "
-                         "python3-grpcio and python3-protobuf (deploy/install-deps.sh)",
-                         EXIT_USAGE) from None
-    marker = os.path.join(stubs_dir, "umwelt", "v1", "umwelt_pb2_grpc.py")
-    if not os.path.isfile(marker):
-        raise AgentError(f"no generated stubs in {stubs_dir} ({marker} is missing); build the "
-                         "CMake target umwelt_python_stubs and pass its <build>/agents/python/gen "
-                         "with --stubs DIR or UMWELT_PY_STUBS=DIR", EXIT_USAGE)
-    sys.path.insert(0, os.path.abspath(stubs_dir))
-    try:
-        # pylint: disable=import-outside-toplevel
-        from umwelt.v1 import session_pb2, umwelt_pb2, umwelt_pb2_grpc, world_pb2
-    except ImportError as error:
-        raise AgentError(f"cannot import the stubs in {stubs_dir}: {error}", EXIT_USAGE) from None
-    return grpc, umwelt_pb2, umwelt_pb2_grpc, session_pb2, world_pb2
-
-
-def default_stubs_dir():
+def default_package_dir():
     here = os.path.dirname(os.path.abspath(__file__))
-    return os.path.normpath(os.path.join(here, "..", "..", "build", "agents", "python", "gen"))
+    return os.path.normpath(os.path.join(here, "..", "..", "build", "client", "python", "lib"))
 
+
+def load_umwelt(package_dir, given):
+    """Imports the umwelt package from `package_dir` (or, when that was not
+    given and holds none, the installed one); AgentError (usage) naming what
+    is missing."""
+    marker = os.path.join(package_dir, "umwelt", "v1", "umwelt_pb2_grpc.py")
+    if os.path.isfile(marker):
+        sys.path.insert(0, os.path.abspath(package_dir))
+    elif given:
+        raise AgentError(f"no umwelt package with its stubs in {package_dir} ({marker} is "
+                         "missing); build the CMake target umwelt_python_stubs and pass its "
+                         "<build>/client/python/lib with --stubs DIR or UMWELT_PY_STUBS=DIR, or "
+                         "install the package (pip install --no-build-isolation ./client/python)",
+                         EXIT_USAGE)
+    try:
+        import umwelt  # pylint: disable=import-outside-toplevel
+    except ImportError as error:
+        raise AgentError(f"cannot import the umwelt package ({error}); pass --stubs DIR (see "
+                         "--help), run with /usr/bin/python3 and install python3-grpcio and "
+                         "python3-protobuf (deploy/install-deps.sh)", EXIT_USAGE) from None
+    return umwelt
+
+
+# --- The command line --------------------------------------------------------
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(
@@ -352,7 +261,7 @@ def parse_args(argv):
         description="An enactive agent that plays an Umwelt session over gRPC (ExperimentStream) "
                     "using only the results of its experiments.",
         epilog="Exit status: 0 the episode ended (TRUNCATED or CLOSED); 1 an RPC failed or the "
-               "server cannot be used; 2 usage error.")
+               "server cannot be used; 2 usage error; 130 or 143 after SIGINT or SIGTERM.")
     parser.add_argument("--server", default="127.0.0.1:50051", metavar="HOST:PORT",
                         help="the server (default %(default)s)")
     which = parser.add_mutually_exclusive_group(required=True)
@@ -369,8 +278,9 @@ def parse_args(argv):
                         help="a label for people, shown by the server (default '%(default)s')")
     parser.add_argument("--metrics-out", metavar="FILE", help="write the metrics CSV here")
     parser.add_argument("--stubs", metavar="DIR",
-                        help="the generated stubs (default: $UMWELT_PY_STUBS, else "
-                             "build/agents/python/gen of this checkout)")
+                        help="the directory holding the umwelt package (default: "
+                             "$UMWELT_PY_STUBS, else build/client/python/lib of this checkout, "
+                             "else the installed package)")
     parser.add_argument("--timeout", type=float, default=10.0, metavar="S",
                         help="deadline of each unary call, seconds (default %(default)s)")
     parser.add_argument("--wait", type=float, default=120.0, metavar="S",
@@ -421,181 +331,135 @@ def read_file(flag, path, what):
     return data
 
 
-def make_channel(grpc, args):
-    """A plaintext channel, or a TLS one when --tls-ca is given."""
-    if not args.tls_ca:
-        return grpc.insecure_channel(args.server)
-    ca = read_file("--tls-ca", args.tls_ca, b"-----BEGIN CERTIFICATE-----")
-    key = cert = None
-    if args.tls_cert:
-        cert = read_file("--tls-cert", args.tls_cert, b"-----BEGIN CERTIFICATE-----")
-        key = read_file("--tls-key", args.tls_key, b"PRIVATE KEY-----")
-    credentials = grpc.ssl_channel_credentials(
-        root_certificates=ca, private_key=key, certificate_chain=cert)
-    options = []
-    if args.tls_server_name:
-        options.append(("grpc.ssl_target_name_override", args.tls_server_name))
-    return grpc.secure_channel(args.server, credentials, options=options)
+def connect(umwelt, args):
+    """The umwelt.Client of the flags (plaintext, or TLS with --tls-ca);
+    it checks the server's protocol at once."""
+    tls = {}
+    if args.tls_ca:
+        tls["tls_ca"] = read_file("--tls-ca", args.tls_ca, b"-----BEGIN CERTIFICATE-----")
+        if args.tls_cert:
+            tls["tls_cert"] = read_file("--tls-cert", args.tls_cert, b"-----BEGIN CERTIFICATE-----")
+            tls["tls_key"] = read_file("--tls-key", args.tls_key, b"PRIVATE KEY-----")
+        tls["tls_server_name"] = args.tls_server_name
+    token = None
+    if args.admin_token_file:
+        token = read_file("--admin-token-file", args.admin_token_file, None).decode().strip()
+        if not token:
+            raise AgentError(f"--admin-token-file {args.admin_token_file}: the file holds no "
+                             "token", EXIT_USAGE)
+    try:
+        return umwelt.Client(args.server, admin_token=token, timeout=args.timeout, **tls)
+    except ValueError as error:
+        raise AgentError(f"--server {args.server}: {error}", EXIT_USAGE) from None
 
 
-def admin_metadata(args):
-    """The call metadata of CreateSession: the admin token, if one is given."""
-    if not args.admin_token_file:
-        return ()
-    token = read_file("--admin-token-file", args.admin_token_file, None).decode().strip()
-    if not token:
-        raise AgentError(f"--admin-token-file {args.admin_token_file}: the file holds no token",
-                         EXIT_USAGE)
-    return (("authorization", f"Bearer {token}"),)
+# --- The run -----------------------------------------------------------------
 
+class Run:
+    """One episode of the policy in one session, through the umwelt package."""
 
-class Agent:
-    def __init__(self, args, modules):
+    def __init__(self, umwelt, args):
+        self.umwelt = umwelt
         self.args = args
-        self.grpc, self.pb, self.rpc, self.spb, self.wpb = modules
-        self.channel = make_channel(self.grpc, args)
-        self.servers = self.rpc.ServerServiceStub(self.channel)
-        self.sessions = self.rpc.SessionServiceStub(self.channel)
-        self.agents = self.rpc.AgentServiceStub(self.channel)
-        self.join = None
+        self.client = None
+        self.agent = None
 
-    def log(self, text):
-        print(f"{PROG}: {text}", file=sys.stderr, flush=True)
-
-    def unary(self, name, method, request, metadata=()):
-        try:
-            return method(request, timeout=self.args.timeout, metadata=metadata)
-        except self.grpc.RpcError as error:
-            raise rpc_error(name, error) from None
-
-    def check_server(self):
-        info = self.unary("GetServerInfo", self.servers.GetServerInfo,
-                          self.pb.GetServerInfoRequest())
-        if info.protocol != PROTOCOL or info.protocol_revision < PROTOCOL_REVISION:
-            raise AgentError(f"the server at {self.args.server} speaks {info.protocol!r} revision "
-                             f"{info.protocol_revision}; this agent needs {PROTOCOL!r} revision "
-                             f"{PROTOCOL_REVISION} or later")
-
-    def session_info(self, session_id):
-        return self.unary("GetSession", self.sessions.GetSession,
-                          self.pb.GetSessionRequest(session_id=session_id)).session
-
-    def run(self):
+    def start(self):
+        """Connects, opens the metrics file, makes the session (--create) and
+        joins it; the session id."""
         args = self.args
-        self.check_server()
+        self.client = connect(self.umwelt, args)
         try:
-            metrics = MetricsCsv(args.metrics_out) if args.metrics_out else None
+            self.metrics = MetricsCsv(args.metrics_out) if args.metrics_out else None
         except OSError as error:
             raise AgentError(f"cannot write the metrics to {args.metrics_out}: "
                              f"{error.strerror}", EXIT_USAGE) from None
+        session_id = args.session
         if args.create:
-            config = self.spb.SessionConfig(name=f"{args.name} (created by {PROG})")
-            if args.ticks is not None:
-                config.tick_limit = args.ticks
-            created = self.unary("CreateSession", self.sessions.CreateSession,
-                                 self.pb.CreateSessionRequest(config=config),
-                                 metadata=admin_metadata(args))
+            created = self.client.create_session(
+                name=f"{args.name} (created by {PROG})"[:200], ticks=args.ticks)
             session_id = created.session.session_id
             print(f"session {session_id}", flush=True)
-        else:
-            session_id = args.session
-
-        join = self.unary("Join", self.agents.Join, self.pb.JoinRequest(
-            session_id=session_id, name=args.name,
-            body=self.wpb.BodySpec(enactive=self.wpb.EnactiveBody())))
-        self.join = join
+        self.agent = self.umwelt.Agent(self.client, session_id, "enactive", name=args.name,
+                                       wait=args.wait, reconnects=args.reconnects)
+        join = self.agent.join_response
         missing = [EXPERIMENT_NAMES[e] for e in EXPERIMENTS if e not in join.body.experiments]
         if missing:
             raise AgentError(f"the body offered by {session_id} lacks {', '.join(missing)}")
         print(f"joined {session_id} as {join.agent_id}: tick {join.next_tick} of "
               f"{join.tick_limit}, seed {args.seed}, alpha {args.alpha:g}", flush=True)
         if join.status == WAITING:
-            self.log(f"{session_id} is WAITING for more agents to join; the first result "
-                     "comes when they have")
+            log(f"{session_id} is WAITING for more agents to join; the first result comes "
+                "when they have")
+        return session_id
 
-        totals = Totals()
-        policy = Policy(Rng(args.seed), args.alpha)
-        stream = ExperimentStream(self.agents, self.pb, args.wait, args.reconnects, self.log)
-        status = join.status
-        tick, seq, missed = join.next_tick, 0, 0
-        try:
-            experiment = policy.decide() if status in (WAITING, RUNNING) else None
-            while experiment is not None:
-                seq += 1
-                outcome = stream.send(self.pb.Experiment(
-                    session_id=session_id, agent_id=join.agent_id, agent_token=join.agent_token,
-                    tick=tick, seq=seq, experiment=experiment))
-                if outcome.WhichOneof("outcome") == "error":
-                    error = outcome.error
-                    if error.code != self.grpc.StatusCode.FAILED_PRECONDITION.value[0]:
-                        raise AgentError(f"Experiment for tick {tick} failed: "
-                                         f"{_code_name(self.grpc, error.code)}: {error.message}")
-                    # The session ended, or the tick resolved without us
-                    # (lockstep deadline, realtime period): ask where it is.
-                    info = self.session_info(session_id)
-                    if info.status in (TRUNCATED, CLOSED):
-                        status = info.status
-                        break
-                    if info.status == RUNNING and info.tick > tick:
-                        missed += info.tick - tick
-                        tick = info.tick
-                        continue  # the same decision, for the open tick
-                    raise AgentError(f"Experiment for tick {tick} failed: FAILED_PRECONDITION: "
-                                     f"{error.message}")
-                result = outcome.result
-                tenths = valence_tenths(result.experiment, result.success)
-                totals.results += 1
-                totals.successes += int(result.success)
-                totals.steps += int(result.experiment == STEP and result.success)
-                totals.bumps += int(result.experiment == STEP and not result.success)
-                totals.turns += int(result.experiment != STEP)
-                totals.negatives += int(tenths < 0)
-                totals.valence += tenths
-                totals.last_seq = result.seq
-                if metrics:
-                    metrics.tick(result.tick, result.seq, result.experiment, result.success,
-                                 tenths)
-                policy.observe(result.experiment, result.success)
-                status = result.status
-                if status in (TRUNCATED, CLOSED):
-                    break
-                tick = result.tick + 1
-                experiment = policy.decide()
-        finally:
-            stream.close()
+    def play(self, totals):
+        """The policy's experiments until the episode ends; the final status."""
+        policy = Policy(Rng(self.args.seed), self.args.alpha)
+        status = self.agent.status
+        if status not in (WAITING, RUNNING):
+            return status
+        while True:
+            try:
+                result = self.agent.experiment(policy.decide())
+            except self.umwelt.SessionEnded as ended:
+                return {"TRUNCATED": TRUNCATED, "CLOSED": CLOSED}[ended.status]
+            tenths = valence_tenths(result.experiment, result.success)
+            totals.results += 1
+            totals.successes += int(result.success)
+            totals.steps += int(result.experiment == STEP and result.success)
+            totals.bumps += int(result.experiment == STEP and not result.success)
+            totals.turns += int(result.experiment != STEP)
+            totals.negatives += int(tenths < 0)
+            totals.valence += tenths
+            totals.last_seq = result.seq
+            if self.metrics:
+                self.metrics.tick(result.tick, result.seq, result.experiment, result.success,
+                                  tenths)
+            policy.observe(result.experiment, result.success)
+            if result.status in (TRUNCATED, CLOSED):
+                return result.status
 
-        info = self.session_info(session_id)
-        mine = next((a for a in info.agents if a.agent_id == join.agent_id), None)
+    def finish(self, session_id, status, totals):
+        """The metrics' summary row and the summary line, with the server's
+        food and idles (GetSession)."""
+        info = self.client.get_session(session_id)
+        agent_id = self.agent.agent_id
+        mine = next((a for a in info.agents if a.agent_id == agent_id), None)
         if mine is None:
-            raise AgentError(f"GetSession of {session_id} does not list {join.agent_id}")
+            raise AgentError(f"GetSession of {session_id} does not list {agent_id}")
         score = mine.score
-        if metrics:
-            metrics.summary(totals, score.food, score.idles)
-        print(f"summary: session={session_id} agent={join.agent_id} "
+        if self.metrics:
+            self.metrics.summary(totals, score.food, score.idles)
+        print(f"summary: session={session_id} agent={agent_id} "
               f"status={STATUS_NAMES.get(status, status)} ticks={totals.results} "
               f"steps={totals.steps} bumps={totals.bumps} turns={totals.turns} "
               f"negative={totals.negatives} valence={format_tenths(totals.valence)} "
-              f"food={score.food} idles={score.idles} missed={missed} "
-              f"reconnects={stream.reconnects}", flush=True)
+              f"food={score.food} idles={score.idles} missed={self.agent.missed} "
+              f"reconnects={self.agent.reconnects}", flush=True)
+
+    def run(self):
+        session_id = self.start()
+        totals = Totals()
+        status = self.play(totals)
+        self.finish(session_id, status, totals)
 
     def leave(self, timeout=3.0):
         """Best effort, after a failure or a signal: a body that is gone never
         makes a lockstep session wait for it again."""
-        if self.join is None:
-            return
-        try:
-            self.agents.Leave(self.pb.LeaveRequest(
-                session_id=self.join.session_id, agent_id=self.join.agent_id,
-                agent_token=self.join.agent_token), timeout=min(self.args.timeout, timeout))
-        except self.grpc.RpcError:
-            pass
+        if self.agent is not None:
+            try:
+                self.agent.leave(timeout=min(self.args.timeout, timeout))
+            except self.umwelt.UmweltError:
+                pass
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
 
 
-def _code_name(grpc, number):
-    for code in grpc.StatusCode:
-        if code.value[0] == number:
-            return code.name
-    return f"code {number}"
+def log(text):
+    print(f"{PROG}: {text}", file=sys.stderr, flush=True)
 
 
 def main(argv):
@@ -606,22 +470,33 @@ def main(argv):
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
-    agent = None
+    # The package's notices (a lost stream, each reconnection) on stderr.
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
+    logging.getLogger("umwelt").addHandler(handler)
+    run = None
     try:
-        stubs = args.stubs or os.environ.get("UMWELT_PY_STUBS") or default_stubs_dir()
-        agent = Agent(args, load_stubs(stubs))
-        agent.run()
+        given = args.stubs or os.environ.get("UMWELT_PY_STUBS")
+        umwelt = load_umwelt(given or default_package_dir(), bool(given))
+        run = Run(umwelt, args)
+        try:
+            run.run()
+        except umwelt.UmweltError as error:
+            raise AgentError(str(error)) from None
         return EXIT_OK
     except AgentError as error:
-        print(f"{PROG}: {error}", file=sys.stderr, flush=True)
-        if agent:
-            agent.leave()
+        log(str(error))
+        if run:
+            run.leave()
         return error.status
     except Stopped as why:
-        print(f"{PROG}: stopped by {why}; leaving the session", file=sys.stderr, flush=True)
-        if agent:
-            agent.leave(timeout=0.5)  # a stopped agent ends within a second
+        log(f"stopped by {why}; leaving the session")
+        if run:
+            run.leave(timeout=0.5)  # a stopped agent ends within a second
         return 128 + (signal.SIGTERM if str(why) == "SIGTERM" else signal.SIGINT)
+    finally:
+        if run:
+            run.close()
 
 
 if __name__ == "__main__":
