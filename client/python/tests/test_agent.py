@@ -65,12 +65,13 @@ def flaky_proxy(server):
     proxy.wait()
 
 
+@pytest.mark.parametrize("transport", ["auto", "stream"])
 def test_resumes_after_a_lost_connection_with_the_same_tick_and_seq(flaky_proxy, client,
-                                                                    caplog):
+                                                                    caplog, transport):
     sid = client.create_session(ticks=300, seed=3).session.session_id
     caplog.set_level(logging.WARNING, logger="umwelt")
     with umwelt.Client(flaky_proxy) as through_proxy:
-        agent = umwelt.Agent(through_proxy, sid, "enactive", reconnects=5)
+        agent = umwelt.Agent(through_proxy, sid, "enactive", reconnects=5, transport=transport)
         results = play(agent)
     assert agent.reconnects >= 1
     assert "re-sending tick" in caplog.text and "(attempt 1 of 5)" in caplog.text
@@ -81,9 +82,10 @@ def test_resumes_after_a_lost_connection_with_the_same_tick_and_seq(flaky_proxy,
     assert score.steps + score.bumps + turns == 300  # each applied once
 
 
-def test_catches_up_after_a_tick_it_missed(client):
+@pytest.mark.parametrize("transport", ["auto", "stream"])
+def test_catches_up_after_a_tick_it_missed(client, transport):
     sid = client.create_session(ticks=1000, deadline_ms=50).session.session_id
-    agent = umwelt.Agent(client, sid, "enactive")
+    agent = umwelt.Agent(client, sid, "enactive", transport=transport)
     agent.experiment("step")
     time.sleep(0.3)  # the tick's deadline passes: the body idles
     result = agent.experiment("step")
@@ -126,10 +128,11 @@ def test_alive_hook_gives_up_at_once_when_the_server_exited():
         server.stop()
 
 
-def test_each_wait_is_bounded(client):
+@pytest.mark.parametrize("transport", ["auto", "stream"])
+def test_each_wait_is_bounded(client, transport):
     # Two agents must join; one never plays, so a result never comes.
     sid = client.create_session(ticks=10, agents=2, deadline_ms=3_600_000).session.session_id
-    agent = umwelt.Agent(client, sid, "enactive", wait=0.5)
+    agent = umwelt.Agent(client, sid, "enactive", wait=0.5, transport=transport)
     umwelt.Agent(client, sid, "enactive")
     started = time.monotonic()
     with pytest.raises(umwelt.DeadlineExceeded):
@@ -166,15 +169,18 @@ def test_a_group_steps_some_of_its_agents(client):
     group.close()
 
 
-def test_group_refusals_name_the_agent(client):
+@pytest.mark.parametrize("transport", ["auto", "stream"])
+def test_group_refusals_name_the_agent(client, transport):
     sid = client.create_session(ticks=5).session.session_id
     join = client.join(sid, "enactive")
     seat = umwelt.Seat(join)
     seat.token = "0" * 32  # another agent's token, say
-    group = umwelt.AgentGroup(client, [seat])
+    group = umwelt.AgentGroup(client, [seat], transport=transport)
     with pytest.raises(umwelt.Unauthenticated) as caught:
         group.step([umwelt.STEP])
     assert join.agent_id in str(caught.value) and sid in str(caught.value)
     with pytest.raises(ValueError):
         group.step([umwelt.STEP, umwelt.STEP])
     group.close()
+    with pytest.raises(ValueError, match="transport"):
+        umwelt.AgentGroup(client, transport="carrier pigeon")

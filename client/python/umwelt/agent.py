@@ -8,10 +8,10 @@
         agent.leave()
 
 An experiment is sent for the agent's open tick with the next seq. When the
-stream breaks (UNAVAILABLE), a new one is opened after a backoff (0.2 s,
-doubling, at most 2 s; `reconnects` attempts in a row) and the same (tick,
-seq) is sent again: the server applies it once and answers with the same
-Result. An agent that was late (its tick resolved without it) catches up
+connection breaks (UNAVAILABLE), the call is made again on a new stream
+after a backoff (0.2 s, doubling, at most 2 s; `reconnects` attempts in a
+row) with the same (tick, seq): the server applies it once and answers with
+the same Result. An agent that was late (its tick resolved without it) catches up
 with the open tick, counting the ticks it missed. AgentGroup does the same
 for several agents, all their experiments in one request.
 """
@@ -105,13 +105,20 @@ class AgentGroup:
     the longest wait for one response, seconds; reconnects: broken streams
     re-opened in a row before giving up; alive: called before each
     reconnection, False raises ServerExited at once (an embedded server that
-    died). The group owns its stream: close() ends it (harmless twice). Not
-    thread-safe: one thread steps a group.
+    died). transport: "auto" sends a step of one experiment as the unary
+    Experiment call (the same semantics; Python's gRPC serves it on the
+    calling thread, about twice as fast as a stream round trip) and larger
+    steps on the stream; "stream" sends every step on the stream. The group
+    owns its stream: close() ends it (harmless twice). Not thread-safe: one
+    thread steps a group.
     """
 
     def __init__(self, client, seats=(), *, wait: float = 120.0, reconnects: int = 5,
                  backoff: float = 0.1, max_backoff: float = 2.0, lifetime: float = 3600.0,
-                 alive=None):
+                 alive=None, transport: str = "auto"):
+        if transport not in ("auto", "stream"):
+            raise ValueError(f"transport must be 'auto' or 'stream', not {transport!r}")
+        self._unary = transport == "auto"
         self._client = client
         self._seats = list(seats)
         self.wait = check_float("wait", wait, 0.0, None, low_open=True)
@@ -158,7 +165,7 @@ class AgentGroup:
         results = [None] * len(seats)
         pending = list(range(len(seats)))
         while True:
-            response = self._exchange(request, seats, pending)
+            response = self._exchange(request)
             late = []
             for j, outcome in zip(pending, response.outcomes):
                 if outcome.HasField("result"):
@@ -204,7 +211,9 @@ class AgentGroup:
 
     # --- the stream, resumption -------------------------------------------
 
-    def _exchange(self, request, seats, pending):
+    def _exchange(self, request):
+        if self._unary and len(request.experiments) == 1:
+            return self._exchange_unary(request)
         failures = 0
         while True:
             if self._stream is None:
@@ -217,7 +226,7 @@ class AgentGroup:
                 self._stream = None
                 if self._renewable(error):
                     continue
-                failures = self._before_retry(error, failures, request, seats, pending)
+                failures = self._before_retry(error, failures, request)
                 continue
             if len(response.outcomes) != len(request.experiments):
                 raise errors.UmweltError("ExperimentStream", grpc.StatusCode.UNKNOWN,
@@ -225,13 +234,38 @@ class AgentGroup:
                                          f"{len(response.outcomes)} outcomes")
             return response
 
+    def _exchange_unary(self, request):
+        """The response the stream would give to `request` (one
+        experiment), from the unary Experiment call."""
+        experiment = request.experiments[0]
+        response = umwelt_pb2.ExperimentStreamResponse()
+        failures = 0
+        while True:
+            try:
+                result = self._client.experiment(experiment, timeout=self.wait)
+                response.outcomes.add().result.CopyFrom(result)
+                return response
+            except errors.Unavailable as error:
+                failures = self._before_retry(error, failures, request)
+            except errors.DeadlineExceeded:
+                raise errors.DeadlineExceeded(
+                    "Experiment", grpc.StatusCode.DEADLINE_EXCEEDED,
+                    f"no answer within {self.wait:g} s (the wait for one result)",
+                    f"for tick {experiment.tick} of {experiment.agent_id} in "
+                    f"{experiment.session_id}") from None
+            except errors.UmweltError as error:  # a refusal, as the stream reports it
+                outcome = response.outcomes.add()
+                outcome.error.code = error.code.value[0]
+                outcome.error.message = error.details
+                return response
+
     def _renewable(self, error) -> bool:
         """A stream that reached its own deadline (lifetime) is replaced at
         once, without counting as a failure."""
         return (error.code == grpc.StatusCode.DEADLINE_EXCEEDED
                 and time.monotonic() - self._opened >= 0.99 * self._lifetime)
 
-    def _before_retry(self, error, failures, request, seats, pending) -> int:
+    def _before_retry(self, error, failures, request) -> int:
         """Sleeps before the next attempt, or raises `error` (or
         ServerExited) when there is none."""
         if error.code != grpc.StatusCode.UNAVAILABLE:
@@ -284,20 +318,21 @@ class Agent:
     tick (see the module's doc).
 
     client: the umwelt.Client (borrowed; it must outlive the agent). body:
-    "enactive", "scoped" (with scope) or a BodySpec. The agent owns its
+    "enactive", "scoped" (with scope) or a BodySpec; wait, reconnects,
+    alive and transport as for AgentGroup. The agent owns its
     stream; leave() removes its body (then close() the stream), close() does
     both and is harmless twice. Not thread-safe: one thread uses an agent.
     """
 
     def __init__(self, client, session_id: str, body="enactive", *, scope: float | None = None,
                  packed_percept: bool = True, name: str = "", wait: float = 120.0,
-                 reconnects: int = 5, alive=None):
+                 reconnects: int = 5, alive=None, transport: str = "auto"):
         self._client = client
         self.join_response = client.join(session_id, body, scope=scope,
                                          packed_percept=packed_percept, name=name)
         self._seat = Seat(self.join_response)
         self._group = AgentGroup(client, [self._seat], wait=wait, reconnects=reconnects,
-                                 alive=alive)
+                                 alive=alive, transport=transport)
         self._left = False
 
     @property

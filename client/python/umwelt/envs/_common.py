@@ -211,6 +211,7 @@ class ScopedCodec:
     def __init__(self, scope: float, width: int, height: int):
         self.radius = min(int(math.floor(scope)), max(width, height) - 1)
         self.side = 2 * self.radius + 1
+        self._geometry = {}
         self.space = spaces.Dict({
             "cells": spaces.Box(0, 4, (self.side, self.side), np.uint8),
             "heading": spaces.Discrete(4),
@@ -253,42 +254,48 @@ class ScopedCodec:
 
     def write_results(self, batch: dict, indices, results) -> np.ndarray:
         """write() for rows `indices` (a list) of `results` (Results of
-        scoped bodies), the packed boxes placed by a few numpy operations
-        over all of them; returns the (success, status, experiment, reward)
-        of each result as an (n, 4) float64 array."""
+        scoped bodies), the packed boxes placed by one numpy assignment for
+        all of them; returns the (success, status, experiment, reward) of
+        each result as an (n, 4) float64 array."""
         rows = [(r.success, r.status, r.experiment, r.reward, p.position.x, p.position.y,
-                 p.heading, k.min_x, k.min_y, k.width, k.height)
+                 p.heading, k.min_x - p.position.x, k.min_y - p.position.y, k.width, k.height,
+                 k.kinds)
                 for r in results for p in (r.percept,) for k in (p.packed,)]
-        table = np.array(rows, np.float64).reshape(len(rows), 11)
         if not rows:
-            return table[:, :4]
-        x, y, heading, min_x, min_y, w, h = table[:, 4:].astype(np.int64).T
+            return np.zeros((0, 4))
+        table = np.array([row[:11] for row in rows], np.float64)
         at = np.asarray(indices, np.int64)
-        batch["heading"][at] = np.maximum(heading - 1, 0)
-        batch["position"][at, 0] = x
-        batch["position"][at, 1] = y
-        batch["cells"][at] = 0
-        for j in np.flatnonzero(w == 0).tolist():  # a server without packed percepts
-            self.write(batch, indices[j], results[j].percept)
-        self._place(batch["cells"], at, x, y, min_x, min_y, w, h,
-                    b"".join(r.percept.packed.kinds for r in results))
+        batch["heading"][at] = np.maximum(table[:, 6] - 1, 0)
+        batch["position"][at] = table[:, 4:6]
+        cells = batch["cells"]
+        cells[at] = 0
+        cache, make = self._geometry, self._box_geometry
+        places = [cache.get(row[7:11]) or make(row[7:11]) for row in rows]
+        if all(place is not None and place[1] for place in places):
+            kinds = np.frombuffer(b"".join(row[11] for row in rows), np.uint8)
+            targets = np.concatenate([place[0] for place in places])
+            if kinds.size != targets.size:
+                raise ValueError("a packed percept does not hold width x height bytes")
+            sizes = [place[0].size for place in places]
+            cells.reshape(len(cells), -1)[np.repeat(at, sizes), targets] = kinds
+        else:  # a box not all inside the window, or cells not packed
+            for i, result in zip(indices, results):
+                self.write(batch, i, result.percept)
         return table[:, :4]
 
-    def _place(self, cells, at, x, y, min_x, min_y, w, h, blob) -> None:
-        """Copies each packed box (row-major in `blob`) to its rows' cells."""
-        sizes = w * h
-        kinds = np.frombuffer(blob, np.uint8)
-        if kinds.size != sizes.sum():
-            raise ValueError("a packed percept does not hold width x height bytes")
-        if kinds.size == 0:
-            return
-        each = np.repeat(np.arange(len(at)), sizes)
-        local = np.arange(kinds.size) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-        width = w[each]
-        ty = local // width + (min_y - y + self.radius)[each]
-        tx = local % width + (min_x - x + self.radius)[each]
-        keep = (ty >= 0) & (ty < self.side) & (tx >= 0) & (tx < self.side)
-        cells[at[each[keep]], ty[keep], tx[keep]] = kinds[keep]
+    def _box_geometry(self, key):
+        """For a packed box whose north-west corner is (dx, dy) from the
+        body, w x h: the flat window cells its bytes go to, and whether all
+        of them fall inside the window (as they do when the server packs the
+        perceived cells). Cached: a maze and a scope make few boxes."""
+        dx, dy, w, h = key
+        if w == 0:
+            return None  # not packed
+        ys, xs = np.divmod(np.arange(w * h), w)
+        ty, tx = ys + dy + self.radius, xs + dx + self.radius
+        inside = bool(((ty >= 0) & (ty < self.side) & (tx >= 0) & (tx < self.side)).all())
+        self._geometry[key] = (ty * self.side + tx, inside)
+        return self._geometry[key]
 
 
 class EnactiveCodec:

@@ -218,6 +218,13 @@ class ParallelEnv(ParallelBase):
                 self._group.close()
             self._link.close()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
     def __del__(self):
         link = getattr(self, "_link", None)
         if link is not None and not getattr(self, "_closed", True):

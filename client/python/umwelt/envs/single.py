@@ -173,6 +173,13 @@ class UmweltEnv(Env):
                 self._group.close()
             self._link.close()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
     def __del__(self):
         # An env dropped without close(): stop what it started, no calls.
         link = getattr(self, "_link", None)

@@ -296,6 +296,13 @@ class UmweltVectorEnv(VectorEnv):
         self.close_extras(**kwargs)
         self.closed = True
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
     def __del__(self):
         link = getattr(self, "_link", None)
         if link is not None and not getattr(self, "closed", True):
