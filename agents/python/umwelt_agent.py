@@ -220,8 +220,9 @@ class AgentError(Exception):
         self.status = status
 
 
-class Stopped(Exception):
-    """SIGINT or SIGTERM arrived."""
+class Stopped(BaseException):
+    """SIGINT or SIGTERM arrived. A BaseException, as KeyboardInterrupt is, so
+    that no `except Exception` on its way (gRPC's, logging's) swallows it."""
 
 
 # --- The package -------------------------------------------------------------
@@ -380,8 +381,10 @@ class Run:
                 name=f"{args.name} (created by {PROG})"[:200], ticks=args.ticks)
             session_id = created.session.session_id
             print(f"session {session_id}", flush=True)
+        # One experiment per ExperimentStream request, as the Node agent sends.
         self.agent = self.umwelt.Agent(self.client, session_id, "enactive", name=args.name,
-                                       wait=args.wait, reconnects=args.reconnects)
+                                       wait=args.wait, reconnects=args.reconnects,
+                                       transport="stream")
         join = self.agent.join_response
         missing = [EXPERIMENT_NAMES[e] for e in EXPERIMENTS if e not in join.body.experiments]
         if missing:
