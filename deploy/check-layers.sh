@@ -8,7 +8,8 @@
 #   server/record    recording files
 #   server/service   sessions, services, recorder, embeddable server
 #   server/main.cc   umwelt-server
-#   client           the client library
+#   client           the client library (client/python, the Python package,
+#                    has no C++: its only dependency is proto/)
 #   agents/el, agents/rl   the agents' logic (world only)
 #   agents/harness   the agents' gRPC harness (client, el, rl; no server)
 #   experiments      sweeps, the runner, the report

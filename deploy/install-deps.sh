@@ -34,6 +34,9 @@ build_pkgs=(
   libcpp-httplib-dev
   clang-14 clang-format-14 libclang-rt-14-dev
   python3 python3-grpcio python3-protobuf
+  # The Python package (client/python): pip installs it offline into a venv
+  # that sees these (python3 -m venv --system-site-packages).
+  python3-numpy python3-venv python3-pip python3-setuptools python3-wheel
   gnuplot-nox openssl
   shellcheck yamllint python3-yaml iproute2
 )
@@ -43,8 +46,9 @@ build_pkgs=(
 # deploy/slurm-test.sh runs a one-node Slurm cluster (slurm-wlm, munge);
 # check-deploy.sh reads the Kubernetes manifests with kubectl; the
 # sanitizer builds name frames, and match deploy/tsan.supp and lsan.supp,
-# only through llvm-symbolizer (llvm-14).
-test_pkgs=(chromium docker.io docker-compose debootstrap slurm-wlm munge llvm-14)
+# only through llvm-symbolizer (llvm-14); the Python package's tests run
+# under pytest.
+test_pkgs=(chromium docker.io docker-compose debootstrap slurm-wlm munge llvm-14 python3-pytest)
 # kubectl may come from elsewhere (a cloud SDK's package); Debian's would conflict.
 if ! command -v kubectl >/dev/null 2>&1; then test_pkgs+=(kubernetes-client); fi
 # Node.js may come from elsewhere with npm inside it; Debian's npm would conflict.

@@ -90,6 +90,7 @@ version chromium chromium --version
 version docker docker --version
 version slurm env PATH="$PATH:/usr/sbin" slurmctld -V
 version python3 /usr/bin/python3 --version
+version pytest /usr/bin/python3 -m pytest --version
 if [ "$tsan" = 1 ] || [ "$asan" = 1 ]; then require_symbolizer; fi
 
 step "clang-format (Google style)"
