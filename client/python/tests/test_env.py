@@ -269,3 +269,24 @@ def test_the_server_next_to_the_build_tree_is_found(monkeypatch):
     expected = os.path.normpath(os.path.join(package, "..", "..", "..", "..", "bin",
                                              "umwelt-server"))
     assert umwelt.find_server_binary() == expected
+
+
+def test_a_config_of_ones_own_is_kept(server):
+    env = UmweltEnv(server.address, config={"maze": {"builtin": "open-8x10"}, "tickLimit": 30,
+                                            "food": {"initial": 2}})
+    try:
+        env.reset(seed=1)
+        config = env.client.get_session(env.session_id).config
+        assert config.maze.builtin == "open-8x10" and config.tick_limit == 30
+        assert config.food.initial == 2 and config.seed == 1 and config.agents == 1
+        assert config.clock.deadline_ms == 3_600_000  # the env's default
+    finally:
+        env.close()
+    env = UmweltEnv(server.address, maze="open-8x10", ticks=40, deadline_ms=500)
+    try:
+        env.reset(seed=1)
+        config = env.client.get_session(env.session_id).config
+        assert (config.maze.builtin, config.tick_limit, config.clock.deadline_ms) == \
+            ("open-8x10", 40, 500)
+    finally:
+        env.close()

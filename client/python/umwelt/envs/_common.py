@@ -97,8 +97,17 @@ class Settings:
         self.timeout = check_float("timeout", timeout, 0.0, None, low_open=True)
         self.wait = check_float("wait", wait, 0.0, None, low_open=True)
         self.reconnects = check_int("reconnects", reconnects, 0)
-        self.base = session_config(config, maze=maze, ticks=ticks,
-                                   deadline_ms=deadline_ms, name=self.name[:200])
+        # Unset here and in the config: the paper's maze and tick limit, and
+        # a lockstep deadline of an hour (a learner may pause between steps).
+        self.base = session_config(config, maze=maze, ticks=ticks, deadline_ms=deadline_ms)
+        if not self.base.HasField("maze"):
+            self.base.maze.builtin = "paper-8x10"
+        if not self.base.HasField("tick_limit"):
+            self.base.tick_limit = 1000
+        if not self.base.clock.HasField("deadline_ms"):
+            self.base.clock.deadline_ms = 3_600_000
+        if not self.base.name:
+            self.base.name = self.name[:200]
         mode = self.base.clock.mode
         if mode not in (session_pb2.CLOCK_MODE_UNSPECIFIED, session_pb2.CLOCK_MODE_LOCKSTEP):
             raise ValueError("the envs play lockstep sessions: config.clock.mode must be "
@@ -327,9 +336,7 @@ class Episode:
         self._link = link
         client = link.client
         if joins is None:
-            created = client.create_session(settings.config(seed, len(names))).session
-            joins = [client.join(created.session_id, settings.spec(settings.body(i)), name=name)
-                     for i, name in enumerate(names)]
+            joins = self._make(client, settings, seed, names)
         self.session_id = joins[0].session_id
         self.seats = [Seat(j) for j in joins]
         self.tick_limit = joins[0].tick_limit
@@ -338,6 +345,21 @@ class Episode:
         if settings.watch:
             self.view = WorldView()
             self._watch = client.stream_ticks(self.session_id, wait=settings.wait)
+
+    @staticmethod
+    def _make(client, settings, seed, names) -> list:
+        """A new session and the Joins of its agents; the session is closed
+        again when a Join fails."""
+        created = client.create_session(settings.config(seed, len(names))).session
+        try:
+            return [client.join(created.session_id, settings.spec(settings.body(i)), name=name)
+                    for i, name in enumerate(names)]
+        except errors.UmweltError:
+            try:
+                client.close_session(created.session_id)
+            except errors.UmweltError:
+                pass
+            raise
 
     def ready(self) -> "Episode":
         """Reads the tick stream's first keyframe (when watching)."""
@@ -392,8 +414,15 @@ def open_episodes(link: ServerLink, settings: Settings, seeds, name: str) -> lis
     StreamTicks calls of all in flight together."""
     client = link.client
     created = client.create_sessions([settings.config(seed, 1) for seed in seeds])
-    kind = settings.body(0)
-    joins = client.join_all([c.session.session_id for c in created], settings.spec(kind),
-                            name=name)
+    ids = [c.session.session_id for c in created]
+    try:
+        joins = client.join_all(ids, settings.spec(settings.body(0)), name=name)
+    except errors.UmweltError:
+        for session_id in ids:
+            try:
+                client.close_session(session_id)
+            except errors.UmweltError:
+                pass
+        raise
     episodes = [Episode(link, settings, None, [name], joins=[j]) for j in joins]
     return [e.ready() for e in episodes]

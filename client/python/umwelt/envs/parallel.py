@@ -39,9 +39,9 @@ class ParallelEnv(ParallelBase):
                 "is_parallelizable": True}
 
     def __init__(self, server=None, *, num_agents: int = 2, body="scoped", scope: float = 4.0,
-                 maze: str = "paper-8x10", ticks: int = 1000, config=None,
+                 maze: str | None = None, ticks: int | None = None, config=None,
                  intrinsic_reward: bool = False, valences=None, state_hash: bool = True,
-                 render_mode: str | None = None, deadline_ms: int = 3_600_000,
+                 render_mode: str | None = None, deadline_ms: int | None = None,
                  name: str = "pettingzoo ParallelEnv", timeout: float = 10.0, wait: float = 60.0,
                  reconnects: int = 3, server_bin=None):
         count = check_int("num_agents", num_agents, 1, 4096)

@@ -34,6 +34,12 @@ class UmweltEnv(Env):
     "tick" and, after a step, "success" and "food" (eaten so far).
     render_mode="ansi": render() returns the frame `umwelt watch` draws.
 
+    The session: maze (a built-in name or maze text), ticks (its tick
+    limit) and deadline_ms (the lockstep deadline, which a learner's pause
+    between steps must not pass) default to config's, else "paper-8x10",
+    1000 and an hour; config (a SessionConfig or its JSON dict) sets the
+    rest, with a lockstep clock; the env sets the seed and the agents.
+
     server: None (start an embedded server; server_bin or UMWELT_SERVER_BIN
     name its binary), "HOST:PORT", or a umwelt.Client (borrowed). The env
     owns its session, its stream and an embedded server; close() ends them
@@ -43,9 +49,9 @@ class UmweltEnv(Env):
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, server=None, *, body: str = "scoped", scope: float = 4.0,
-                 maze: str = "paper-8x10", ticks: int = 1000, config=None,
+                 maze: str | None = None, ticks: int | None = None, config=None,
                  intrinsic_reward: bool = False, valences=None, state_hash: bool = True,
-                 render_mode: str | None = None, deadline_ms: int = 3_600_000,
+                 render_mode: str | None = None, deadline_ms: int | None = None,
                  name: str = "gymnasium UmweltEnv", timeout: float = 10.0, wait: float = 60.0,
                  reconnects: int = 3, server_bin=None):
         if not isinstance(body, str):

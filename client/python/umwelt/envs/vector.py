@@ -51,9 +51,9 @@ class UmweltVectorEnv(VectorEnv):
     metadata = {"render_modes": ["ansi"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 8, server=None, *, body: str = "scoped",
-                 scope: float = 4.0, maze: str = "paper-8x10", ticks: int = 1000, config=None,
+                 scope: float = 4.0, maze: str | None = None, ticks: int | None = None, config=None,
                  intrinsic_reward: bool = False, valences=None, state_hash: bool = False,
-                 render_mode: str | None = None, deadline_ms: int = 3_600_000,
+                 render_mode: str | None = None, deadline_ms: int | None = None,
                  name: str = "gymnasium UmweltVectorEnv", timeout: float = 10.0,
                  wait: float = 60.0, reconnects: int = 3, server_bin=None):
         self.num_envs = check_int("num_envs", num_envs, 1, 1 << 20)
@@ -140,7 +140,12 @@ class UmweltVectorEnv(VectorEnv):
                 self._episodes[i].close()
                 self._episodes[i] = None
         seeds = [self._pending_seeds[i] for i in indices]
-        opened = _common.open_episodes(self._link, self.settings, seeds, self.settings.name[:200])
+        try:
+            opened = _common.open_episodes(self._link, self.settings, seeds,
+                                           self.settings.name[:200])
+        except BaseException:
+            self._playing = False  # some envs have no session: reset() them all
+            raise
         for i, episode in zip(indices, opened):
             self._episodes[i] = episode
             if self._playing:
@@ -165,7 +170,8 @@ class UmweltVectorEnv(VectorEnv):
         indices = [int(i) for i in np.flatnonzero(mask)]
         self._pending_seeds = {i: self._world_seed(i, seeds[i]) for i in indices}
         if not self._playing and len(indices) < self.num_envs:
-            raise RuntimeError("the first reset() must reset every env (no reset_mask)")
+            raise RuntimeError("the first reset() (and the one after a failed reset) must "
+                               "reset every env: no reset_mask")
         self._restart(indices)
         self._playing = True
         self._autoreset[indices] = False
