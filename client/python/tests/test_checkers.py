@@ -73,7 +73,7 @@ def test_sync_vector_env_of_the_single_env_equals_the_vector_env(server):
 
 
 def test_gymnasium_vector_wrappers_take_the_vector_env(server):
-    gymnasium = gymnasium_or_skip()
+    gymnasium_or_skip()
     from gymnasium.wrappers.vector import RecordEpisodeStatistics  # pylint: disable=C0415
     env = RecordEpisodeStatistics(UmweltVectorEnv(4, server.address, ticks=10))
     env.reset(seed=1)

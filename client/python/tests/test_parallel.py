@@ -1,7 +1,6 @@
 """umwelt.envs.ParallelEnv: PettingZoo's parallel API over one multi-agent
 lockstep session."""
 
-import numpy as np
 import pytest
 
 import umwelt

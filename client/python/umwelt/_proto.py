@@ -4,6 +4,9 @@ The stubs are generated from proto/ when the package is built (setup.py's
 build_py); a source checkout has none.
 """
 
+__all__ = ["recording_pb2", "recording_pb2_grpc", "session_pb2", "umwelt_pb2",
+           "umwelt_pb2_grpc", "world_pb2"]
+
 try:
     from umwelt.v1 import (  # noqa: F401  (re-exported)
         recording_pb2,
