@@ -71,8 +71,10 @@ class ParallelEnv(ParallelBase):
                         for a, k in self._kinds.items()}
         self.observation_spaces = {a: c.space for a, c in self._codecs.items()}
         self.action_spaces = {a: spaces.Discrete(3) for a in self.possible_agents}
+        # Every step is one ExperimentStream request, of one agent too.
         self._group = AgentGroup(self._link.client, wait=self.settings.wait,
-                                 reconnects=self.settings.reconnects, alive=self._link.alive)
+                                 reconnects=self.settings.reconnects, alive=self._link.alive,
+                                 transport="stream")
         self._np_random = None
 
     def observation_space(self, agent):

@@ -81,8 +81,10 @@ class UmweltVectorEnv(VectorEnv):
         self.single_action_space = spaces.Discrete(3)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        # Every step is one ExperimentStream request, of one agent too.
         self._group = AgentGroup(self._link.client, wait=self.settings.wait,
-                                 reconnects=self.settings.reconnects, alive=self._link.alive)
+                                 reconnects=self.settings.reconnects, alive=self._link.alive,
+                                 transport="stream")
         self._rngs = [None] * self.num_envs
         self._obs = self._codec.batch(self.num_envs)
         self._rewards = np.zeros(self.num_envs, np.float64)
