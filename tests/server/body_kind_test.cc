@@ -107,8 +107,8 @@ TEST(BodyKind, RewardsNamesAndSameness) {
 TEST(Keyframe, RoundTripsTheWorldAndKeepsTheRewardSum) {
   auto world = PaperWorld(2);
   for (int t = 0; t < 40; ++t) {
-    const auto e = t % 4 == 3 ? world::Experiment::kTurnLeft
-                              : world::Experiment::kStep;
+    const auto e =
+        t % 4 == 3 ? world::Experiment::kTurnLeft : world::Experiment::kStep;
     const std::optional<world::Experiment> intents[] = {e, e};
     ASSERT_TRUE(world->Step(intents).ok());
   }
