@@ -72,7 +72,7 @@ check_flags() {  # BINARY_PATH NAME FILE FLAG...
   help=$(
     "$bin" --help 2>&1
     if [ "$name" = umwelt ]; then
-      for sub in sweep merge watch health session; do "$bin" "$sub" --help 2>/dev/null || true; done
+      for sub in sweep merge watch health session reproduce; do "$bin" "$sub" --help 2>/dev/null || true; done
       "$bin" session create --help 2>/dev/null || true
     fi
   )
@@ -105,7 +105,7 @@ cli_bin=$build/bin/umwelt
 for file in deploy/compose.yaml deploy/k8s/*.yaml; do
   mapfile -t sflags < <(server_flags "$file")
   [ ${#sflags[@]} -eq 0 ] || check_flags "$server_bin" umwelt-server "$file" "${sflags[@]}"
-  mapfile -t cflags < <(flags_after 'umwelt (--server|sweep|merge|watch|session)' "$file")
+  mapfile -t cflags < <(flags_after 'umwelt (--server|sweep|merge|watch|session|reproduce)' "$file")
   [ ${#cflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$file" "${cflags[@]}"
   for agent in el rl; do
     mapfile -t aflags < <(flags_after "umwelt-$agent " "$file")
@@ -119,7 +119,7 @@ mapfile -t hflags < <(grep -E '^ *CMD \["umwelt"' "$dockerfile" | grep -oE -- '-
 [ ${#hflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$dockerfile HEALTHCHECK" "${hflags[@]}"
 for file in deploy/slurm/*.sbatch; do
   # shellcheck disable=SC2016 # the literal text $umwelt of the scripts
-  mapfile -t cflags < <(flags_after '"\$umwelt" (sweep|merge)' "$file")
+  mapfile -t cflags < <(flags_after '"\$umwelt" (sweep|merge|reproduce)' "$file")
   [ ${#cflags[@]} -eq 0 ] || check_flags "$cli_bin" umwelt "$file" "${cflags[@]}"
 done
 while read -r spec; do
@@ -184,7 +184,7 @@ for path, d in docs:
                 grpc = c.get(probe, {}).get("grpc")
                 if not grpc or grpc.get("port") not in ports:
                     problems.append(f"{name}: no gRPC {probe} on a container port")
-    if d["kind"] == "Job" and "umwelt sweep" in str(pod):
+    if d["kind"] == "Job" and ("umwelt sweep" in str(pod) or "--shard" in str(pod)):
         spec = d["spec"]
         if spec.get("completionMode") != "Indexed":
             problems.append(f"{name}: a sharded sweep must be an Indexed Job")
@@ -200,10 +200,12 @@ PY
 then
   fail "the Kubernetes manifests are inconsistent (see above)"
 fi
-merge_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-merge.yaml | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
-job_shards=$(grep -A1 'name: SHARDS' deploy/k8s/sweep-job.yaml | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
-[ "$merge_shards" = "$job_shards" ] ||
-  fail "deploy/k8s: the sweep has SHARDS=$job_shards but the merge step SHARDS=$merge_shards"
+for job in sweep factorial; do
+  merge_shards=$(grep -A1 'name: SHARDS' "deploy/k8s/$job-merge.yaml" | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
+  job_shards=$(grep -A1 'name: SHARDS' "deploy/k8s/$job-job.yaml" | sed -nE 's/.*value: "?([0-9]+)"?/\1/p')
+  [ "$merge_shards" = "$job_shards" ] ||
+    fail "deploy/k8s: the $job has SHARDS=$job_shards but its merge step SHARDS=$merge_shards"
+done
 
 # --- the Kubernetes manifests through kubectl, offline ------------------------
 # (no API server to apply to): kubectl kustomize reads every object as the

@@ -7,6 +7,8 @@
 # array of shards and the merge job after it, and the merged trials.csv and
 # windows.csv must equal an unsharded run of the same spec, row for row
 # (apart from trials.csv's wall_s, the one column the spec does not fix).
+# Then submit.sh --factorial runs a small factorial (2 runs per setting) in
+# 2 shards, and its merge job must write FACTORIAL.md.
 #
 #   deploy/slurm-test.sh [--paper] [BUILD_DIR]     (default: build)
 #
@@ -173,39 +175,45 @@ EOF
 fi
 
 # --- the sharded run on Slurm, and the same spec unsharded -----------------------
+job_state() { timeout 10 scontrol show job "$1" 2>/dev/null | grep -oE 'JobState=[A-Z_]+' | cut -d= -f2 | sort -u | tr '\n' ' '; }
+# Submits with submit.sh ARGS..., waits for the merge job (at most $limit s)
+# and sets array, merge and sharded_s; dies with the jobs' logs otherwise.
+submit_and_wait() {
+  local submitted ms start
+  start=$(date +%s)
+  submitted=$(UMWELT=$umwelt timeout 60 "$repo/deploy/slurm/submit.sh" "$@") ||
+    die "deploy/slurm/submit.sh $* failed or did not return within 60 s"
+  echo "  $submitted"
+  array=$(sed -nE 's/^[a-z]+ array job ([0-9]+).*/\1/p' <<<"$submitted")
+  merge=$(sed -nE 's/.*merge job ([0-9]+).*/\1/p' <<<"$submitted")
+  if [ -z "$array" ] || [ -z "$merge" ]; then die "submit.sh did not print the two job ids"; fi
+  while :; do
+    ms=$(job_state "$merge")
+    case "$ms" in
+      "COMPLETED ") break ;;
+      *FAILED* | *CANCELLED* | *TIMEOUT* | *NODE_FAIL* | *OUT_OF_MEMORY*) break ;;
+    esac
+    if [ $(($(date +%s) - start)) -gt "$limit" ]; then
+      scancel "$array" "$merge" 2>/dev/null || true
+      die "the array and merge jobs did not finish within $limit s (array: $(job_state "$array"), merge: $ms)"
+    fi
+    # The merge job waits forever (DependencyNeverSatisfied) if a task failed.
+    if timeout 10 scontrol show job "$merge" 2>/dev/null | grep -q DependencyNeverSatisfied; then
+      ms="dependency never satisfied (a shard failed)"
+      break
+    fi
+    sleep 2
+  done
+  sharded_s=$(($(date +%s) - start))
+  if [ "$ms" != "COMPLETED " ]; then
+    tail -n 20 "$tmp"/work/umwelt-*.log >&2 2>/dev/null || true
+    die "the merge job is $ms (array: $(job_state "$array"))"
+  fi
+  say "array job $array ($(job_state "$array")) and merge job $merge: COMPLETED in $sharded_s s"
+}
 cd "$tmp/work"
 out=$tmp/work/sweep-out
-start=$(date +%s)
-submitted=$(UMWELT=$umwelt timeout 60 "$repo/deploy/slurm/submit.sh" -n "$shards" "$spec" "$out") ||
-  die "deploy/slurm/submit.sh failed or did not return within 60 s"
-echo "  $submitted"
-array=$(sed -nE 's/^sweep array job ([0-9]+).*/\1/p' <<<"$submitted")
-merge=$(sed -nE 's/.*merge job ([0-9]+).*/\1/p' <<<"$submitted")
-if [ -z "$array" ] || [ -z "$merge" ]; then die "submit.sh did not print the two job ids"; fi
-job_state() { timeout 10 scontrol show job "$1" 2>/dev/null | grep -oE 'JobState=[A-Z_]+' | cut -d= -f2 | sort -u | tr '\n' ' '; }
-while :; do
-  ms=$(job_state "$merge")
-  case "$ms" in
-    "COMPLETED ") break ;;
-    *FAILED* | *CANCELLED* | *TIMEOUT* | *NODE_FAIL* | *OUT_OF_MEMORY*) break ;;
-  esac
-  if [ $(($(date +%s) - start)) -gt "$limit" ]; then
-    scancel "$array" "$merge" 2>/dev/null || true
-    die "the array and merge jobs did not finish within $limit s (array: $(job_state "$array"), merge: $ms)"
-  fi
-  # The merge job waits forever (DependencyNeverSatisfied) if a task failed.
-  if timeout 10 scontrol show job "$merge" 2>/dev/null | grep -q DependencyNeverSatisfied; then
-    ms="dependency never satisfied (a shard failed)"
-    break
-  fi
-  sleep 2
-done
-sharded_s=$(($(date +%s) - start))
-if [ "$ms" != "COMPLETED " ]; then
-  tail -n 20 "$tmp"/work/umwelt-*.log >&2 2>/dev/null || true
-  die "the merge job is $ms (array: $(job_state "$array"))"
-fi
-say "array job $array ($shards tasks: $(job_state "$array")) and merge job $merge: COMPLETED in $sharded_s s"
+submit_and_wait -n "$shards" "$spec" "$out"
 sed 's/^/  /' "$tmp/work/umwelt-merge-$merge.log"
 
 start=$(date +%s)
@@ -229,4 +237,12 @@ for f in trials.csv windows.csv; do
 done
 rows=$(($(wc -l <"$out/merged/trials.csv") - 1))
 say "merged trials.csv ($rows trials) and windows.csv equal the unsharded run's, row for row (wall_s aside)"
-say "passed: $shards shards on Slurm in $sharded_s s (with the merge), unsharded $whole_s s"
+sweep_s=$sharded_s
+
+# --- the factorial in 2 shards of 2 runs per setting, merged: its report ----------
+submit_and_wait --factorial -n 2 "$tmp/work/factorial-out" 2
+report=$tmp/work/factorial-out/merged/FACTORIAL.md
+[ -f "$report" ] || die "the factorial's merge wrote no FACTORIAL.md"
+grep -q 'The best-fitting reading' "$report" || die "FACTORIAL.md names no best-fitting reading"
+say "the factorial (2 shards, 2 runs per setting): FACTORIAL.md written by the merge in $sharded_s s"
+say "passed: $shards shards on Slurm in $sweep_s s (with the merge), unsharded $whole_s s; the factorial in $sharded_s s"

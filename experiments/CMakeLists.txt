@@ -6,6 +6,8 @@ add_library(umwelt_experiments STATIC
   agent_kinds.cc
   batch_driver.cc
   claims.cc
+  factorial.cc
+  factorial_report.cc
   figures.cc
   in_process_trial.cc
   paper_data.cc
@@ -19,7 +21,9 @@ add_library(umwelt_experiments STATIC
   spec_words.cc
   statistics.cc
   subprocess.cc
-  tick_meter.cc)
+  tick_meter.cc
+  trap_stats.cc
+  traps.cc)
 target_include_directories(umwelt_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(umwelt_experiments
   PUBLIC umwelt_client umwelt_harness umwelt_service umwelt_wire umwelt_world

@@ -50,6 +50,12 @@ absl::Status ResolveEl(const std::string& path, SweepArm* arm) {
     return s;
   }
   if (absl::Status s = ResolveChoice(
+          path + ".probability", arm->probability(), sv1::EL_PROBABILITY_SHARE,
+          sv1::ElProbability_IsValid, &SweepArm::set_probability, arm);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = ResolveChoice(
           path + ".depth_counts", arm->depth_counts(),
           sv1::EL_DEPTH_COUNTS_INTENDED_STEPS, sv1::ElDepthCounts_IsValid,
           &SweepArm::set_depth_counts, arm);
@@ -178,6 +184,11 @@ const OwnedField kOwnedFields[] = {
        return a.depth_counts() != sv1::EL_DEPTH_COUNTS_UNSPECIFIED;
      },
      true, false, false, "applies to EL arms only"},
+    {"probability",
+     [](const SweepArm& a) {
+       return a.probability() != sv1::EL_PROBABILITY_UNSPECIFIED;
+     },
+     true, false, false, "applies to EL arms only"},
     {"command", [](const SweepArm& a) { return !a.command().empty(); }, false,
      false, true,
      "applies to AGENT_KIND_COMMAND arms only (to run every arm through a "
@@ -250,6 +261,9 @@ el::Options TrialElOptions(const SweepArm& arm, const Trial& trial) {
       arm.depth_counts() == sv1::EL_DEPTH_COUNTS_LEARNED_STEPS
           ? el::DepthCounts::kLearnedSteps
           : el::DepthCounts::kIntendedSteps;
+  options.probability = arm.probability() == sv1::EL_PROBABILITY_LAPLACE
+                            ? el::Probability::kLaplace
+                            : el::Probability::kShare;
   return options;
 }
 

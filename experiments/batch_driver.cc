@@ -342,7 +342,8 @@ absl::Status BatchDriver::StartTrial(const Trial& trial, Lane& lane) {
   lane.tick = joined->next_tick();
   lane.seq = 1;
   lane.experiment = *first;
-  lane.meter.emplace(arm.valences(), sweep_.spec.window());
+  lane.meter.emplace(arm.valences(), sweep_.spec.window(),
+                     arm.record_enactions());
   const v1::RewardTable& rewards = created->session().config().rewards();
   lane.results_tell_food =
       joined->body().has_reward() && rewards.food() != rewards.free();

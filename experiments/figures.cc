@@ -9,6 +9,7 @@
 #include "experiments/spec_words.h"
 #include "experiments/statistics.h"
 #include "experiments/subprocess.h"
+#include "experiments/trap_stats.h"
 
 namespace umwelt::experiments {
 namespace {
@@ -36,6 +37,8 @@ struct FigureSpec {
   std::string (*data)(const FigureContext&);
   // Its gnuplot commands, from `set output` on.
   std::string (*commands)(const FigureContext&);
+  // Whether the results hold what it shows; null: always.
+  bool (*present)(const PaperData&) = nullptr;
 };
 
 std::string RunsOf(const FigureContext& f) {
@@ -126,6 +129,49 @@ std::string ElFoodCommands(const FigureContext& f) {
                       PlotFood("el-foraging.dat", f.arm(kElForagingArm)));
 }
 
+// The share of trapped el-foraging runs by d, one block per alpha, with
+// each kind of trap apart.
+std::string TrapData(const FigureContext& f) {
+  std::string out =
+      "# depth trapped_% stuck_% confined_% cycling_% runs; one block per "
+      "alpha\n";
+  double block = -1;
+  for (const TrapRow& r : SummarizeTraps(f.data.el_traps)) {
+    if (r.alpha != block && block >= 0) absl::StrAppend(&out, "\n\n");
+    if (r.alpha != block) absl::StrAppend(&out, "# alpha ", Num(r.alpha), "\n");
+    block = r.alpha;
+    const double n = r.runs == 0 ? 1 : static_cast<double>(r.runs);
+    absl::StrAppend(&out, Num(r.depth), " ", Num(100 * r.share()), " ",
+                    Num(100 * r.stuck / n), " ", Num(100 * r.confined / n), " ",
+                    Num(100 * r.cycling / n), " ", r.runs, "\n");
+  }
+  return out;
+}
+
+std::string TrapCommands(const FigureContext& f) {
+  const sweep::v1::SweepArm& arm = f.arm(kElForagingArm);
+  std::vector<std::string> lines;
+  static constexpr int kPointTypes[] = {7, 5, 9, 11, 13};
+  for (int k = 0; k < arm.alpha().values_size(); ++k) {
+    lines.push_back(
+        absl::StrCat(k == 0 ? "'traps.dat'" : "''", " index ", k,
+                     " using 1:2 with linespoints lw 2 pt ", kPointTypes[k % 5],
+                     " title 'trapped, α = ", Num(arm.alpha().values(k)), "'"));
+  }
+  lines.push_back(
+      "'' index 0 using 1:3 with lines dt 2 title 'stuck (never steps "
+      "again), α = 0'");
+  return absl::StrCat(
+      "set output 'fig4-el-traps.png'\n",
+      "set title 'EL agent: runs trapped to the end of their ", f.ticks(),
+      " ticks against the depth d (", f.reps(), " runs each)'\n",
+      "set xlabel 'depth d'\nset ylabel 'runs (%)'\nset yrange [0:100]\n"
+      "set key below\nset xrange [1.5:20.5]\n",
+      "plot ", absl::StrJoin(lines, ", "), "\n");
+}
+
+bool HasTraps(const PaperData& data) { return !data.el_traps.empty(); }
+
 const FigureSpec kFigures[] = {
     {FigureId::kNegativeValence,
      {"fig1-negative-valence.png", "negative valence per window"},
@@ -142,6 +188,12 @@ const FigureSpec kFigures[] = {
      "el-foraging.dat",
      ElFoodData,
      ElFoodCommands},
+    {FigureId::kElTraps,
+     {"fig4-el-traps.png", "EL runs trapped against depth"},
+     "traps.dat",
+     TrapData,
+     TrapCommands,
+     HasTraps},
 };
 
 constexpr char kPreamble[] =
@@ -174,9 +226,11 @@ const FigureName& NameOf(FigureId id) {
   return kFigures[0].name;  // every FigureId has an entry
 }
 
-std::vector<std::string> FigurePaths(const std::string& figures_dir) {
+std::vector<std::string> FigurePaths(const std::string& figures_dir,
+                                     const PaperData& data) {
   std::vector<std::string> out;
   for (const FigureSpec& f : kFigures) {
+    if (f.present != nullptr && !f.present(data)) continue;
     out.push_back(absl::StrCat(figures_dir, "/", f.name.png));
   }
   return out;
@@ -188,6 +242,7 @@ absl::Status WriteFigures(const Sweep& sweep, const PaperData& data,
   const FigureContext context{sweep, data};
   std::string script = kPreamble;
   for (const FigureSpec& f : kFigures) {
+    if (f.present != nullptr && !f.present(data)) continue;
     absl::StrAppend(&script, f.commands(context));
     if (absl::Status s = WriteFileAtomically(
             absl::StrCat(figures_dir, "/", f.data_file), f.data(context));

@@ -14,7 +14,7 @@
 
 namespace umwelt::experiments {
 
-enum class FigureId { kNegativeValence, kRlForaging, kElForaging };
+enum class FigureId { kNegativeValence, kRlForaging, kElForaging, kElTraps };
 
 // The PNG's file name (in DIR/figures) and its alt text.
 struct FigureName {
@@ -22,8 +22,10 @@ struct FigureName {
   const char* alt;
 };
 const FigureName& NameOf(FigureId id);
-// Every figure's PNG under `figures_dir`, in the report's order.
-std::vector<std::string> FigurePaths(const std::string& figures_dir);
+// Every figure's PNG under `figures_dir` that `data` gives (the traps' needs
+// the runs' enactions), in the report's order.
+std::vector<std::string> FigurePaths(const std::string& figures_dir,
+                                     const PaperData& data);
 
 // Writes each figure's data file and figures.gp, the script that draws
 // them all, into `figures_dir` (from seed set 1's `sweep` and `data`);

@@ -70,7 +70,7 @@ absl::StatusOr<TrialResult> RunTrialInProcess(const Sweep& sweep,
   auto t = MakeTrialWorld(sweep, trial, **policy);
   if (!t.ok()) return t.status();
   auto e = (*policy)->Start(t->join, t->session);
-  Meter meter(arm.valences(), sweep.spec.window());
+  Meter meter(arm.valences(), sweep.spec.window(), arm.record_enactions());
   v1::Result result;
   world::Outcome outcome;
   while (e.ok()) {

@@ -1,5 +1,7 @@
 #include "experiments/paper_data.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -14,6 +16,38 @@ namespace umwelt::experiments {
 namespace {
 
 using ArmOfTrial = std::map<uint64_t, std::string>;
+
+// The traps of the el-foraging runs whose enactions `dir`/enactions.csv
+// holds (none when there is no such file), by their trials' points.
+absl::Status ReadTraps(const std::string& dir, const Table& trials,
+                       TrapsByPoint* traps) {
+  const std::string path = dir + "/enactions.csv";
+  if (access(path.c_str(), R_OK) != 0) return absl::OkStatus();
+  auto table = ReadTable(path, kEnactionsHeader);
+  if (!table.ok()) return table.status();
+  std::map<std::string, const std::string*> letters;
+  for (const auto& row : table->rows) letters[row[0]] = &row[1];
+  const int c_trial = trials.Column("trial"), c_agent = trials.Column("agent"),
+            c_alpha = trials.Column("alpha"), c_depth = trials.Column("depth"),
+            c_food = trials.Column("food");
+  for (const auto& row : trials.rows) {
+    if (row[c_agent] != kElForagingArm) continue;
+    auto it = letters.find(row[c_trial]);
+    RunTrap run;
+    double alpha = 0, depth = 0;
+    if (it == letters.end() || !absl::SimpleAtoi(row[c_trial], &run.trial) ||
+        !absl::SimpleAtod(row[c_alpha], &alpha) ||
+        !absl::SimpleAtod(row[c_depth], &depth) ||
+        !absl::SimpleAtod(row[c_food], &run.food)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": no enactions of trial ", row[c_trial],
+                       ", an el-foraging run of trials.csv"));
+    }
+    run.trap = ClassifyTrap(*it->second);
+    (*traps)[{alpha, depth}].push_back(std::move(run));
+  }
+  return absl::OkStatus();
+}
 
 // Sorts `rows` by their trial number (column `c_trial`); leaves them as
 // they are when one does not parse (the reader then says which).
@@ -72,7 +106,7 @@ absl::Status ReadTrials(const std::string& dir, PaperData* data,
     }
     (el ? data->el_food : data->rl_food)[{alpha, x}].push_back(food);
   }
-  return absl::OkStatus();
+  return ReadTraps(dir, *trials, &data->el_traps);
 }
 
 // One run of the negative-valence arm, summed per window and bin.

@@ -10,11 +10,21 @@
 
 #include "absl/status/statusor.h"
 #include "experiments/spec.h"
+#include "experiments/traps.h"
 
 namespace umwelt::experiments {
 
 // (alpha, x) -> the food of every run, x the scope δ or the depth d.
 using FoodByPoint = std::map<std::pair<double, double>, std::vector<double>>;
+
+// An EL foraging run's trap (traps.h), with what it ate.
+struct RunTrap {
+  uint64_t trial = 0;
+  double food = 0;
+  Trap trap;
+};
+// (alpha, depth) -> every el-foraging run's trap, in trial order.
+using TrapsByPoint = std::map<std::pair<double, double>, std::vector<RunTrap>>;
 
 struct PaperData {
   // Per window of kReportWindow ticks k (0-based), every run's count of
@@ -32,6 +42,9 @@ struct PaperData {
   FoodByPoint el_food;
   // Every run's food_placed (runs that report it).
   std::vector<double> food_placed;
+  // The el-foraging runs' traps, read from enactions.csv; empty when the
+  // sweep did not record enactions.
+  TrapsByPoint el_traps;
   // The maze's diagonal, in cells: a scope at least this covers it all.
   double maze_diagonal = 0;
 };

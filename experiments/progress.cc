@@ -22,6 +22,11 @@ void Progress::TrialEnded(bool ok) {
   Print(/*final=*/false);
 }
 
+void Progress::AddToTotal(uint64_t more) {
+  absl::MutexLock lock(&mu_);
+  total_ += more;
+}
+
 void Progress::Finish() {
   absl::MutexLock lock(&mu_);
   Print(/*final=*/true);
@@ -47,8 +52,9 @@ void Progress::Print(bool final) {
   const double rate = seconds > 0 ? (done_ + failed_) / seconds : 0;
   std::string eta = "?";
   if (rate > 0) {
-    const auto left = static_cast<int64_t>(
-        static_cast<double>(total_ - finished) / rate + 0.5);
+    const uint64_t rest = total_ > finished ? total_ - finished : 0;
+    const auto left =
+        static_cast<int64_t>(static_cast<double>(rest) / rate + 0.5);
     eta = absl::StrFormat("%d:%02d", left / 60, left % 60);
   }
   std::string line =

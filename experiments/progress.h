@@ -20,6 +20,8 @@ class Progress {
   Progress(FILE* out, bool terminal, uint64_t total, uint64_t done_before);
 
   void TrialEnded(bool ok);
+  // `more` trials to run, found after the start.
+  void AddToTotal(uint64_t more);
   // The last line (a terminal's bar gets its newline).
   void Finish();
 
@@ -28,7 +30,7 @@ class Progress {
 
   FILE* const out_;
   const bool terminal_;
-  const uint64_t total_;
+  uint64_t total_ ABSL_GUARDED_BY(mu_);
   const uint64_t done_before_;
   const absl::Time start_;
   absl::Mutex mu_;

@@ -15,6 +15,7 @@
 #include "experiments/results.h"
 #include "experiments/spec_words.h"
 #include "experiments/statistics.h"
+#include "experiments/trap_stats.h"
 #include "wire/config.h"
 
 namespace umwelt::experiments {
@@ -50,9 +51,12 @@ struct ReportContext {
 
 std::string ChoicesLine(const Setting& s) {
   return absl::StrFormat(
-      "- Modelling choices (docs/paper.md): maze `%s`; EL proclivity `%s`, "
-      "EL depth counts `%s`; RL ties `%s`, RL scope `%s`%s.\n",
-      s.maze, sweep::v1::ElProclivity_Name(s.proclivity),
+      "- Modelling choices (docs/paper.md): maze `%s`, food `%s`; EL "
+      "proclivity `%s`, EL probability `%s`, EL depth counts `%s`; RL ties "
+      "`%s`, RL scope `%s`%s.\n",
+      s.maze, FoodReadingName(s.food),
+      sweep::v1::ElProclivity_Name(s.proclivity),
+      sweep::v1::ElProbability_Name(s.probability),
       sweep::v1::ElDepthCounts_Name(s.depth_counts),
       sweep::v1::RlTieOrder_Name(s.ties),
       sweep::v1::RlScopeMode_Name(s.scope_mode),
@@ -218,10 +222,47 @@ std::string ForagingSections(const ReportContext& r) {
       r.Figure(FigureId::kElForaging), FoodTable(r.data.el_food, "d"));
 }
 
+}  // namespace
+
+std::string TrapDefinition() {
+  const TrapOptions o;
+  return absl::StrFormat(
+      "A run is trapped from the tick after which, for at least %d ticks and "
+      "to its end, its body never steps again (*stuck*: it turns and bumps "
+      "on one cell), moves among at most %d cells (*confined*), or repeats "
+      "one cycle of at most %d enactions over more cells (*cycling*); the "
+      "earliest such tick counts, and the kind is the state the run ends in "
+      "(a body that walks among a few cells and then only turns is stuck, "
+      "from the tick it entered them). The cells are replayed from the run's "
+      "enactions "
+      "(`enactions.csv`, one letter a tick: `S` a step, `b` a bump, `L` and "
+      "`R` the turns).",
+      o.min_ticks, o.max_cells, o.max_period);
+}
+
+namespace {
+
+std::string TrapSection(const ReportContext& r,
+                        const std::vector<PaperData>& sets) {
+  if (r.data.el_traps.empty()) return "";
+  std::vector<std::string> shares;
+  for (const PaperData& d : sets) {
+    shares.push_back(
+        absl::StrFormat("%.0f %%", 100 * TrappedShare(d.el_traps, 0)));
+  }
+  return absl::StrCat(
+      "\n## 4. When the EL agent is trapped\n\n",
+      "The paper: long enactions \"trap him in suboptimal areas\". ",
+      TrapDefinition(), " At α = 0, ", absl::StrJoin(shares, ", "),
+      " of the EL foraging runs were trapped on the seed sets in turn; by d "
+      "on seed set 1:\n\n",
+      r.Figure(FigureId::kElTraps), TrapTables(r.data.el_traps));
+}
+
 std::string ClaimsSection(const std::vector<Verdict>& claims) {
   const size_t sets = claims.empty() ? 0 : claims.front().per_set.size();
   std::string md = absl::StrCat(
-      "\n## 4. The paper's claims\n\n",
+      "\n## 5. The paper's claims\n\n",
       absl::StrFormat(
           "%d of %d held. Each criterion was fixed before the runs and is the "
           "same for every run of `umwelt reproduce`; it is tested on each of "
@@ -293,7 +334,7 @@ absl::StatusOr<ReportOutcome> WriteReport(const std::vector<Sweep>& seed_sets,
   mkdir(figures.c_str(), 0755);
   const absl::Status plotted =
       WriteFigures(sweep, data.front(), figures, options.gnuplot);
-  if (plotted.ok()) outcome.figures = FigurePaths(figures);
+  if (plotted.ok()) outcome.figures = FigurePaths(figures, data.front());
 
   auto resolved = wire::Resolve(TrialSession(sweep.spec, sweep.trials.front()),
                                 wire::Limits(), 1);
@@ -301,9 +342,10 @@ absl::StatusOr<ReportOutcome> WriteReport(const std::vector<Sweep>& seed_sets,
   const ReportContext r{
       seed_sets, options, data.front(), resolved->config, *resolved->world.maze,
       plotted};
-  const std::string md = absl::StrCat(
-      HeaderSection(r), MazeSection(r), NegativeValenceSection(r),
-      ForagingSections(r), ClaimsSection(outcome.claims), NotesSection(r));
+  const std::string md =
+      absl::StrCat(HeaderSection(r), MazeSection(r), NegativeValenceSection(r),
+                   ForagingSections(r), TrapSection(r, data),
+                   ClaimsSection(outcome.claims), NotesSection(r));
   outcome.report_path = options.dir + "/REPORT.md";
   if (absl::Status s = WriteFileAtomically(outcome.report_path, md); !s.ok()) {
     return s;

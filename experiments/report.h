@@ -42,6 +42,9 @@ struct ReportOutcome {
 absl::StatusOr<ReportOutcome> WriteReport(const std::vector<Sweep>& seed_sets,
                                           const ReportOptions& options);
 
+// What a trapped run is (traps.h), in the reports' words.
+std::string TrapDefinition();
+
 }  // namespace umwelt::experiments
 
 #endif  // UMWELT_EXPERIMENTS_REPORT_H_

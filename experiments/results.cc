@@ -70,6 +70,25 @@ uint64_t TrialOf(const std::vector<std::string>& row) {
   return trial;
 }
 
+absl::Status CheckTrialNumbers(const Table& table, const std::string& path);
+
+// Appends to `text` the rows of `path` (if it exists) of the trials in
+// `done`, read with `header`.
+absl::Status KeepDoneRows(const std::string& path, absl::string_view header,
+                          const absl::flat_hash_set<uint64_t>& done,
+                          std::string* text) {
+  if (!Exists(path)) return absl::OkStatus();
+  auto table = ReadTable(path, header);
+  if (!table.ok()) return table.status();
+  if (absl::Status s = CheckTrialNumbers(*table, path); !s.ok()) return s;
+  for (const auto& row : table->rows) {
+    if (done.contains(TrialOf(row))) {
+      absl::StrAppend(text, absl::StrJoin(row, ","), "\n");
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CheckTrialNumbers(const Table& table, const std::string& path) {
   for (size_t i = 0; i < table.rows.size(); ++i) {
     uint64_t trial = 0;
@@ -84,9 +103,30 @@ absl::Status CheckTrialNumbers(const Table& table, const std::string& path) {
 
 }  // namespace
 
-Meter::Meter(const sweep::v1::Valences& v, uint32_t window)
+char EnactionLetter(world::Experiment experiment, bool success) {
+  switch (experiment) {
+    case world::Experiment::kStep:
+      return success ? 'S' : 'b';
+    case world::Experiment::kTurnLeft:
+      return success ? 'L' : 'l';
+    case world::Experiment::kTurnRight:
+      return success ? 'R' : 'r';
+  }
+  return '?';
+}
+
+Meter::Meter(const sweep::v1::Valences& v, uint32_t window,
+             bool record_enactions)
     : valences_{v.step_ok(), v.step_fail(), v.turn_left(), v.turn_right()},
-      window_(window) {}
+      window_(window),
+      record_enactions_(record_enactions) {}
+
+void Meter::Note(uint64_t tick, char letter) {
+  if (!record_enactions_) return;
+  std::string& e = result_.enactions;
+  if (e.size() <= tick) e.resize(tick + 1, 'i');
+  e[tick] = letter;
+}
 
 std::array<Counts*, 2> Meter::CountsAt(uint64_t tick) {
   const size_t w = tick / window_;
@@ -117,10 +157,12 @@ void Meter::Enacted(uint64_t tick, world::Experiment experiment, bool success,
     c->negative_valence += valence < 0 ? 1 : 0;
     c->valence += valence;
   }
+  Note(tick, EnactionLetter(experiment, success));
 }
 
 void Meter::Idled(uint64_t tick) {
   for (Counts* c : CountsAt(tick)) ++c->idles;
+  Note(tick, 'i');
 }
 
 void Meter::AddFood(uint64_t tick, uint64_t food) {
@@ -153,6 +195,21 @@ std::string WindowRows(const Sweep& sweep, const Trial& trial,
                     c.steps, ",", c.turns, "\n");
   }
   return out;
+}
+
+std::string EnactionsRow(const Sweep& sweep, const Trial& trial,
+                         const TrialResult& r) {
+  if (!sweep.spec.arms(trial.arm).record_enactions()) return "";
+  std::string letters = r.enactions;
+  letters.resize(sweep.spec.ticks(), 'i');
+  return absl::StrCat(trial.number, ",", letters, "\n");
+}
+
+bool RecordsEnactions(const sweep::v1::SweepSpec& spec) {
+  for (const auto& arm : spec.arms()) {
+    if (arm.record_enactions()) return true;
+  }
+  return false;
 }
 
 int Table::Column(absl::string_view name) const {
@@ -217,9 +274,12 @@ absl::StatusOr<std::unique_ptr<ResultsDir>> ResultsDir::Open(
   const std::string spec_path = Path(dir, "spec.txtpb");
   const std::string trials_path = Path(dir, "trials.csv");
   const std::string windows_path = Path(dir, "windows.csv");
+  const std::string enactions_path = Path(dir, "enactions.csv");
+  const bool enactions = RecordsEnactions(sweep.spec);
 
   std::string trials_text = absl::StrCat(kTrialsHeader, "\n");
   std::string windows_text = absl::StrCat(kWindowsHeader, "\n");
+  std::string enactions_text = absl::StrCat(kEnactionsHeader, "\n");
   if (Exists(trials_path) && mode != Mode::kOverwrite) {
     auto trials = ReadTable(trials_path, kTrialsHeader);
     if (!trials.ok()) return trials.status();
@@ -247,31 +307,31 @@ absl::StatusOr<std::unique_ptr<ResultsDir>> ResultsDir::Open(
         }
         absl::StrAppend(&trials_text, absl::StrJoin(row, ","), "\n");
       }
-      if (Exists(windows_path)) {
-        auto windows = ReadTable(windows_path, kWindowsHeader);
-        if (!windows.ok()) return windows.status();
-        if (absl::Status s = CheckTrialNumbers(*windows, windows_path);
+      for (auto [path, header, text] :
+           {std::tuple{windows_path, kWindowsHeader, &windows_text},
+            std::tuple{enactions_path, kEnactionsHeader, &enactions_text}}) {
+        if (absl::Status s = KeepDoneRows(path, header, results->done_, text);
             !s.ok()) {
           return s;
-        }
-        for (const auto& row : windows->rows) {
-          if (results->done_.contains(TrialOf(row))) {
-            absl::StrAppend(&windows_text, absl::StrJoin(row, ","), "\n");
-          }
         }
       }
     }
   }
   // Rewritten whole: what is kept of an earlier run, without torn lines or
   // the rows of unfinished trials.
-  for (auto [path, text] :
-       {std::pair{spec_path, spec_text}, std::pair{trials_path, trials_text},
-        std::pair{windows_path, windows_text}}) {
+  std::vector<std::pair<std::string, std::string>> files = {
+      {spec_path, spec_text},
+      {trials_path, trials_text},
+      {windows_path, windows_text}};
+  if (enactions) files.emplace_back(enactions_path, enactions_text);
+  for (const auto& [path, text] : files) {
     if (absl::Status s = WriteFileAtomically(path, text); !s.ok()) return s;
   }
   results->trials_ = std::fopen(trials_path.c_str(), "a");
   results->windows_ = std::fopen(windows_path.c_str(), "a");
-  if (results->trials_ == nullptr || results->windows_ == nullptr) {
+  if (enactions) results->enactions_ = std::fopen(enactions_path.c_str(), "a");
+  if (results->trials_ == nullptr || results->windows_ == nullptr ||
+      (enactions && results->enactions_ == nullptr)) {
     return absl::InternalError(
         absl::StrCat("cannot open the CSV files in ", dir,
                      " for appending: ", std::strerror(errno)));
@@ -281,8 +341,9 @@ absl::StatusOr<std::unique_ptr<ResultsDir>> ResultsDir::Open(
 
 ResultsDir::~ResultsDir() {
   absl::MutexLock lock(&mu_);
-  if (trials_ != nullptr) std::fclose(trials_);
-  if (windows_ != nullptr) std::fclose(windows_);
+  for (FILE* f : {trials_, windows_, enactions_}) {
+    if (f != nullptr) std::fclose(f);
+  }
 }
 
 bool ResultsDir::Done(uint64_t trial) const {
@@ -297,10 +358,14 @@ uint64_t ResultsDir::done_count() const {
 
 absl::Status ResultsDir::Append(const Trial& trial, const TrialResult& result) {
   const std::string windows = WindowRows(sweep_, trial, result);
+  const std::string enactions = EnactionsRow(sweep_, trial, result);
   const std::string row = TrialRow(sweep_, trial, result);
   absl::MutexLock lock(&mu_);
-  for (auto [file, text, name] : {std::tuple{windows_, &windows, "windows.csv"},
-                                  std::tuple{trials_, &row, "trials.csv"}}) {
+  for (auto [file, text, name] :
+       {std::tuple{windows_, &windows, "windows.csv"},
+        std::tuple{enactions_, &enactions, "enactions.csv"},
+        std::tuple{trials_, &row, "trials.csv"}}) {
+    if (text->empty()) continue;
     if (std::fwrite(text->data(), 1, text->size(), file) != text->size() ||
         std::fflush(file) != 0) {
       return absl::InternalError(absl::StrCat("cannot write ", Path(dir_, name),
@@ -311,14 +376,20 @@ absl::Status ResultsDir::Append(const Trial& trial, const TrialResult& result) {
   return absl::OkStatus();
 }
 
-uint64_t TrialCount(const sweep::v1::SweepSpec& spec) {
-  uint64_t total = 0;
+std::vector<uint64_t> TrialNumbers(const sweep::v1::SweepSpec& spec) {
+  std::vector<uint64_t> numbers;
+  uint64_t first = 0;
   for (const auto& arm : spec.arms()) {
-    total += static_cast<uint64_t>(arm.alpha().values_size()) *
-             std::max(1, arm.depth().values_size()) *
-             std::max(1, arm.scope().values_size()) * spec.repetitions();
+    const uint64_t n = static_cast<uint64_t>(arm.alpha().values_size()) *
+                       std::max(1, arm.depth().values_size()) *
+                       std::max(1, arm.scope().values_size()) *
+                       spec.repetitions();
+    for (uint64_t k = 0; !arm.skipped() && k < n; ++k) {
+      numbers.push_back(first + k);
+    }
+    first += n;
   }
-  return total;
+  return numbers;
 }
 
 namespace {
@@ -329,6 +400,8 @@ struct MergedRows {
   // trial -> its row; (trial, window) -> its row.
   std::map<uint64_t, std::vector<std::string>> trials;
   std::map<std::pair<uint64_t, uint64_t>, std::vector<std::string>> windows;
+  bool has_enactions = false;  // the spec records enactions
+  std::map<uint64_t, std::vector<std::string>> enactions;
 };
 
 // Adds `dir`'s trial rows to `merged` (and their numbers to `done`); a
@@ -372,6 +445,33 @@ absl::Status MergeWindowRows(const std::string& dir, const Table& table,
   return absl::OkStatus();
 }
 
+// Adds `dir`'s enactions.csv rows of the trials it finished (`done`) to
+// `merged`, when the spec records enactions; a row already there must be
+// the same.
+absl::Status MergeEnactionRows(const std::string& dir,
+                               const absl::flat_hash_set<uint64_t>& done,
+                               MergedRows* merged) {
+  auto parsed = ParseSweepSpec(merged->spec_text, Path(dir, "spec.txtpb"));
+  if (!parsed.ok()) return parsed.status();
+  merged->has_enactions = RecordsEnactions(*parsed);
+  if (!merged->has_enactions) return absl::OkStatus();
+  const std::string path = Path(dir, "enactions.csv");
+  auto table = ReadTable(path, kEnactionsHeader);
+  if (!table.ok()) return table.status();
+  if (absl::Status s = CheckTrialNumbers(*table, path); !s.ok()) return s;
+  for (const auto& row : table->rows) {
+    const uint64_t trial = TrialOf(row);
+    if (!done.contains(trial)) continue;
+    auto [it, inserted] = merged->enactions.emplace(trial, row);
+    if (!inserted && it->second != row) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("trial ", trial, " has different enactions in ", dir,
+                       " than in an earlier directory"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 // Adds the results directory `dir` to `merged`. The first directory's
 // spec is the merge's (`first`); every other one must hold the same as
 // `first_dir`.
@@ -402,7 +502,10 @@ absl::Status MergeDir(const std::string& dir, bool first,
   if (absl::Status s = MergeTrialRows(dir, *t, merged, &done); !s.ok()) {
     return s;
   }
-  return MergeWindowRows(dir, *w, done, merged);
+  if (absl::Status s = MergeWindowRows(dir, *w, done, merged); !s.ok()) {
+    return s;
+  }
+  return MergeEnactionRows(dir, done, merged);
 }
 
 // The trials of the spec that no directory holds, into `missing`;
@@ -412,14 +515,16 @@ absl::Status FindMissing(const MergedRows& merged, const std::string& spec_path,
   auto parsed = ParseSweepSpec(merged.spec_text, spec_path);
   if (!parsed.ok()) return parsed.status();
   missing->clear();
-  const uint64_t total = TrialCount(*parsed);
-  for (uint64_t k = 0; k < total; ++k) {
+  const std::vector<uint64_t> numbers = TrialNumbers(*parsed);
+  const absl::flat_hash_set<uint64_t> expected(numbers.begin(), numbers.end());
+  for (uint64_t k : numbers) {
     if (!merged.trials.contains(k)) missing->push_back(k);
   }
   for (const auto& [trial, row] : merged.trials) {
-    if (trial >= total) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "trial ", trial, " is not a trial of the spec (it has ", total, ")"));
+    if (!expected.contains(trial)) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("trial ", trial, " is not a trial of the spec (it runs ",
+                       numbers.size(), ")"));
     }
   }
   return absl::OkStatus();
@@ -436,10 +541,16 @@ absl::Status WriteMerged(const MergedRows& merged, const std::string& out) {
   for (const auto& [key, row] : merged.windows) {
     absl::StrAppend(&windows_text, absl::StrJoin(row, ","), "\n");
   }
-  const std::pair<const char*, const std::string*> files[] = {
+  std::string enactions_text = absl::StrCat(kEnactionsHeader, "\n");
+  for (const auto& [trial, row] : merged.enactions) {
+    absl::StrAppend(&enactions_text, absl::StrJoin(row, ","), "\n");
+  }
+  std::vector<std::pair<const char*, const std::string*>> files = {
       {"spec.txtpb", &merged.spec_text},
       {"trials.csv", &trials_text},
       {"windows.csv", &windows_text}};
+  if (merged.has_enactions)
+    files.emplace_back("enactions.csv", &enactions_text);
   for (const auto& [name, text] : files) {
     if (absl::Status s = WriteFileAtomically(Path(out, name), *text); !s.ok()) {
       return s;

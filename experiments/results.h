@@ -24,6 +24,8 @@
 // OUT/windows.csv  one row per window of `window` ticks of each trial:
 //   trial,window,tick_begin,tick_end  window k covers [tick_begin, tick_end)
 //   food,bumps,negative_valence,valence,steps,turns  as above, per window
+// OUT/enactions.csv  when an arm has record_enactions: one row per trial of
+//   such an arm, `trial,enactions`, a letter per tick (EnactionLetter)
 // Every column but wall_s is determined by the spec: two runs of one spec
 // write the same rows, in the order the trials end.
 // Valences are the arm's (sweep.proto Valences), for every kind of agent.
@@ -73,7 +75,14 @@ struct TrialResult {
   // SessionInfo.food_placed at the trial's end.
   std::optional<uint64_t> food_placed;
   double wall_s = 0;
+  // With SweepArm.record_enactions: the letter of each tick's enaction,
+  // tick k at position k (EnactionLetter; 'i' for an idle tick).
+  std::string enactions;
 };
+
+// The letter of an enaction in enactions.csv: 'S' a successful step, 'b'
+// a bump, 'L' and 'R' the turns ('l' and 'r' had they failed).
+char EnactionLetter(world::Experiment experiment, bool success);
 
 // Accumulates a TrialResult tick by tick: from the agent's events in the
 // session's tick stream (Add(tick, event)), or from what the agent's own
@@ -81,7 +90,9 @@ struct TrialResult {
 // window (AddFood), which gives the same counts.
 class Meter {
  public:
-  Meter(const sweep::v1::Valences& valences, uint32_t window);
+  // `record_enactions`: also keep TrialResult::enactions.
+  Meter(const sweep::v1::Valences& valences, uint32_t window,
+        bool record_enactions = false);
   // One tick of the tick stream.
   void Add(uint64_t tick, const v1::AgentEvent& event);
   // The agent tried `experiment` at `tick` (it succeeded or not), and ate
@@ -100,8 +111,12 @@ class Meter {
   // The total and the window of `tick`.
   std::array<Counts*, 2> CountsAt(uint64_t tick);
 
+  // Writes `letter` at position `tick` of the enactions.
+  void Note(uint64_t tick, char letter);
+
   el::Valences valences_;
   uint32_t window_;
+  bool record_enactions_;
   TrialResult result_;
 };
 
@@ -111,12 +126,18 @@ inline constexpr char kTrialsHeader[] =
 inline constexpr char kWindowsHeader[] =
     "trial,window,tick_begin,tick_end,food,bumps,negative_valence,valence,"
     "steps,turns";
+inline constexpr char kEnactionsHeader[] = "trial,enactions";
 
-// The rows of one trial (each with its '\n').
+// The rows of one trial (each with its '\n'); EnactionsRow is empty for a
+// trial of an arm that does not record its enactions.
 std::string TrialRow(const Sweep& sweep, const Trial& trial,
                      const TrialResult& result);
 std::string WindowRows(const Sweep& sweep, const Trial& trial,
                        const TrialResult& result);
+std::string EnactionsRow(const Sweep& sweep, const Trial& trial,
+                         const TrialResult& result);
+// Whether some arm of `spec` records its enactions (enactions.csv exists).
+bool RecordsEnactions(const sweep::v1::SweepSpec& spec);
 
 // A CSV file read back: its header's columns and its rows' fields. Fields
 // are never quoted (labels exclude commas).
@@ -175,10 +196,12 @@ class ResultsDir {
   absl::flat_hash_set<uint64_t> done_ ABSL_GUARDED_BY(mu_);
   FILE* trials_ ABSL_GUARDED_BY(mu_) = nullptr;
   FILE* windows_ ABSL_GUARDED_BY(mu_) = nullptr;
+  FILE* enactions_ ABSL_GUARDED_BY(mu_) = nullptr;  // null: none recorded
 };
 
-// The number of trials of a resolved spec.
-uint64_t TrialCount(const sweep::v1::SweepSpec& spec);
+// The numbers of the trials a resolved spec runs, in order (those of
+// skipped arms left out).
+std::vector<uint64_t> TrialNumbers(const sweep::v1::SweepSpec& spec);
 
 // `umwelt merge`: joins the output directories of a sharded sweep (or of
 // any runs of one spec) into `out`: the spec, then every trial's rows once,

@@ -160,7 +160,7 @@ class PerTrialRunner {
     if (Stopping()) (void)conn_.CloseSession(*session);
 
     const auto& arm = sweep_.spec.arms(trial.arm);
-    Meter meter(arm.valences(), sweep_.spec.window());
+    Meter meter(arm.valences(), sweep_.spec.window(), arm.record_enactions());
     Watched watched;
     std::atomic<bool> session_over{false};
     std::thread watcher([&] {
@@ -559,8 +559,12 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
           : server->connect.server;
 
   const absl::Time start = absl::Now();
-  Progress progress(options.progress, options.progress_is_terminal,
-                    summary.total, summary.done_before);
+  Progress own_progress(
+      options.shared_progress != nullptr ? nullptr : options.progress,
+      options.progress_is_terminal, summary.total, summary.done_before);
+  Progress& progress = options.shared_progress != nullptr
+                           ? *options.shared_progress
+                           : own_progress;
   TrialSink sink(options, results->get(), &progress, &summary);
   const std::string logs = absl::StrCat(options.out_dir, "/logs");
   std::optional<PerTrialRunner> per_trial;
@@ -569,7 +573,7 @@ absl::StatusOr<RunSummary> RunSweep(const Sweep& sweep,
              per_trial.has_value() ? &*per_trial : nullptr, std::move(pending),
              parallelism, sink);
 
-  progress.Finish();
+  if (options.shared_progress == nullptr) progress.Finish();
   summary.interrupted = sink.Stopping();
   summary.wall = absl::Now() - start;
   std::sort(

@@ -37,6 +37,7 @@
 #include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "client/connection.h"
+#include "experiments/progress.h"
 #include "experiments/results.h"
 #include "experiments/spec.h"
 
@@ -85,6 +86,9 @@ struct SweepOptions {
   // in place, anything else a line every 10 % or 10 seconds.
   FILE* progress = stderr;
   bool progress_is_terminal = false;
+  // When set, the trials count into this progress (one bar for several
+  // sweeps) instead of one of this sweep's own; not owned.
+  Progress* shared_progress = nullptr;
   // Not owned; may be null.
   const std::atomic<bool>* interrupted = nullptr;
 };

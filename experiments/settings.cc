@@ -1,8 +1,28 @@
 #include "experiments/settings.h"
 
 #include "absl/strings/str_cat.h"
+#include "world/world.h"
 
 namespace umwelt::experiments {
+
+const char* FoodReadingName(FoodReading food) {
+  return food == FoodReading::kBatch ? "batch" : "spread";
+}
+
+v1::FoodSchedule FoodScheduleOf(FoodReading food) {
+  const world::FoodSchedule paper;
+  v1::FoodSchedule schedule;
+  schedule.set_initial(paper.initial);
+  if (food == FoodReading::kBatch) {
+    schedule.set_batch(paper.batch);
+    schedule.set_period(paper.period);
+  } else {
+    // The same 20 units per 200 ticks, one at a time.
+    schedule.set_batch(1);
+    schedule.set_period(paper.period / paper.batch);
+  }
+  return schedule;
+}
 
 Setting DefaultSetting() { return Setting{.name = "default"}; }
 
@@ -27,8 +47,12 @@ std::vector<Setting> SensitivitySettings() {
   with("el-learned-depth", "EL d counts learned steps", [](Setting& s) {
     s.depth_counts = sweep::v1::EL_DEPTH_COUNTS_LEARNED_STEPS;
   });
+  with("el-laplace", "EL P: Laplace's rule",
+       [](Setting& s) { s.probability = sweep::v1::EL_PROBABILITY_LAPLACE; });
   with("maze-8x20", "maze paper-8x20",
        [](Setting& s) { s.maze = "paper-8x20"; });
+  with("food-spread", "food: one unit every 10 ticks",
+       [](Setting& s) { s.food = FoodReading::kSpread; });
   with("el-georgeon",
        "EL as Georgeon's: weight × valence, d counts learned steps",
        [](Setting& s) {
@@ -51,10 +75,15 @@ sweep::v1::SweepSpec PaperSpec(uint32_t reps, uint64_t base_seed,
   // ticks), which ResolveSweep fills in.
   spec.set_window(kReportBin);
   spec.mutable_maze()->set_builtin(setting.maze);
+  if (setting.food != FoodReading::kBatch) {
+    *spec.mutable_session()->mutable_food() = FoodScheduleOf(setting.food);
+  }
 
   auto el_choices = [&](sweep::v1::SweepArm* arm) {
     arm->set_proclivity(setting.proclivity);
+    arm->set_probability(setting.probability);
     arm->set_depth_counts(setting.depth_counts);
+    arm->set_record_enactions(true);
   };
   auto* nv = spec.add_arms();
   nv->set_agent(sweep::v1::AGENT_KIND_EL);

@@ -294,20 +294,27 @@ std::vector<std::optional<double>> OptionalValues(
   return out;
 }
 
-// The `total` trials of the resolved spec, numbered in order: arm by arm,
-// then alpha, depth, scope and repetition; each with its seeds.
+// The trials of the resolved spec (`total` of them, skipped arms'
+// included), numbered in order: arm by arm, then alpha, depth, scope and
+// repetition; each with its seeds. A skipped arm's trials take their
+// numbers and are left out.
 std::vector<Trial> ListTrials(const sweep::v1::SweepSpec& spec,
                               uint64_t total) {
   std::vector<Trial> trials;
   trials.reserve(total);
+  uint64_t number = 0;
   for (int a = 0; a < spec.arms_size(); ++a) {
     const auto& arm = spec.arms(a);
     for (double alpha : arm.alpha().values()) {
       for (auto depth : OptionalValues(arm.depth())) {
         for (auto scope : OptionalValues(arm.scope())) {
           for (uint32_t rep = 0; rep < spec.repetitions(); ++rep) {
+            if (arm.skipped()) {
+              ++number;
+              continue;
+            }
             Trial t;
-            t.number = trials.size();
+            t.number = number++;
             t.arm = a;
             t.alpha = alpha;
             if (depth) t.depth = static_cast<int>(*depth);
@@ -431,6 +438,9 @@ absl::StatusOr<Sweep> ResolveSweep(sweep::v1::SweepSpec spec,
   if (!total.ok()) return total.status();
   Sweep sweep;
   sweep.trials = ListTrials(spec, *total);
+  if (sweep.trials.empty()) {
+    return Invalid("arms", "every arm is skipped: there is no trial to run");
+  }
 
   // The maze and the rest of the session are checked here, with the
   // server's default limits, so that a bad one stops the sweep before its

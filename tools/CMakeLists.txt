@@ -11,7 +11,7 @@ add_subdirectory(web)
 
 add_executable(umwelt
   umwelt/main.cc umwelt/commands.cc umwelt/recording_commands.cc
-  umwelt/sweep_commands.cc)
+  umwelt/sweep_commands.cc umwelt/factorial_commands.cc)
 target_link_libraries(umwelt
   PRIVATE umwelt_client umwelt_experiments umwelt_record umwelt_web
           umwelt_wire CLI11::CLI11 umwelt_warnings)

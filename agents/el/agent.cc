@@ -60,6 +60,10 @@ const char* ProclivityName(Proclivity proclivity) {
                                                     : "weight-times-valence";
 }
 
+const char* ProbabilityName(Probability probability) {
+  return probability == Probability::kShare ? "share" : "laplace";
+}
+
 const char* DepthCountsName(DepthCounts counts) {
   return counts == DepthCounts::kIntendedSteps ? "intended-steps"
                                                : "learned-steps";
@@ -75,6 +79,15 @@ absl::StatusOr<Proclivity> ParseProclivity(std::string_view name) {
                    "' (expected expected-valence or weight-times-valence)"));
 }
 
+absl::StatusOr<Probability> ParseProbability(std::string_view name) {
+  for (Probability p : {Probability::kShare, Probability::kLaplace}) {
+    if (name == ProbabilityName(p)) return p;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown probability estimate '", std::string(name),
+                   "' (expected share or laplace)"));
+}
+
 absl::StatusOr<DepthCounts> ParseDepthCounts(std::string_view name) {
   for (DepthCounts c :
        {DepthCounts::kIntendedSteps, DepthCounts::kLearnedSteps}) {
@@ -87,7 +100,7 @@ absl::StatusOr<DepthCounts> ParseDepthCounts(std::string_view name) {
 
 std::vector<Proposal> Propose(const Memory& memory,
                               absl::Span<const InteractionId> activated,
-                              Proclivity proclivity) {
+                              Proclivity proclivity, Probability probability) {
   std::vector<Proposal> proposals;
   proposals.reserve(world::kExperimentCount + activated.size());
   absl::flat_hash_map<InteractionId, size_t> slot;
@@ -119,13 +132,21 @@ std::vector<Proposal> Propose(const Memory& memory,
     }
   }
   for (Proposal& proposal : proposals) {
-    const double sum = proposal.proposed + proposal.expected_failure;
+    double sum = proposal.proposed + proposal.expected_failure;
     // Per intention, not over all of A_t: a normaliser shared by every
     // proposal would leave the argmax of the weighted sums unchanged.
-    const double predicted = proposal.weight + proposal.alternate_weight;
-    proposal.proclivity = proclivity == Proclivity::kWeightTimesValence ? sum
-                          : predicted > 0 ? sum / predicted
-                                          : 0.0;
+    double predicted = proposal.weight + proposal.alternate_weight;
+    if (proclivity == Proclivity::kWeightTimesValence) {
+      proposal.proclivity = sum;
+      continue;
+    }
+    if (probability == Probability::kLaplace) {
+      const Interaction& i = memory.at(proposal.intention);
+      const InteractionId other = Memory::PrimitiveId(i.experiment, !i.success);
+      sum += i.valence + memory.at(other).valence;
+      predicted += 2;
+    }
+    proposal.proclivity = predicted > 0 ? sum / predicted : 0.0;
   }
   return proposals;
 }
@@ -255,7 +276,8 @@ std::vector<InteractionId> Agent::Activated() const {
 }
 
 std::vector<Proposal> Agent::Proposals() const {
-  return Propose(memory_, Activated(), options_.proclivity);
+  return Propose(memory_, Activated(), options_.proclivity,
+                 options_.probability);
 }
 
 void Agent::Decide() {
@@ -271,7 +293,7 @@ void Agent::Decide() {
   } else {
     const std::vector<InteractionId> activated = Activated();
     const std::vector<Proposal> proposals =
-        Propose(memory_, activated, options_.proclivity);
+        Propose(memory_, activated, options_.proclivity, options_.probability);
     activated_now_ = static_cast<uint32_t>(activated.size());
     proposals_now_ = static_cast<uint32_t>(proposals.size());
     intention_ = SelectIntention(proposals, rng_);

@@ -85,6 +85,22 @@ enum class Proclivity : uint8_t {
   kWeightTimesValence = 1,
 };
 
+// How the expected valence (Proclivity::kExpectedValence) estimates P(o | i)
+// from the activated weights; Georgeon's weighted sum has no P.
+enum class Probability : uint8_t {
+  // The share of the activated weight predicting o among that predicting i
+  // or any of its alternates: the relative frequency of what the agent has
+  // lived in this context. After three bumps and no successful step, a step
+  // is worth the bump's valence for good. An intention nothing predicts is
+  // worth 0.
+  kShare = 0,
+  // Laplace's rule of succession: the same counts with one imagined
+  // enaction of i as intended and one of i's first step with the other
+  // result, P(i) = (w_i + 1) / (W + 2); a few experiences move the estimate
+  // without fixing it at 0 or 1.
+  kLaplace = 1,
+};
+
 // What the paper's d bounds ("the length of the allowable sequences of
 // interactions").
 enum class DepthCounts : uint8_t {
@@ -99,12 +115,15 @@ enum class DepthCounts : uint8_t {
   kLearnedSteps = 1,
 };
 
-// "expected-valence", "weight-times-valence"; "intended-steps",
-// "learned-steps": the names of the options in flags and files.
+// "expected-valence", "weight-times-valence"; "share", "laplace";
+// "intended-steps", "learned-steps": the names of the options in flags and
+// files.
 const char* ProclivityName(Proclivity proclivity);
+const char* ProbabilityName(Probability probability);
 const char* DepthCountsName(DepthCounts counts);
 // INVALID_ARGUMENT naming the accepted values.
 absl::StatusOr<Proclivity> ParseProclivity(std::string_view name);
+absl::StatusOr<Probability> ParseProbability(std::string_view name);
 absl::StatusOr<DepthCounts> ParseDepthCounts(std::string_view name);
 
 struct Options {
@@ -115,6 +134,7 @@ struct Options {
   int depth = 4;
   DepthCounts depth_counts = DepthCounts::kIntendedSteps;
   Proclivity proclivity = Proclivity::kExpectedValence;
+  Probability probability = Probability::kShare;
   // The probability, at each decision, of intending a uniformly random
   // primitive experiment instead of the best proposal; in [0, 1].
   double alpha = 0.0;
@@ -174,7 +194,8 @@ struct Proposal {
   double alternate_weight = 0.0;
   // What selection compares. kWeightTimesValence: proposed +
   // expected_failure. kExpectedValence: that sum over weight +
-  // alternate_weight, the expected valence (0 when both are 0).
+  // alternate_weight, the expected valence (with kShare 0 when both are 0;
+  // with kLaplace the imagined success and failure added to both sides).
   double proclivity = 0.0;
 };
 
@@ -183,11 +204,12 @@ struct Proposal {
 // so that untried experiments can be chosen; then every post of an
 // activated composite, in activation order, with the proposals for one
 // interaction summed into one entry; then the expected failures, and each
-// proclivity as `proclivity` says. Costs O(|A_t| + Σ |alternates| over
-// P_t).
+// proclivity as `proclivity` (and, for the expected valence,
+// `probability`) says. Costs O(|A_t| + Σ |alternates| over P_t).
 std::vector<Proposal> Propose(const Memory& memory,
                               absl::Span<const InteractionId> activated,
-                              Proclivity proclivity);
+                              Proclivity proclivity,
+                              Probability probability = Probability::kShare);
 
 // Phase 4 (without α). The intention of the proposal with the greatest
 // proclivity; among equal ones, the k-th in `proposals` order with k =

@@ -50,7 +50,11 @@ std::string ElPolicy::Label() const {
   const el::Options& o = agent_.options();
   return absl::StrCat(
       "el d=", o.depth, " (", el::DepthCountsName(o.depth_counts), ") ",
-      el::ProclivityName(o.proclivity), " alpha=", o.alpha, " seed=", o.seed);
+      el::ProclivityName(o.proclivity),
+      o.probability == el::Probability::kShare
+          ? ""
+          : absl::StrCat(" P=", el::ProbabilityName(o.probability)),
+      " alpha=", o.alpha, " seed=", o.seed);
 }
 
 v1::BodySpec ElPolicy::Body() const {

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# The step after deploy/slurm/sweep.sbatch: joins OUT/shard-0 …
-# OUT/shard-(N-1) into OUT/merged. Submitted by submit.sh with
-# --dependency=afterok on the array job.
+# The step after deploy/slurm/sweep.sbatch or factorial.sbatch: joins
+# OUT/shard-0 … OUT/shard-(N-1) into OUT/merged (for a factorial it then
+# runs the confirmation and writes FACTORIAL.md). Submitted by submit.sh
+# with --dependency=afterok on the array job.
 #
 #   sbatch merge.sbatch N [OUT]
 #SBATCH --job-name=umwelt-merge
 #SBATCH --cpus-per-task=1
 #SBATCH --mem=512M
-#SBATCH --time=00:30:00
+#SBATCH --time=01:00:00
 #SBATCH --output=umwelt-merge-%j.log
 set -euo pipefail
 

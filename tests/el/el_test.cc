@@ -446,6 +446,51 @@ TEST(ProposalTest, TheMoreFrequentTurnIsNotTheWorseUnderExpectedValence) {
   EXPECT_GT(chosen[kRight], 60);
 }
 
+// The trap of a few bumps: with P the raw share, three bumps in a context
+// make a step worth the bump's valence for good, below a turn's, and at
+// α = 0 nothing tries it again. Laplace's rule adds one imagined success
+// and one imagined failure, so the step is still worth trying.
+TEST(ProposalTest, LaplacesRuleKeepsAFewBumpsFromFixingTheStepAtABump) {
+  Memory memory(Valences{});
+  memory.AddAlternate(kStepOk, kStepFail);
+  const InteractionId bump = memory.Reinforce(kLeft, kStepFail);
+  memory.Reinforce(kLeft, kStepFail);
+  memory.Reinforce(kLeft, kStepFail);
+  const std::vector<InteractionId> activated = {bump};
+  const auto share = Propose(memory, activated, Proclivity::kExpectedValence,
+                             Probability::kShare);
+  ASSERT_EQ(share[0].intention, kStepOk);
+  EXPECT_DOUBLE_EQ(share[0].proclivity, -1.0);
+  const auto laplace = Propose(memory, activated, Proclivity::kExpectedValence,
+                               Probability::kLaplace);
+  // (3 × −1 + 10 − 1) / (3 + 2).
+  EXPECT_DOUBLE_EQ(laplace[0].proclivity, 6.0 / 5);
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    // Intending the step's success or its failure is trying the step.
+    world::Rng rng(seed);
+    const InteractionId turn = SelectIntention(share, rng);
+    EXPECT_TRUE(turn == kLeft || turn == kRight) << turn;
+    world::Rng again(seed);
+    const InteractionId step = SelectIntention(laplace, again);
+    EXPECT_TRUE(step == kStepOk || step == kStepFail) << step;
+  }
+  // Weight × valence has no P: the estimate changes nothing there.
+  EXPECT_EQ(Propose(memory, activated, Proclivity::kWeightTimesValence,
+                    Probability::kLaplace)[0]
+                .proclivity,
+            Propose(memory, activated, Proclivity::kWeightTimesValence)[0]
+                .proclivity);
+}
+
+TEST(ProposalTest, ProbabilityNamesReadBackAndOthersAreRefused) {
+  for (Probability p : {Probability::kShare, Probability::kLaplace}) {
+    EXPECT_EQ(*ParseProbability(ProbabilityName(p)), p);
+  }
+  const auto bad = ParseProbability("bayes");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("share or laplace"), std::string::npos);
+}
+
 TEST(ProposalTest, AnAlternateNobodyPredictsCostsNothing) {
   Memory memory(Valences{});
   memory.AddAlternate(kStepOk, kStepFail);

@@ -5,6 +5,7 @@ add_executable(experiments_test
   spec_test.cc
   results_test.cc
   runner_test.cc
+  traps_test.cc
   ../agents/test_support.cc)
 target_link_libraries(experiments_test
   PRIVATE umwelt_experiments umwelt_record GTest::gtest_main GTest::gmock umwelt_warnings)
@@ -17,6 +18,7 @@ gtest_discover_tests(experiments_test
 
 add_executable(experiments_cli_test
   cli_test.cc
+  factorial_cli_test.cc
   ../client/test_support.cc)
 target_link_libraries(experiments_cli_test
   PRIVATE umwelt_client umwelt_service GTest::gtest_main GTest::gmock

@@ -147,8 +147,9 @@ TEST(SweepCliTest, ReproduceWritesTheReport) {
   for (const char* part :
        {"## The maze", "S...#.....", "## 1. Reduction in negative valence",
         "## 2. Foraging of the RL agent", "## 3. Foraging of the EL agent",
-        "## 4. The paper's claims", "figures/fig1-negative-valence.png",
-        "figures/fig2-rl-foraging.png", "figures/fig3-el-foraging.png",
+        "## 5. The paper's claims", "## 4. When the EL agent is trapped",
+        "figures/fig1-negative-valence.png", "figures/fig2-rl-foraging.png",
+        "figures/fig3-el-foraging.png", "figures/fig4-el-traps.png",
         "each 2 runs per setting", "366 trials", "base seeds 1, 2, 3",
         "EL proclivity `EL_PROCLIVITY_EXPECTED_VALENCE`", "(the defaults)",
         "Placed, as the server counted", "ticks 0–9"}) {
@@ -180,7 +181,7 @@ TEST(SweepCliTest, ReproduceWritesTheReport) {
 // × claims whose cells are the settings' own verdicts.
 TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
   const std::string out = Dir("sensitivity");
-  // In process: 8 settings of 2 seed sets are 1952 trials, and the table,
+  // In process: 10 settings of 2 seed sets are 2440 trials, and the table,
   // not the transport, is under test here (RunnerTest compares transports).
   RunResult r =
       RunCli({"reproduce", "--sensitivity", "--reps", "2", "--seed-sets", "2",
@@ -196,7 +197,7 @@ TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
     if (line.rfind("- Claim ", 0) == 0) ++claims;
   }
   EXPECT_EQ(claims, 7);
-  EXPECT_EQ(rows, 8);
+  EXPECT_EQ(rows, 10);
   // Each row's cells are its setting's report's verdicts, "k/n" for "held
   // in k of n".
   for (const auto& line : Lines(table)) {
@@ -220,7 +221,8 @@ TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
   }
   for (const char* name :
        {"default", "rl-turns-first", "rl-random-ties", "rl-fixed-disc",
-        "el-weighted", "el-learned-depth", "maze-8x20", "el-georgeon"}) {
+        "el-weighted", "el-learned-depth", "maze-8x20", "el-georgeon",
+        "el-laplace", "food-spread"}) {
     const std::string dir = absl::StrCat(out, "/sensitivity/", name);
     const std::string report = Read(dir + "/REPORT.md");
     EXPECT_THAT(report, HasSubstr("../../SENSITIVITY.md")) << name;
@@ -237,7 +239,7 @@ TEST(SweepCliTest, ReproduceSensitivityWritesTheTable) {
            UMWELT_TEST_SOURCE("tests/experiments/check_claims.py"), out})
           ->Wait(absl::Minutes(3));
   EXPECT_EQ(check.exit_code, 0) << check.out << check.err;
-  EXPECT_THAT(check.out, HasSubstr("56 of 56 cells"));
+  EXPECT_THAT(check.out, HasSubstr("460 of 460 cells"));
   EXPECT_THAT(Read(out + "/sensitivity/rl-fixed-disc/seed-set-1/spec.txtpb"),
               HasSubstr("scope_mode: RL_SCOPE_MODE_FIXED_DISC"));
 }

@@ -43,6 +43,12 @@ class ElCommand final : public harness::AgentCommand {
                    "r x P) or weight-times-valence (Georgeon's)")
         ->check(CLI::IsMember({"expected-valence", "weight-times-valence"}))
         ->capture_default_str();
+    app.add_option("--probability", probability_,
+                   "how the expected valence estimates P from what the "
+                   "context recalls: share (the relative frequency) or "
+                   "laplace (one imagined success and failure added)")
+        ->check(CLI::IsMember({"share", "laplace"}))
+        ->capture_default_str();
     app.add_option("--valences", valences_,
                    "valence file, one 'NAME VALUE' per line for step_ok, "
                    "step_fail, turn_left, turn_right (default: the paper's "
@@ -60,6 +66,9 @@ class ElCommand final : public harness::AgentCommand {
     auto proclivity = el::ParseProclivity(proclivity_);
     if (!proclivity.ok()) return proclivity.status();
     options.proclivity = *proclivity;
+    auto probability = el::ParseProbability(probability_);
+    if (!probability.ok()) return probability.status();
+    options.probability = *probability;
     options.alpha = flags.alpha;
     options.seed = flags.seed;
     if (!valences_.empty()) {
@@ -78,6 +87,7 @@ class ElCommand final : public harness::AgentCommand {
   int depth_ = el::Options().depth;
   std::string depth_counts_ = el::DepthCountsName(el::Options().depth_counts);
   std::string proclivity_ = el::ProclivityName(el::Options().proclivity);
+  std::string probability_ = el::ProbabilityName(el::Options().probability);
   std::string valences_;
 };
 

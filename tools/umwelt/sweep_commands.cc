@@ -13,6 +13,7 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "client/exit_codes.h"
+#include "experiments/factorial.h"
 #include "experiments/report.h"
 #include "experiments/runner.h"
 #include "experiments/sensitivity.h"
@@ -33,12 +34,6 @@ void OnSignal(int sig) {
   interrupted.store(true);
   // A second Ctrl-C ends the process at once.
   signal(sig, SIG_DFL);
-}
-
-// The embedded server logs to stderr, away from the results on stdout.
-void SetLogLevel(const std::string& level) {
-  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt"));
-  spdlog::set_level(spdlog::level::from_str(level));
 }
 
 // Runs the sweep and prints the outcome; the exit code.
@@ -197,6 +192,17 @@ void ExperimentCommands::AddReproduce(CLI::App& app) {
       "--sensitivity", sensitivity_,
       "run every setting of the modelling choices the paper leaves open "
       "(docs/paper.md) into DIR/sensitivity/ and write DIR/SENSITIVITY.md");
+  reproduce_->add_flag(
+      "--factorial", factorial_,
+      "run the paper's experiments under every combination of the open "
+      "choices, choose the best reading on the seed sets and confirm it on "
+      "as many fresh ones; write DIR/FACTORIAL.md (docs/factorial.md)");
+  reproduce_
+      ->add_option("--shard", shard_,
+                   "with --factorial: run shard I of N of its sweeps (trials "
+                   "whose number is I mod N); umwelt merge of the shards "
+                   "finishes the run")
+      ->capture_default_str();
   reproduce_->add_flag("--resume", resume_,
                        "continue an interrupted reproduction in --out "
                        "(without it, what --out holds is replaced)");
@@ -207,9 +213,40 @@ void ExperimentCommands::AddReproduce(CLI::App& app) {
 std::optional<int> ExperimentCommands::Run(
     const client::ConnectOptions& connect, bool server_given) {
   if (sweep_->parsed()) return Sweep(connect, server_given);
-  if (merge_->parsed()) return Merge();
-  if (reproduce_->parsed()) return Reproduce(connect, server_given);
+  if (merge_->parsed()) {
+    return !merge_dirs_.empty() && IsFactorialDir(merge_dirs_.front())
+               ? MergeFactorial(connect, server_given)
+               : Merge();
+  }
+  if (reproduce_->parsed()) {
+    return factorial_ ? Factorial(connect, server_given)
+                      : Reproduce(connect, server_given);
+  }
   return std::nullopt;
+}
+
+void ExperimentCommands::SetLogLevel(const std::string& level) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("umwelt"));
+  spdlog::set_level(spdlog::level::from_str(level));
+}
+
+void ExperimentCommands::CatchStopSignals() {
+  wire::HandleStopSignals(OnSignal);
+}
+
+SweepOptions ExperimentCommands::FlagsSweepOptions(
+    const client::ConnectOptions& connect, bool server_given) const {
+  SweepOptions options;
+  options.server = server_given ? connect.server : "";
+  options.remote = connect;
+  options.progress = quiet_ ? nullptr : stderr;
+  options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
+  options.transport = *ParseTransport(transport_);
+  options.streams = streams_;
+  options.depth = depth_;
+  options.over_tcp = over_tcp_;
+  options.interrupted = &interrupted;
+  return options;
 }
 
 int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
@@ -231,20 +268,12 @@ int ExperimentCommands::Sweep(const client::ConnectOptions& connect,
     std::cerr << "umwelt sweep: " << shard.status().message() << "\n";
     return kExitUsage;
   }
-  SweepOptions options;
+  SweepOptions options = FlagsSweepOptions(connect, server_given);
   options.out_dir = out_.empty() ? "sweep-out" : out_;
-  options.server = server_given ? connect.server : "";
-  options.remote = connect;
   options.agent_cmd = agent_cmd_;
   options.shard = *shard;
   options.mode = resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kNew;
   options.record = record_;
-  options.progress = quiet_ ? nullptr : stderr;
-  options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
-  options.transport = *ParseTransport(transport_);
-  options.streams = streams_;
-  options.depth = depth_;
-  options.over_tcp = over_tcp_;
   return RunAndReport(*sweep, options, nullptr);
 }
 
@@ -294,25 +323,17 @@ int ExperimentCommands::ReproduceSetting(const Setting& setting,
       std::cerr << "umwelt reproduce: " << sweep.status().message() << "\n";
       return kExitUsage;
     }
-    SweepOptions options;
+    SweepOptions options = FlagsSweepOptions(connect, server_given);
     options.out_dir = SeedSetDir(dir, static_cast<int>(k));
     std::cerr << "reproduce: " << setting.name << ", seed set " << k << " of "
               << seed_sets_ << ": " << sweep->trials.size() << " trials of "
               << sweep->spec.ticks() << " ticks (" << reps_
               << " runs per setting) into " << options.out_dir << "\n";
     mkdir(dir.c_str(), 0755);
-    options.server = server_given ? connect.server : "";
-    options.remote = connect;
     // A reproduction replaces an earlier one in the same place, unless told
     // to finish it.
     options.mode =
         resume_ ? ResultsDir::Mode::kResume : ResultsDir::Mode::kOverwrite;
-    options.progress = quiet_ ? nullptr : stderr;
-    options.progress_is_terminal = isatty(STDERR_FILENO) == 1;
-    options.transport = *ParseTransport(transport_);
-    options.streams = streams_;
-    options.depth = depth_;
-    options.over_tcp = over_tcp_;
     absl::Duration wall;
     if (const int code = RunAndReport(*sweep, options, &wall);
         code != kExitOk) {
@@ -339,6 +360,11 @@ int ExperimentCommands::ReproduceSetting(const Setting& setting,
 int ExperimentCommands::Reproduce(const client::ConnectOptions& connect,
                                   bool server_given) {
   SetLogLevel(log_level_);
+  if (shard_ != "0/1") {
+    std::cerr << "umwelt reproduce: --shard goes with --factorial (a plain "
+                 "reproduction is small enough to run whole)\n";
+    return kExitUsage;
+  }
   const std::string dir = out_.empty() ? "reproduce" : out_;
   const absl::Time start = absl::Now();
   if (sensitivity_) {

@@ -20,6 +20,7 @@
 #include "CLI/CLI.hpp"
 #include "client/connection.h"
 #include "experiments/report.h"
+#include "experiments/runner.h"
 
 namespace umwelt::experiments {
 
@@ -34,6 +35,12 @@ class ExperimentCommands {
   std::optional<int> Run(const client::ConnectOptions& connect,
                          bool server_given);
 
+  // SIGINT and SIGTERM stop the sweeps (FlagsSweepOptions' interrupted);
+  // a second one ends the process.
+  static void CatchStopSignals();
+  // The embedded server logs to stderr at `level`, away from the results.
+  static void SetLogLevel(const std::string& level);
+
  private:
   void AddSweep(CLI::App& app);
   void AddMerge(CLI::App& app);
@@ -43,6 +50,13 @@ class ExperimentCommands {
   int Sweep(const client::ConnectOptions& connect, bool server_given);
   int Merge();
   int Reproduce(const client::ConnectOptions& connect, bool server_given);
+  // `reproduce --factorial` (factorial_commands.cc).
+  int Factorial(const client::ConnectOptions& connect, bool server_given);
+  // `merge` of a factorial's shards, then its report.
+  int MergeFactorial(const client::ConnectOptions& connect, bool server_given);
+  // The sweep options the flags give, for `out_dir`.
+  SweepOptions FlagsSweepOptions(const client::ConnectOptions& connect,
+                                 bool server_given) const;
   // The paper's experiments under `setting` on every seed set, in
   // DIR/seed-set-K, and DIR/REPORT.md; an exit code, and the report's
   // outcome when it is kExitOk.
@@ -70,6 +84,7 @@ class ExperimentCommands {
   uint64_t base_seed_ = 1;
   uint32_t seed_sets_ = 3;
   bool sensitivity_ = false;
+  bool factorial_ = false;
   std::string transport_ = "batched";
   uint32_t streams_ = 0;
   uint32_t depth_ = 0;
