@@ -64,7 +64,7 @@ find_package(CLI11 CONFIG REQUIRED)
 # The protocol this build speaks (proto/umwelt/v1) and its revision; with
 # PROJECT_VERSION they make the generated umwelt/version.h.
 set(UMWELT_PROTOCOL "umwelt.v1")
-set(UMWELT_PROTOCOL_REVISION 2)
+set(UMWELT_PROTOCOL_REVISION 3)
 
 # Under TSan every program links, first, the library that shows abseil's
 # (uninstrumented) locks to TSan (cmake/tsan_absl.cc).

@@ -83,6 +83,11 @@ void AddLimitOptions(CLI::App& app, Flags& f) {
                  "experiments in one ExperimentStream request")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--max-annotation-bytes", limits.max_annotation_bytes,
+                 "largest annotation an agent may attach to an experiment, "
+                 "serialized; 0: none accepted")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, 1u << 16));
   // A standalone server limits each connection: generous for one agent
   // (a lockstep agent on loopback makes about 50 000 ticks/s), to be
   // raised for clients that batch many agents on one connection.

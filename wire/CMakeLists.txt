@@ -3,7 +3,7 @@
 # the checks of TLS PEM files shared by the server and the clients, and how
 # programs catch SIGINT and SIGTERM.
 find_package(OpenSSL REQUIRED)
-add_library(umwelt_wire STATIC body_kind.cc convert.cc config.cc keyframe.cc signals.cc
+add_library(umwelt_wire STATIC annotation.cc body_kind.cc convert.cc config.cc keyframe.cc signals.cc
   status.cc tls.cc token_file.cc)
 target_link_libraries(umwelt_wire
   PUBLIC umwelt_world umwelt_proto absl::status absl::statusor absl::strings

@@ -242,6 +242,7 @@ void ToProto(const Limits& limits, v1::ServerLimits* out) {
   out->set_max_message_bytes(limits.max_message_bytes);
   out->set_max_batch(limits.max_batch);
   out->set_max_experiments_per_second(limits.max_experiments_per_second);
+  out->set_max_annotation_bytes(limits.max_annotation_bytes);
 }
 
 absl::StatusOr<ResolvedConfig> Resolve(const v1::SessionConfig& in,

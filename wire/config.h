@@ -16,6 +16,7 @@
 #include "absl/status/statusor.h"
 #include "umwelt/v1/session.pb.h"
 #include "umwelt/v1/umwelt.pb.h"
+#include "wire/annotation.h"
 #include "world/maze.h"
 #include "world/world.h"
 
@@ -36,6 +37,9 @@ struct Limits {
   // sweeps); umwelt-server sets its own default (--max-experiments-per-
   // second).
   uint32_t max_experiments_per_second = 0;
+  // The largest Experiment.annotation, serialized (wire/annotation.h); 0:
+  // annotations are refused.
+  uint32_t max_annotation_bytes = kDefaultMaxAnnotationBytes;
 };
 
 void ToProto(const Limits& limits, v1::ServerLimits* out);

@@ -19,9 +19,16 @@ uint64_t RandomU64() {
   return v;
 }
 
+// The sessions check what the server's limits bound in their experiments.
+RegistryOptions WithSessionLimits(RegistryOptions options) {
+  options.session.max_annotation_bytes = options.limits.max_annotation_bytes;
+  return options;
+}
+
 }  // namespace
 
-Registry::Registry(RegistryOptions options) : options_(std::move(options)) {
+Registry::Registry(RegistryOptions options)
+    : options_(WithSessionLimits(std::move(options))) {
   ScheduleReap();
 }
 

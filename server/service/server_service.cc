@@ -12,8 +12,9 @@ grpc::ServerUnaryReactor* ServerServiceImpl::GetServerInfo(
   resp->set_server_version(kVersion);
   resp->set_protocol(kProtocol);
   resp->set_protocol_revision(kProtocolRevision);
-  for (const char* c : {"lockstep", "realtime", "batching", "watch", "health",
-                        "reflection", "watch-tokens", "packed-percepts"}) {
+  for (const char* c :
+       {"lockstep", "realtime", "batching", "watch", "health", "reflection",
+        "watch-tokens", "packed-percepts", "annotations"}) {
     resp->add_capabilities(c);
   }
   // RecordingService: forks always, recordings when the server records.

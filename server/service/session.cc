@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/service/gate.h"
+#include "wire/annotation.h"
 #include "wire/body_kind.h"
 #include "wire/convert.h"
 #include "wire/keyframe.h"
@@ -331,12 +332,23 @@ void Session::SubmitLocked(const v1::Experiment& e, ResultCallback done_cb,
                      " is not greater than its last seq ", a.last_seq)));
   } else if (auto type = wire::FromProto(e.experiment()); !type.ok()) {
     fail(type.status());
+  } else if (absl::Status s = CheckAnnotation(e); !s.ok()) {
+    fail(std::move(s));
   } else {
-    a.pending = Agent::Pending{e.seq(), *type};
+    a.pending = Agent::Pending{e.seq(), *type, {}};
+    if (e.has_annotation()) {
+      (void)e.annotation().SerializeToString(&a.pending->annotation);
+    }
     a.waiters.push_back(std::move(done_cb));
     ++pending_;
     MaybeResolve(done, wakes);
   }
+}
+
+absl::Status Session::CheckAnnotation(const v1::Experiment& e) const {
+  if (!e.has_annotation()) return absl::OkStatus();
+  return wire::ValidateAnnotation(e.annotation(),
+                                  options_.max_annotation_bytes);
 }
 
 void Session::MaybeResolve(Completions& done, Wakes& wakes) {
@@ -420,6 +432,7 @@ void Session::FillResults(const world::TickReport& report,
                           Completions& done) {
   record.active.clear();
   record.scores.clear();
+  record.annotations.clear();
   done.reserve(done.size() + pending_);
   for (size_t i = 0; i < agents_.size(); ++i) {
     Agent& a = agents_[i];
@@ -446,6 +459,10 @@ void Session::FillResults(const world::TickReport& report,
     r.set_seq(a.pending->seq);
     wire::FillResult(*world_, a.index, a.body, o, &r);
     r.set_status(after);
+    if (!a.pending->annotation.empty()) {
+      record.annotations.resize(agents_.size());
+      record.annotations[i] = std::move(a.pending->annotation);
+    }
     a.last_seq = a.pending->seq;
     a.pending.reset();
     for (auto& w : a.waiters) done.emplace_back(std::move(w), a.last_result);

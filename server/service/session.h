@@ -144,6 +144,8 @@ class Session : public std::enable_shared_from_this<Session> {
     struct Pending {
       uint64_t seq = 0;
       world::Experiment experiment = world::Experiment::kStep;
+      // Experiment.annotation, serialized; empty when none was sent.
+      std::string annotation;
     };
     std::optional<Pending> pending;
     std::vector<ResultCallback> waiters;
@@ -159,6 +161,8 @@ class Session : public std::enable_shared_from_this<Session> {
   // What a locked section leaves to do once the lock is released.
   using Completions = absl::InlinedVector<Completion, 2>;
 
+  // OK, or why the experiment's annotation is refused (wire/annotation.h).
+  absl::Status CheckAnnotation(const v1::Experiment& e) const;
   // Submit's checks and effects, with the lock held.
   void SubmitLocked(const v1::Experiment& e, ResultCallback done_cb,
                     Completions& done, Wakes& wakes)

@@ -75,6 +75,10 @@ std::shared_ptr<const v1::Tick> Session::TickProto(
     *ev->mutable_position() = wire::ToProto(o.cell);
     ev->set_heading(wire::ToProto(o.heading));
     ev->set_order(o.order);
+    if (i < record.annotations.size() && !record.annotations[i].empty()) {
+      // Checked when it arrived; a copy that does not parse is left out.
+      (void)ev->mutable_annotation()->ParseFromString(record.annotations[i]);
+    }
     auto* score = tick->add_scores();
     ScoreToProto(a, record.scores[i], score);
   }

@@ -24,6 +24,7 @@
 #include "absl/synchronization/mutex.h"
 #include "server/service/tick_history.h"
 #include "umwelt/v1/umwelt.pb.h"
+#include "wire/annotation.h"
 #include "world/world.h"
 
 namespace umwelt::service {
@@ -35,6 +36,9 @@ struct SessionOptions {
   uint32_t tick_history = 4096;
   // Messages a watcher may fall behind before it is dropped.
   uint32_t watcher_buffer = 1024;
+  // The largest Experiment.annotation accepted (wire/annotation.h); the
+  // Registry sets it from its limits (wire::Limits::max_annotation_bytes).
+  uint32_t max_annotation_bytes = wire::kDefaultMaxAnnotationBytes;
 };
 
 // One message of a tick stream, shared between watchers without copies.

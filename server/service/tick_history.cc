@@ -11,9 +11,13 @@ namespace umwelt::service {
 namespace {
 
 // An entry: a Header, then `agents` PackedOutcomes, the food cells eaten
-// and added, when scores_held `agents` Scores, and when rng_held the RNG's
-// state. Every part is a multiple of 8 bytes, and is read and written with
-// memcpy.
+// and added, when scores_held `agents` Scores, when rng_held the RNG's
+// state, and when annotated the annotations: a uint64_t count of the bytes
+// that follow it, then for each agent whose outcome is kAnnotated, in
+// order, a uint64_t length and that many bytes of its serialized
+// annotation, padded to a multiple of 8. Every part is a multiple of 8
+// bytes, and is read and written with memcpy. A tick without annotations
+// costs nothing for them.
 struct Header {
   uint32_t agents;
   uint32_t food_eaten;
@@ -23,6 +27,8 @@ struct Header {
   uint8_t scores_held;
   uint8_t rng_held;
 };
+// The spare bits of Header::ended.
+enum : uint8_t { kEnded = 1, kAnnotatedEntry = 2 };
 struct PackedOutcome {
   double reward;
   int32_t x, y;
@@ -36,7 +42,13 @@ static_assert(sizeof(Header) % 8 == 0 && sizeof(PackedOutcome) % 8 == 0 &&
 static_assert(sizeof(Header) == 16 && sizeof(PackedOutcome) == 24);
 static_assert(sizeof(world::Rng::State) % 8 == 0);
 
-enum : uint8_t { kIdle = 1, kSuccess = 2, kAteFood = 4, kActive = 8 };
+enum : uint8_t {
+  kIdle = 1,
+  kSuccess = 2,
+  kAteFood = 4,
+  kActive = 8,
+  kAnnotated = 16
+};
 
 // A block holds this many bytes, or four entries when they are larger
 // (many agents): small enough that the partly used blocks at both ends of
@@ -56,9 +68,10 @@ size_t RngOffset(const Header& h) {
   return ScoresOffset(h) +
          (h.scores_held ? h.agents * sizeof(world::Score) : 0);
 }
-size_t EntryBytes(const Header& h) {
+size_t AnnotationsOffset(const Header& h) {
   return RngOffset(h) + (h.rng_held ? sizeof(world::Rng::State) : 0);
 }
+constexpr size_t Padded(size_t bytes) { return (bytes + 7) / 8 * 8; }
 
 template <typename T>
 std::byte* Put(std::byte* p, const T& v) {
@@ -69,6 +82,63 @@ template <typename T>
 const std::byte* Get(const std::byte* p, T* v) {
   std::memcpy(v, p, sizeof(T));
   return p + sizeof(T);
+}
+
+// The size of the entry at `entry`, whose header is `h`.
+size_t EntryBytes(const std::byte* entry, const Header& h) {
+  const size_t annotations = AnnotationsOffset(h);
+  if (!(h.ended & kAnnotatedEntry)) return annotations;
+  uint64_t section = 0;
+  Get(entry + annotations, &section);
+  return annotations + sizeof(uint64_t) + section;
+}
+
+bool Annotated(const ResolvedTick& record, size_t i) {
+  return i < record.annotations.size() && !record.annotations[i].empty();
+}
+
+// The bytes the annotations of `record`'s first `agents` agents take in its
+// entry (0: none).
+size_t AnnotationBytes(const ResolvedTick& record, size_t agents) {
+  size_t bytes = 0;
+  for (size_t i = 0; i < agents; ++i) {
+    if (Annotated(record, i)) {
+      bytes += sizeof(uint64_t) + Padded(record.annotations[i].size());
+    }
+  }
+  return bytes == 0 ? 0 : sizeof(uint64_t) + bytes;
+}
+
+// Writes those annotations, `bytes` of them (AnnotationBytes), at `p`.
+void PutAnnotations(const ResolvedTick& record, size_t agents, size_t bytes,
+                    std::byte* p) {
+  p = Put(p, uint64_t{bytes - sizeof(uint64_t)});
+  for (size_t i = 0; i < agents; ++i) {
+    if (!Annotated(record, i)) continue;
+    const std::string& a = record.annotations[i];
+    p = Put(p, uint64_t{a.size()});
+    std::memcpy(p, a.data(), a.size());
+    std::memset(p + a.size(), 0, Padded(a.size()) - a.size());
+    p += Padded(a.size());
+  }
+}
+
+// Reads the annotations of `entry`, whose header is `h`, into `out`.
+void ReadAnnotations(const std::byte* entry, const Header& h,
+                     ResolvedTick* out) {
+  out->annotations.clear();
+  if (!(h.ended & kAnnotatedEntry)) return;
+  out->annotations.resize(h.agents);
+  const std::byte* p = entry + AnnotationsOffset(h) + sizeof(uint64_t);
+  for (uint32_t i = 0; i < h.agents; ++i) {
+    PackedOutcome packed;
+    Get(entry + sizeof(Header) + i * sizeof(PackedOutcome), &packed);
+    if (!(packed.flags & kAnnotated)) continue;
+    uint64_t size = 0;
+    p = Get(p, &size);
+    out->annotations[i].assign(reinterpret_cast<const char*>(p), size);
+    p += Padded(size);
+  }
 }
 
 world::Outcome Unpack(const PackedOutcome& packed) {
@@ -111,10 +181,12 @@ void TickHistory::Push(const ResolvedTick& record, const AfterTick& after) {
   h.food_eaten = static_cast<uint32_t>(report.food_eaten.size());
   h.food_added = static_cast<uint32_t>(report.food_added.size());
   h.status = static_cast<uint8_t>(record.status);
-  h.ended = report.ended;
+  const size_t annotation_bytes = AnnotationBytes(record, n);
+  h.ended = (report.ended ? kEnded : 0) |
+            (annotation_bytes > 0 ? kAnnotatedEntry : 0);
   h.scores_held = scores_held;
   h.rng_held = rng_held;
-  std::byte* p = Put(Append(EntryBytes(h)), h);
+  std::byte* p = Put(Append(AnnotationsOffset(h) + annotation_bytes), h);
   for (size_t i = 0; i < n; ++i) {
     const world::Outcome& o = outcomes[i];
     PackedOutcome packed{};
@@ -122,9 +194,11 @@ void TickHistory::Push(const ResolvedTick& record, const AfterTick& after) {
     packed.x = o.cell.x;
     packed.y = o.cell.y;
     packed.order = o.order;
-    packed.flags = (o.idle ? kIdle : 0) | (o.success ? kSuccess : 0) |
-                   (o.ate_food ? kAteFood : 0) |
-                   (i < record.active.size() && record.active[i] ? kActive : 0);
+    packed.flags =
+        (o.idle ? kIdle : 0) | (o.success ? kSuccess : 0) |
+        (o.ate_food ? kAteFood : 0) |
+        (i < record.active.size() && record.active[i] ? kActive : 0) |
+        (Annotated(record, i) ? kAnnotated : 0);
     packed.experiment = static_cast<uint8_t>(o.experiment);
     packed.heading = static_cast<uint8_t>(o.heading);
     p = Put(p, packed);
@@ -137,6 +211,7 @@ void TickHistory::Push(const ResolvedTick& record, const AfterTick& after) {
     }
   }
   if (rng_held) p = Put(p, after.rng);
+  if (annotation_bytes > 0) PutAnnotations(record, n, annotation_bytes, p);
   newest_.assign(record.scores.begin(), record.scores.end());
   newest_rng_ = after.rng;
   if (size_ == 0) Start(report.tick, after);
@@ -197,7 +272,7 @@ void TickHistory::PopOldest() {
   Block& front = blocks_.front();
   Header h;
   Get(front.data.get() + front.begin, &h);
-  front.begin += EntryBytes(h);
+  front.begin += EntryBytes(front.data.get() + front.begin, h);
   if (front.begin == front.end) {
     if (!spare_.data || front.size > spare_.size) spare_ = std::move(front);
     blocks_.pop_front();
@@ -239,7 +314,7 @@ size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& scores,
   Header h;
   const std::byte* p = Get(entry, &h);
   world::TickReport& report = out->report;
-  report.ended = h.ended != 0;
+  report.ended = (h.ended & kEnded) != 0;
   out->status = static_cast<v1::EpisodeStatus>(h.status);
   report.outcomes.resize(h.agents);
   out->active.resize(h.agents);
@@ -255,7 +330,8 @@ size_t TickHistory::Read(const std::byte* entry, bool oldest, Scores& scores,
   for (world::Cell& c : report.food_added) p = Get(p, &c);
   if (!oldest) Carry(entry, scores, rest);
   out->scores.assign(scores.begin(), scores.end());
-  return EntryBytes(h);
+  ReadAnnotations(entry, h, out);
+  return EntryBytes(entry, h);
 }
 
 uint64_t TickHistory::StateHash(const ResolvedTick& record,

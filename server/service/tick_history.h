@@ -17,6 +17,9 @@
 //    so that the hash of each tick (World::StateHash of the state after
 //    it) is worked out when a late watcher asks, and a session that keeps
 //    a history need not hash every tick;
+//  - an agent's annotation (Experiment.annotation) is held serialized, in
+//    the entry's tail, only for the agents that sent one: a tick without
+//    annotations holds no byte for them;
 //  - ticks are consecutive, so an entry's tick is its place after the oldest;
 //  - entries live in blocks that are reused once the ring is full, so a
 //    session that has held tick_history ticks allocates nothing more.
@@ -29,6 +32,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "absl/container/inlined_vector.h"
@@ -45,6 +49,9 @@ struct ResolvedTick {
   absl::InlinedVector<world::Score, 2> scores;  // by agent index, after
   absl::InlinedVector<bool, 8> active;          // by agent index, at
   v1::EpisodeStatus status = v1::EPISODE_STATUS_RUNNING;
+  // Each agent's Experiment.annotation, serialized, by agent index (empty:
+  // none); an empty vector when no agent of the tick sent one.
+  std::vector<std::string> annotations;
 };
 
 // What the history needs of the world after a tick besides its record, to

@@ -1,4 +1,4 @@
-add_executable(server_test body_kind_test.cc config_test.cc session_test.cc
+add_executable(server_test annotation_test.cc body_kind_test.cc config_test.cc session_test.cc
   tick_history_test.cc server_test.cc)
 target_link_libraries(server_test PRIVATE umwelt_service GTest::gtest_main umwelt_warnings)
 umwelt_use_pch(server_test TEST)

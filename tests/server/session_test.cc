@@ -2,12 +2,14 @@
 // exactly-once experiments, watchers.
 #include "server/service/session.h"
 
+#include <cmath>
 #include <future>
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "google/protobuf/text_format.h"
 #include "gtest/gtest.h"
 #include "tests/server/test_support.h"
@@ -607,6 +609,148 @@ TEST_F(SessionTest, TickHashesAreReproducible) {
   auto h1 = run(), h2 = run();
   EXPECT_EQ(h1.size(), 300u);
   EXPECT_EQ(h1, h2);
+}
+
+// An annotation as an agent would send it: a label and a few numbers.
+v1::Annotation Note(const std::string& text, double step) {
+  v1::Annotation a;
+  a.set_text(text);
+  auto* v = a.add_values();
+  v->set_name("step");
+  v->set_value(step);
+  v = a.add_values();
+  v->set_name("length");
+  v->set_value(3);
+  return a;
+}
+
+v1::Experiment Annotated(v1::Experiment e, const v1::Annotation& a) {
+  *e.mutable_annotation() = a;
+  return e;
+}
+
+// The annotation of `agent` in each Tick a watcher has queued, by tick
+// ("" for none), serialized.
+std::map<uint64_t, std::string> NotesOf(Watcher& w, const std::string& agent) {
+  std::map<uint64_t, std::string> out;
+  for (auto& ev : Drain(w)) {
+    auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev);
+    if (t == nullptr) continue;
+    for (const auto& e : (*t)->events()) {
+      if (e.agent_id() != agent) continue;
+      out[(*t)->tick()] =
+          e.has_annotation() ? e.annotation().SerializeAsString() : "";
+    }
+  }
+  return out;
+}
+
+// Agent a annotates every experiment but every fifth, b never: live and
+// late watchers see each annotation with its tick, and only there.
+TEST_F(SessionTest, AnnotationsGoToLiveAndLateWatchersWithTheirTick) {
+  auto s = Make("agents: 2 keyframe_interval: 8");
+  auto a = Join(*s), b = Join(*s);
+  auto live = s->Watch(std::nullopt, [] {});
+  ASSERT_TRUE(live.ok());
+  for (uint64_t t = 0; t < 30; ++t) {
+    v1::Experiment e = Exp(a, t, t + 1);
+    if (t % 5 != 4)
+      e = Annotated(e, Note(absl::StrCat("<step_ok ", t, ">"), t % 3));
+    auto fa = Send(*s, e);
+    ASSERT_TRUE(
+        Send(*s, Exp(b, t, t + 1, EXPERIMENT_TYPE_TURN_LEFT)).get().ok());
+    ASSERT_TRUE(fa.get().ok());
+  }
+  const auto seen = NotesOf(**live, a.agent_id());
+  ASSERT_EQ(seen.size(), 30u);
+  for (const auto& [tick, note] : seen) {
+    if (tick % 5 == 4) {
+      EXPECT_EQ(note, "") << tick;
+    } else {
+      EXPECT_EQ(note, Note(absl::StrCat("<step_ok ", tick, ">"), tick % 3)
+                          .SerializeAsString())
+          << tick;
+    }
+  }
+  auto quiet = s->Watch(uint64_t{0}, [] {});
+  ASSERT_TRUE(quiet.ok());
+  for (const auto& [tick, note] : NotesOf(**quiet, b.agent_id())) {
+    EXPECT_EQ(note, "") << tick;
+  }
+  // From the packed history, as the live watcher saw them.
+  auto late = s->Watch(uint64_t{3}, [] {});
+  ASSERT_TRUE(late.ok()) << late.status();
+  const auto held = NotesOf(**late, a.agent_id());
+  EXPECT_EQ(held.size(), 30u);
+  for (const auto& [tick, note] : held) EXPECT_EQ(note, seen.at(tick)) << tick;
+}
+
+// Annotations change nothing in the world: the same experiments give the
+// same hashes, with or without them.
+TEST_F(SessionTest, AnnotationsLeaveEveryStateHashAsItWas) {
+  auto run = [&](bool annotate) {
+    auto s = Make("agents: 1 seed: 5 tick_limit: 200");
+    auto a = Join(*s);
+    auto w = s->Watch(std::nullopt, [] {});
+    std::vector<uint64_t> hashes;
+    for (uint64_t t = 0; t < 200; ++t) {
+      v1::Experiment e =
+          Exp(a, t, t + 1,
+              t % 4 ? EXPERIMENT_TYPE_STEP : EXPERIMENT_TYPE_TURN_LEFT);
+      if (annotate) e = Annotated(e, Note("x", static_cast<double>(t)));
+      EXPECT_TRUE(Send(*s, e).get().ok());
+    }
+    for (auto& ev : Drain(**w)) {
+      if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+        hashes.push_back((*t)->state_hash());
+      }
+    }
+    return hashes;
+  };
+  const auto plain = run(false);
+  EXPECT_EQ(plain.size(), 200u);
+  EXPECT_EQ(run(true), plain);
+}
+
+// A refused annotation refuses its experiment, naming the limit or the
+// field; the agent's seq is not used up, the other agent's experiment
+// waits on undisturbed, and the tick resolves once the agent sends again.
+TEST_F(SessionTest,
+       AnOversizeOrMalformedAnnotationIsRefusedAndTheSessionGoesOn) {
+  SessionOptions opts;
+  opts.max_annotation_bytes = 64;
+  auto s = Make("agents: 2", opts);
+  auto a = Join(*s), b = Join(*s);
+  auto fb = Send(*s, Exp(b, 0, 1));
+  auto big = Send(*s, Annotated(Exp(a, 0, 1), Note(std::string(100, 'x'), 0)));
+  ASSERT_TRUE(Ready(big));
+  auto r = big.get();
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(r.status().message().find("max_annotation_bytes=64"),
+            std::string::npos)
+      << r.status();
+  v1::Annotation nan = Note("ok", 0);
+  nan.mutable_values(1)->set_value(std::nan(""));
+  r = Send(*s, Annotated(Exp(a, 0, 1), nan)).get();
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("experiment.annotation.values[1].value"),
+            std::string::npos)
+      << r.status();
+  v1::Annotation badname = Note("ok", 0);
+  badname.mutable_values(0)->set_name("two words");
+  r = Send(*s, Annotated(Exp(a, 0, 1), badname)).get();
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("values[0].name"), std::string::npos)
+      << r.status();
+  EXPECT_FALSE(Ready(fb));
+  EXPECT_EQ(s->Info().tick(), 0u);
+  // The same seq, with an annotation within the limit.
+  auto fa = Send(*s, Annotated(Exp(a, 0, 1), Note("ok", 0)));
+  ASSERT_TRUE(Ready(fa) && Ready(fb));
+  EXPECT_TRUE(fa.get().ok());
+  EXPECT_TRUE(fb.get().ok());
+  EXPECT_EQ(s->Info().tick(), 1u);
+  EXPECT_EQ(s->Info().status(), v1::EPISODE_STATUS_RUNNING);
 }
 
 }  // namespace

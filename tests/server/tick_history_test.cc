@@ -4,9 +4,11 @@
 // memory.
 #include "server/service/tick_history.h"
 
+#include <map>
 #include <optional>
 #include <random>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "gtest/gtest.h"
@@ -14,6 +16,15 @@
 
 namespace umwelt::service {
 namespace {
+
+// A record's annotations by agent index, those it has.
+std::map<size_t, std::string> NotesOf(const ResolvedTick& r) {
+  std::map<size_t, std::string> out;
+  for (size_t i = 0; i < r.annotations.size(); ++i) {
+    if (!r.annotations[i].empty()) out[i] = r.annotations[i];
+  }
+  return out;
+}
 
 // Every field of two records, with the failing one named.
 void ExpectSame(const ResolvedTick& want, const ResolvedTick& got) {
@@ -27,6 +38,7 @@ void ExpectSame(const ResolvedTick& want, const ResolvedTick& got) {
   EXPECT_EQ(g.food_added, w.food_added) << "tick " << w.tick;
   EXPECT_EQ(got.active, want.active) << "tick " << w.tick;
   EXPECT_EQ(got.scores, want.scores) << "tick " << w.tick;
+  EXPECT_EQ(NotesOf(got), NotesOf(want)) << "tick " << w.tick;
   ASSERT_EQ(g.outcomes.size(), w.outcomes.size()) << "tick " << w.tick;
   for (size_t i = 0; i < w.outcomes.size(); ++i) {
     const world::Outcome& a = w.outcomes[i];
@@ -95,6 +107,7 @@ class Ticks {
       if (active_[i]) scores_[i].Add(o);
       r.report.outcomes.push_back(o);
     }
+    Annotate(r);
     if (Chance(0.03)) scores_[Below(scores_.size())].reward += 1e-9;
     for (uint64_t k = Below(3); k > 0; --k) {
       r.report.food_added.push_back({static_cast<int32_t>(Below(50)), 7});
@@ -117,6 +130,17 @@ class Ticks {
   world::Cell Cell() {
     return {static_cast<int32_t>(Below(kSide)),
             static_cast<int32_t>(Below(kSide))};
+  }
+  // Now and then some agents' annotations, of any bytes and length.
+  void Annotate(ResolvedTick& r) {
+    if (!Chance(0.3)) return;
+    r.annotations.resize(r.report.outcomes.size());
+    for (std::string& a : r.annotations) {
+      if (Chance(0.5)) continue;
+      for (uint64_t k = 1 + Below(40); k > 0; --k) {
+        a.push_back(static_cast<char>(Below(256)));
+      }
+    }
   }
   static int64_t Index(const world::Cell& c) {
     return int64_t{c.y} * kSide + c.x;
@@ -204,6 +228,39 @@ TEST(TickHistoryTest,
   ASSERT_EQ(held.size(), 4096u);
   EXPECT_EQ(held.back().scores[0].steps, 3 * 4096u);
   EXPECT_EQ(held.front().scores[0].steps, 2 * 4096u + 1);
+}
+
+// One agent's tick takes 40 bytes, annotations or not elsewhere in the
+// code: a tick without an annotation holds no byte for it, and one with an
+// annotation holds its bytes (padded to 8) and two words.
+TEST(TickHistoryTest, AnAnnotationCostsOnlyTheTicksThatCarryIt) {
+  auto ticks_in_first_block = [](const std::string& note) {
+    TickHistory history(100000);
+    ResolvedTick r;
+    r.report.outcomes.resize(1);
+    r.scores.resize(1);
+    r.active = {true};
+    if (!note.empty()) r.annotations = {note};
+    const auto no_food = [] { return std::vector<world::Cell>{}; };
+    const AfterTick after{.maze_fingerprint = 1,
+                          .width = 8,
+                          .height = 10,
+                          .rng = {5, 6, 7, 8},
+                          .food = no_food};
+    size_t first_block = 0;
+    for (uint64_t t = 0; t < 2000; ++t) {
+      r.report.tick = t;
+      r.scores[0].Add(r.report.outcomes[0]);  // the world's rule: not held
+      history.Push(r, after);
+      if (first_block == 0) first_block = history.bytes_allocated();
+      if (history.bytes_allocated() > first_block) return size_t{t};
+    }
+    return size_t{0};
+  };
+  const size_t block = 16 << 10;
+  EXPECT_EQ(ticks_in_first_block(""), block / 40);
+  EXPECT_EQ(ticks_in_first_block(std::string(30, 'a')),
+            block / (40 + 8 + 8 + 32));
 }
 
 TEST(TickHistoryTest, NoCapacityHoldsNothing) {
