@@ -373,6 +373,9 @@ bool BatchDriver::Send(Group& group) {
     e->set_tick(lane.tick);
     e->set_seq(lane.seq);
     e->set_experiment(wire::ToProto(lane.experiment));
+    if (options_.annotate && !lane.policy->Annotate(e->mutable_annotation())) {
+      e->clear_annotation();
+    }
     group.order.push_back(&lane);
   }
   if (group.order.empty()) return false;

@@ -46,6 +46,9 @@ struct BatchOptions {
   size_t lanes = 256;
   // Requests in flight on the stream (groups of lanes); at most `lanes`.
   size_t depth = 1;
+  // Attach each policy's annotation (harness::Policy::Annotate) to its
+  // experiments, so that recorded trials say what their agents meant.
+  bool annotate = false;
   // When it points to true, the trials in flight are abandoned (their
   // sessions closed) and Run returns. Not owned; may be null.
   const std::atomic<bool>* interrupted = nullptr;

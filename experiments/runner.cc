@@ -231,6 +231,8 @@ class PerTrialRunner {
     run.play.window = sweep_.spec.window();
     run.play.interrupted = options_.interrupted;
     run.play.name = absl::StrCat(arm.label(), " trial ", trial.number);
+    // Recorded trials say what their agents meant (umwelt trace).
+    run.play.annotate = options_.record;
     return harness::Run(**policy, run);
   }
 
@@ -304,13 +306,15 @@ void RunBatched(const Sweep& sweep, const client::ConnectOptions& connect,
     // The lanes shared out: `concurrency` in flight in all.
     const size_t lanes = concurrency / streams + (s < concurrency % streams);
     threads.emplace_back([&, lanes] {
-      BatchDriver driver(
-          sweep, connect,
-          {.lanes = lanes, .depth = depth, .interrupted = options.interrupted},
-          [&](const Trial& trial, const std::string& session,
-              absl::StatusOr<TrialResult> result) {
-            sink.Done(trial, session, std::move(result));
-          });
+      BatchDriver driver(sweep, connect,
+                         {.lanes = lanes,
+                          .depth = depth,
+                          .annotate = options.record,
+                          .interrupted = options.interrupted},
+                         [&](const Trial& trial, const std::string& session,
+                             absl::StatusOr<TrialResult> result) {
+                           sink.Done(trial, session, std::move(result));
+                         });
       driver.Run([&] { return queue.Next(); });
     });
   }

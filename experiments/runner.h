@@ -78,8 +78,10 @@ struct SweepOptions {
   Shard shard;
   ResultsDir::Mode mode = ResultsDir::Mode::kNew;
   // Records every trial of the embedded server into
-  // OUT/recordings/trial-K.umwrec (docs/recordings.md). A server given
-  // with `server` records as its own --record-dir says.
+  // OUT/recordings/trial-K.umwrec (docs/recordings.md), the built-in
+  // agents' experiments annotated with what they meant (`umwelt trace`
+  // draws it). A server given with `server` records as its own
+  // --record-dir says.
   bool record = false;
   // Where progress goes (stderr by default); a terminal gets a bar redrawn
   // in place, anything else a line every 10 % or 10 seconds.

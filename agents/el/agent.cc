@@ -275,7 +275,13 @@ void Agent::Decide() {
     activated_now_ = static_cast<uint32_t>(activated.size());
     proposals_now_ = static_cast<uint32_t>(proposals.size());
     intention_ = SelectIntention(proposals, rng_);
+    chosen_proclivity_.reset();
+    for (const Proposal& p : proposals) {
+      if (p.intention == intention_) chosen_proclivity_ = p.proclivity;
+    }
   }
+  random_cycle_ = random_now_;
+  if (random_now_) chosen_proclivity_.reset();
   plan_.clear();
   enacted_.clear();
   memory_.AppendSteps(intention_, &plan_);
@@ -283,6 +289,17 @@ void Agent::Decide() {
   if (random_now_) ++stats_.random_decisions;
   stats_.longest_intention =
       std::max(stats_.longest_intention, static_cast<uint32_t>(plan_.size()));
+}
+
+std::optional<Agent::Enacting> Agent::enacting() const {
+  if (!pending_) return std::nullopt;
+  Enacting e;
+  e.intention = intention_;
+  e.length = static_cast<uint32_t>(plan_.size());
+  e.step = static_cast<uint32_t>(enacted_.size());
+  e.random = random_cycle_;
+  e.proclivity = chosen_proclivity_;
+  return e;
 }
 
 world::Experiment Agent::NextExperiment() {

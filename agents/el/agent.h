@@ -304,6 +304,20 @@ class Agent {
   std::vector<InteractionId> Activated() const;
   std::vector<Proposal> Proposals() const;
 
+  // What the agent is enacting, for people and tools (an annotation, a
+  // trace); reading it changes nothing.
+  struct Enacting {
+    InteractionId intention = kNoInteraction;
+    uint32_t length = 0;  // the intention's primitive steps
+    uint32_t step = 0;    // the pending experiment's place in it, 0-based
+    bool random = false;  // the intention was a random pick (α)
+    // The proclivity it was selected with; none for a random pick.
+    std::optional<double> proclivity;
+  };
+  // Between NextExperiment and OnResult: the intention the pending
+  // experiment belongs to. Otherwise nullopt.
+  std::optional<Enacting> enacting() const;
+
   // True from the decision to the end of its cycle.
   bool in_cycle() const { return intention_ != kNoInteraction; }
   // The current intention, or kNoInteraction between cycles.
@@ -335,6 +349,9 @@ class Agent {
   bool pending_ = false;                // NextExperiment awaits OnResult
   bool decided_now_ = false;            // the pending step began the cycle
   bool random_now_ = false;
+  // How the current intention was chosen (for enacting()).
+  bool random_cycle_ = false;
+  std::optional<double> chosen_proclivity_;
   uint32_t activated_now_ = 0;
   uint32_t proposals_now_ = 0;
 };

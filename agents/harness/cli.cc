@@ -173,6 +173,10 @@ void AddAgentFlags(CLI::App& app, CommonFlags& f) {
   app.add_option("--window", f.window, "ticks per progress line")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  app.add_flag("--annotate", f.annotate,
+               "attach to each experiment what the agent meant by it (its "
+               "intention, or its value): watchers and recordings show it, "
+               "and `umwelt trace` draws it");
   app.add_option("--rpc-timeout", f.rpc_timeout_s,
                  "deadline of each unary call, in seconds")
       ->check(CLI::PositiveNumber)
@@ -214,6 +218,7 @@ absl::StatusOr<AgentRunOptions> RunOptionsFor(const CommonFlags& f) {
   options.link.resume.give_up_after = absl::Seconds(f.resume_deadline_s);
   options.play.name = f.name;
   options.play.window = f.window;
+  options.play.annotate = f.annotate;
   options.play.interrupted = &interrupted;
   options.link.interrupted = &interrupted;
   if (!f.session.empty()) {

@@ -52,6 +52,7 @@ struct CommonFlags {
   std::string log_level = "warn";
   std::string name;
   uint32_t window = 100;
+  bool annotate = false;  // --annotate
   double rpc_timeout_s = 10;
   int max_retries = 8;
   double resume_deadline_s = 60;

@@ -139,6 +139,9 @@ class Game {
     e.set_tick(tick);
     e.set_seq(seq);
     e.set_experiment(wire::ToProto(experiment));
+    if (options_.annotate && !policy_.Annotate(e.mutable_annotation())) {
+      e.clear_annotation();
+    }
     return e;
   }
 

@@ -41,6 +41,9 @@ struct PlayOptions {
   // How many times in a row one decision may be re-sent for a later tick
   // before the agent gives up (the session outpaces it).
   int max_catch_up = 100;
+  // Attach the policy's annotation (Policy::Annotate) to every experiment:
+  // watchers and recordings then show what the agent meant to do.
+  bool annotate = false;
   // When it points to true (a signal handler sets it), the loop stops
   // before the next experiment, leaves the session and returns CANCELLED.
   // Not owned.

@@ -1,6 +1,7 @@
 #include "agents/harness/policies.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -33,6 +34,22 @@ absl::Status CheckAnswers(const v1::Result& result, world::Experiment sent) {
         " but the agent tried ", world::ExperimentName(sent)));
   }
   return absl::OkStatus();
+}
+
+void AddValue(v1::Annotation* out, const char* name, double value) {
+  v1::AnnotationValue* v = out->add_values();
+  v->set_name(name);
+  v->set_value(value);
+}
+
+// `text` cut to at most kMaxAnnotationText bytes, ending in "..." when cut
+// (labels are ASCII).
+std::string CutText(std::string text) {
+  if (text.size() > kMaxAnnotationText) {
+    text.resize(kMaxAnnotationText - 3);
+    text += "...";
+  }
+  return text;
 }
 
 }  // namespace
@@ -89,6 +106,19 @@ absl::Status ElPolicy::Observe(const v1::Result& result, TickRecord* record) {
 absl::StatusOr<world::Experiment> ElPolicy::Decide() {
   sent_ = agent_.NextExperiment();
   return *sent_;
+}
+
+bool ElPolicy::Annotate(v1::Annotation* out) const {
+  const std::optional<el::Agent::Enacting> e = agent_.enacting();
+  if (!e.has_value()) return false;
+  out->set_text(CutText(agent_.memory().Label(e->intention)));
+  AddValue(out, "step", e->step);
+  AddValue(out, "length", e->length);
+  AddValue(out, "random", e->random ? 1 : 0);
+  if (e->proclivity.has_value() && std::isfinite(*e->proclivity)) {
+    AddValue(out, "proclivity", *e->proclivity);
+  }
+  return true;
 }
 
 Policy::Summary ElPolicy::Summarize() const {
@@ -183,6 +213,16 @@ absl::StatusOr<world::Experiment> RlPolicy::Decide() {
   const world::Experiment e = *next_;
   next_.reset();
   return e;
+}
+
+bool RlPolicy::Annotate(v1::Annotation* out) const {
+  if (agent_ == nullptr || !agent_->last_choice().has_value()) return false;
+  const rl::Agent::Choice& c = *agent_->last_choice();
+  AddValue(out, "exploring", c.exploring ? 1 : 0);
+  if (c.value.has_value() && std::isfinite(*c.value)) {
+    AddValue(out, "value", *c.value);
+  }
+  return true;
 }
 
 uint64_t RlPolicy::Memory() const {

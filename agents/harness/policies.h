@@ -18,6 +18,11 @@
 
 namespace umwelt::harness {
 
+// The longest text a built-in policy's annotation carries, in bytes: with
+// its values it stays well within the server's default
+// max_annotation_bytes (wire/annotation.h).
+inline constexpr size_t kMaxAnnotationText = 320;
+
 // The EL agent: an enactive body, which perceives only the result of its
 // experiment and gets no reward. Each tick's value is the valence of the
 // enacted primitive interaction; memory counts learned composites.
@@ -35,6 +40,11 @@ class ElPolicy final : public Policy {
       const v1::JoinResponse& join, const v1::SessionInfo& session) override;
   absl::Status Observe(const v1::Result& result, TickRecord* record) override;
   absl::StatusOr<world::Experiment> Decide() override;
+  // The intention: its label (text; Memory::Label, cut to
+  // kMaxAnnotationText), and the values step (the experiment's place in
+  // it, 0-based), length (its primitive steps), random (1 for a random
+  // pick under α, else 0) and, unless random, proclivity.
+  bool Annotate(v1::Annotation* out) const override;
   Summary Summarize() const override;
 
   const el::Agent& agent() const { return agent_; }
@@ -65,6 +75,10 @@ class RlPolicy final : public Policy {
       const v1::JoinResponse& join, const v1::SessionInfo& session) override;
   absl::Status Observe(const v1::Result& result, TickRecord* record) override;
   absl::StatusOr<world::Experiment> Decide() override;
+  // The choice: the values exploring (1 for a random experiment under α,
+  // else 0) and, when the policy valued it, value (the planner's action
+  // value or the Q entry of the experiment chosen); no text.
+  bool Annotate(v1::Annotation* out) const override;
   Summary Summarize() const override;
 
   // Null before Start.

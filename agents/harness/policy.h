@@ -8,6 +8,10 @@
 //   Start(join, session)      once, after Join: the first experiment
 //   Observe(result, &record)  for each Result, in tick order
 //   Decide()                  after each Observe, unless the episode is over
+//   Annotate(&annotation)     optionally, after Start and after each Decide,
+//                             before the experiment is sent (and again if
+//                             it is sent again): what the policy says
+//                             about the experiment it just chose
 //
 // An experiment the server never enacted (the tick resolved while the agent
 // was away, e.g. reconnecting) is not reported to the policy: the harness
@@ -89,6 +93,14 @@ class Policy {
                                TickRecord* record) = 0;
   // The experiment for the next tick.
   virtual absl::StatusOr<world::Experiment> Decide() = 0;
+
+  // What the policy says about the experiment Start or Decide returned
+  // last, for people and tools (an enaction trace): fills `out` (empty)
+  // and returns true, or returns false to attach nothing (the default). It
+  // must change nothing the policy decides by, and keep within the bounds
+  // of wire/annotation.h (its text within kMaxAnnotationText). The
+  // harness asks only when annotations are on (PlayOptions::annotate).
+  virtual bool Annotate(v1::Annotation* /*out*/) const { return false; }
 
   // Totals that only the policy knows, for the summary.
   struct Summary {

@@ -165,10 +165,12 @@ absl::StatusOr<world::Experiment> Agent::Act(
   }
 
   world::Experiment choice = world::Experiment::kStep;
+  Choice how;
   if (rng_.Bernoulli(options_.alpha)) {
     choice = static_cast<world::Experiment>(
         rng_.Uniform(static_cast<uint64_t>(world::kExperimentCount)));
     ++stats_.random_experiments;
+    how.exploring = true;
   } else if (planner_.has_value()) {
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<PlanReport> report = planner_->Update(percept);
@@ -192,11 +194,16 @@ absl::StatusOr<world::Experiment> Agent::Act(
     const auto values = planner_->ActionValues(percept.cell, percept.heading);
     if (values.has_value()) {
       choice = BreakTies(*values, planner_->tie_tolerance());
+      how.value = (*values)[static_cast<size_t>(choice)];
     }
   } else {
     // Q entries are equal only when learning made them so: exact ties.
-    choice = BreakTies(q_->Get(here), 0.0);
+    const auto q = q_->Get(here);
+    choice = BreakTies(q, 0.0);
+    how.value = q[static_cast<size_t>(choice)];
   }
+  how.experiment = choice;
+  last_choice_ = how;
 
   last_place_ = here;
   last_experiment_ = choice;

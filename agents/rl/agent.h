@@ -178,6 +178,20 @@ class Agent {
   absl::StatusOr<world::Experiment> Act(const std::optional<Result>& previous,
                                         const world::Percept& percept);
 
+  // How the last experiment Act returned was chosen, for people and tools
+  // (an annotation, a trace): at random with probability α (exploring),
+  // or by the policy, with the value it gave that experiment (the
+  // planner's action value, or the Q entry). Reading it changes nothing;
+  // nullopt before the first Act.
+  struct Choice {
+    world::Experiment experiment = world::Experiment::kStep;
+    bool exploring = false;
+    // None while exploring, and when the planner had no value for the
+    // body's place.
+    std::optional<double> value;
+  };
+  const std::optional<Choice>& last_choice() const { return last_choice_; }
+
   const Statistics& statistics() const { return stats_; }
   const Options& options() const { return options_; }
   // The planner (Algo::kPlanner) or Q table (Algo::kQ); nullptr for the
@@ -204,6 +218,7 @@ class Agent {
   world::Percept in_scope_;           // InScope's scratch
   std::optional<Place> last_place_;   // where the last experiment was chosen
   std::optional<world::Experiment> last_experiment_;
+  std::optional<Choice> last_choice_;
   Statistics stats_;
 };
 

@@ -3,7 +3,9 @@
 // and policies through the in-process driver.
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
+#include <variant>
 
 #include "absl/strings/str_split.h"
 #include "agents/harness/console.h"
@@ -194,6 +196,85 @@ TEST(InProcessPlayTest, RlPolicyReadsRewardsAndFoodFromResults) {
   EXPECT_EQ(eaten, report->score.food());
   EXPECT_DOUBLE_EQ(reward, report->score.reward());
   EXPECT_EQ(rl->agent()->statistics().food_eaten, eaten);
+}
+
+// The annotations Play attaches when asked (PlayOptions::annotate) and what
+// each agent's hold: the tick stream of the session shows them; the agent
+// plays exactly as it does without them.
+struct Annotated {
+  Report report;
+  std::vector<v1::Annotation> notes;  // by tick
+};
+
+Annotated PlayAnnotated(Policy& policy, bool annotate) {
+  service::Timers timers;
+  auto resolved =
+      wire::Resolve(Config("seed: 5 tick_limit: 200"), wire::Limits(), 0);
+  EXPECT_TRUE(resolved.ok()) << resolved.status();
+  auto session = service::Session::Create("s-notes", *resolved,
+                                          service::SessionOptions(), &timers);
+  EXPECT_TRUE(session.ok());
+  auto watcher = (*session)->Watch(std::nullopt, [] {});
+  EXPECT_TRUE(watcher.ok());
+  InProcessLink link(*session);
+  Annotated out;
+  auto report = Play(policy, link, PlayOptions{.annotate = annotate});
+  EXPECT_TRUE(report.ok()) << report.status();
+  out.report = *report;
+  service::TickEvent ev;
+  while ((*watcher)->Pop(&ev)) {
+    if (auto* t = std::get_if<std::shared_ptr<const v1::Tick>>(&ev)) {
+      out.notes.push_back((*t)->events(0).annotation());
+    }
+  }
+  return out;
+}
+
+std::map<std::string, double> ValuesOf(const v1::Annotation& a) {
+  std::map<std::string, double> out;
+  for (const auto& v : a.values()) out[v.name()] = v.value();
+  return out;
+}
+
+TEST(InProcessPlayTest, AnnotationsSayWhatTheAgentsMeantAndChangeNothing) {
+  auto el = MakeEl(3, 0.2), el_plain = MakeEl(3, 0.2);
+  const Annotated noted = PlayAnnotated(*el, true);
+  const Annotated plain = PlayAnnotated(*el_plain, false);
+  EXPECT_EQ(noted.report.totals.value, plain.report.totals.value);
+  EXPECT_EQ(noted.report.score.SerializeAsString(),
+            plain.report.score.SerializeAsString());
+  ASSERT_EQ(noted.notes.size(), 200u);
+  int random = 0, composite = 0;
+  for (size_t t = 0; t < noted.notes.size(); ++t) {
+    auto v = ValuesOf(noted.notes[t]);
+    EXPECT_FALSE(noted.notes[t].text().empty()) << t;
+    ASSERT_TRUE(v.count("step") && v.count("length") && v.count("random"));
+    EXPECT_LT(v["step"], v["length"]);
+    EXPECT_EQ(v.count("proclivity"), v["random"] == 1 ? 0u : 1u) << t;
+    random += v["random"] == 1;
+    composite += v["length"] > 1;
+    EXPECT_TRUE(plain.notes[t].values().empty());
+  }
+  EXPECT_GT(random, 0);
+  EXPECT_GT(composite, 0);
+
+  const auto explorer = [] {
+    auto policy = RlPolicy::Create({.scope = 4, .alpha = 0.3, .seed = 3});
+    EXPECT_TRUE(policy.ok()) << policy.status();
+    return *std::move(policy);
+  };
+  auto rl = explorer(), rl_plain = explorer();
+  const Annotated chose = PlayAnnotated(*rl, true);
+  EXPECT_EQ(chose.report.score.SerializeAsString(),
+            PlayAnnotated(*rl_plain, false).report.score.SerializeAsString());
+  int exploring = 0;
+  for (const v1::Annotation& a : chose.notes) {
+    auto v = ValuesOf(a);
+    ASSERT_TRUE(v.count("exploring"));
+    EXPECT_EQ(v.count("value"), v["exploring"] == 1 ? 0u : 1u);
+    exploring += v["exploring"] == 1;
+  }
+  EXPECT_EQ(static_cast<uint64_t>(exploring), rl->Summarize().random_decisions);
 }
 
 }  // namespace

@@ -509,14 +509,32 @@ TEST(RunnerTest, AHangingAgentIsStoppedAtTheTrialTimeout) {
               HasSubstr("took longer than trial_timeout_s"));
 }
 
-// --record: one recording per trial, named by trial, that verifies.
+void ExpectRecordedTrials(const Sweep& sweep, const std::string& dir);
+
+// --record: one recording per trial, named by trial, that verifies, its
+// experiments annotated with the agent's intentions, whichever transport
+// drives the trials.
 TEST(RunnerTest, RecordsEveryTrial) {
   const Sweep sweep = MakeSweep(
       "ticks: 40 arms { agent: AGENT_KIND_EL alpha { values: [0, 0.5] } }");
-  const std::string dir = TempDir("record");
-  SweepOptions options = Options(dir);
+  for (TrialTransport transport :
+       {TrialTransport::kBatched, TrialTransport::kPerTrial}) {
+    const std::string dir = TempDir("record");
+    SweepOptions options = Options(dir);
+    options.record = true;
+    options.transport = transport;
+    RunOk(sweep, options);
+    ExpectRecordedTrials(sweep, dir);
+  }
+  SweepOptions options = Options(TempDir("record"));
   options.record = true;
-  RunOk(sweep, options);
+  options.server = "127.0.0.1:1";
+  auto refused = RunSweep(sweep, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(refused.status().message(), HasSubstr("--record-dir"));
+}
+
+void ExpectRecordedTrials(const Sweep& sweep, const std::string& dir) {
   for (int trial = 0; trial < 2; ++trial) {
     const std::string file =
         absl::StrCat(dir, "/recordings/trial-", trial, ".umwrec");
@@ -527,20 +545,28 @@ TEST(RunnerTest, RecordsEveryTrial) {
     ASSERT_TRUE(sim.ok()) << sim.status();
     v1::RecordingEntry entry;
     bool ended = false;
+    int annotated = 0, random = 0;
     while ((*reader)->Next(&entry)) {
       ASSERT_TRUE((*sim)->Apply(entry).ok());
       ended = ended || entry.has_end();
+      if (!entry.has_tick()) continue;
+      for (const v1::AgentEvent& e : entry.tick().events()) {
+        if (!e.has_annotation()) continue;
+        ++annotated;
+        for (const v1::AnnotationValue& v : e.annotation().values()) {
+          random += v.name() == "random" && v.value() == 1 ? 1 : 0;
+        }
+      }
     }
     EXPECT_TRUE((*reader)->status().ok()) << (*reader)->status();
     EXPECT_FALSE((*reader)->warning().has_value());
     EXPECT_TRUE(ended) << file;
     EXPECT_FALSE((*sim)->divergence().has_value());
     EXPECT_EQ((*sim)->ticks_checked(), 40u);
+    EXPECT_EQ(annotated, 40) << file;
+    // α = 0.5 picks about half its intentions at random, α = 0 none.
+    EXPECT_EQ(random > 0, trial == 1) << file << ": " << random;
   }
-  options.server = "127.0.0.1:1";
-  auto refused = RunSweep(sweep, options);
-  ASSERT_FALSE(refused.ok());
-  EXPECT_THAT(refused.status().message(), HasSubstr("--record-dir"));
 }
 
 TEST(RunnerTest, AnUnreachableServerIsAnError) {

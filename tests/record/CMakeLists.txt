@@ -2,8 +2,9 @@
 # tests), and, end to end, real servers (in-process, and an umwelt-server
 # process killed with SIGKILL) recording sessions that the `umwelt` tool
 # replays, verifies and forks, and a Python reader that knows only the
-# schema embedded in the file.
+# schema embedded in the file; annotations from the agent to every reader.
 add_executable(record_test
+  annotation_test.cc
   log_test.cc
   recording_test.cc
   reliability_test.cc

@@ -137,8 +137,9 @@ void ExperimentCommands::AddSweep(CLI::App& app) {
       "agents, e.g. 'python3 agents/python/umwelt_agent.py --server {server} "
       "--session {session} --seed {agent_seed} --alpha {alpha}'");
   sweep_->add_flag("--record", record_,
-                   "record every trial into OUT/recordings/trial-K.umwrec "
-                   "(umwelt replay, verify and fork read them)");
+                   "record every trial into OUT/recordings/trial-K.umwrec, "
+                   "the built-in agents' experiments annotated (umwelt "
+                   "replay, verify, fork and trace read them)");
   sweep_->add_flag("--quiet", quiet_, "no progress output");
   sweep_
       ->add_option("--log-level", log_level_, "the embedded server's log level")
