@@ -8,7 +8,8 @@ if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/playwright-core)
                   "--tests; the web.* tests fail until then")
 endif()
 set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
-set(web_tests web.LiveViewAndReplay=live.test.js web.Gateway=gateway.test.js)
+set(web_tests web.LiveViewAndReplay=live.test.js web.Gateway=gateway.test.js
+  web.TraceStrip=trace.test.js)
 # The frame rate is a measurement of a release build, not of a sanitised one.
 if(NOT UMWELT_SANITIZE)
   list(APPEND web_tests web.FrameRate64Agents256=perf.test.js)

@@ -155,7 +155,7 @@ test('umwelt web refuses an address off loopback without --insecure-listen', () 
   assert.match(bad.stderr, /expected HOST:PORT/);
 });
 
-test('a recording chunk is a keyframe, its ticks and meters, then the next tick', {timeout: 60000}, async () => {
+test('a recording chunk is a keyframe, a meter, a trace, its ticks and meters, then the next tick', {timeout: 60000}, async () => {
   const {offline, id} = await setUp();
   const r = await get(`${offline.url}/api/recordings/${id}.umwrec/stream?from=12&count=5`);
   assert.equal(r.status, 200);
@@ -164,6 +164,8 @@ test('a recording chunk is a keyframe, its ticks and meters, then the next tick'
   assert.equal(events[0].name, 'keyframe');
   assert.equal(n(events[0].data.keyframe.tick), 0);  // the default keyframe interval is 100
   assert.equal(events[1].name, 'meter');
+  // The trace strip's ticks before the keyframe: none before tick 0.
+  assert.deepEqual(events[2], {name: 'trace', data: {ticks: []}});
   const ticks = events.filter((e) => e.name === 'tick').map((e) => n(e.data.tick.tick));
   assert.deepEqual(ticks, Array.from({length: 17}, (_, i) => i));
   assert.deepEqual(events.at(-1), {name: 'chunk', data: {next: '17'}});

@@ -43,6 +43,7 @@ add_library(umwelt_web STATIC
   recording_library.cc
   session_feed.cc
   sse.cc
+  trace_strip.cc
   web_commands.cc
   ${CMAKE_CURRENT_BINARY_DIR}/assets.cc)
 target_include_directories(umwelt_web PUBLIC ${PROJECT_SOURCE_DIR})

@@ -25,6 +25,14 @@ namespace {
 constexpr uint64_t kDefaultChunk = 1000;
 constexpr uint64_t kMaxChunk = 10000;
 
+// The valences the page's trace strip draws its bars with, by experiment
+// and result.
+std::string ValencesJson(const el::Valences& v) {
+  return absl::StrCat("{\"stepOk\":", v.step_ok, ",\"stepFail\":", v.step_fail,
+                      ",\"turnLeft\":", v.turn_left,
+                      ",\"turnRight\":", v.turn_right, "}");
+}
+
 int HttpStatus(absl::StatusCode code) {
   switch (code) {
     case absl::StatusCode::kInvalidArgument:
@@ -439,6 +447,7 @@ void Gateway::Info(httplib::Response& res) {
           options_.recordings_dir.empty() ? "null"
                                           : JsonQuote(options_.recordings_dir),
           ",\"window\":", options_.feed.window,
+          ",\"valences\":", ValencesJson(options_.feed.valences),
           ",\"gatewayToken\":", own_token ? "true" : "false",
           ",\"maxViewers\":", options_.max_viewers, "}"));
 }

@@ -2,10 +2,12 @@
 // the page compiled into the binary and a small JSON and Server-Sent Events
 // API over the umwelt.v1 protocol (docs/web.md):
 //
-//   GET /api/info                        the gateway: mode, server, window
+//   GET /api/info                        the gateway: mode, server, window,
+//                                        valences
 //   GET /api/sessions                    ListSessionsResponse
 //   GET /api/sessions/ID                 SessionInfo (GetSession)
-//   GET /api/sessions/ID/stream          SSE: keyframe, tick, meter, end
+//   GET /api/sessions/ID/stream          SSE: keyframe, tick, meter, trace,
+//                                        end
 //   GET /api/recordings                  ListRecordingsResponse
 //   GET /api/recordings/NAME             the recording's ticks and keyframes
 //   GET /api/recordings/NAME/stream?from=T[&count=N]   SSE: seek to T

@@ -12,6 +12,7 @@
 #include "absl/strings/str_join.h"
 #include "server/record/recording.h"
 #include "tools/web/stream_check.h"
+#include "tools/web/trace_strip.h"
 
 namespace umwelt::web {
 namespace {
@@ -79,6 +80,22 @@ void Recording::Seal(const std::string& name, const std::string& session_id,
   meter_ = WindowMeter(1, {});  // only the copies at keyframes are used
 }
 
+Event Recording::TraceBefore(uint64_t from, size_t keyframe) const {
+  const uint64_t first = from > kTraceTicks ? from - kTraceTicks : 0;
+  // The entries are in tick order: the ticks from `first` on, back from
+  // the keyframe (a keyframe interval holds up to one entry per tick).
+  size_t i = keyframe;
+  while (i > 0 && entries_[i - 1].tick >= first) --i;
+  std::vector<v1::Tick> ticks;
+  for (; i < keyframe; ++i) {
+    if (entries_[i].keyframe) continue;
+    v1::StreamRecordingResponse msg;
+    static_cast<void>(msg.ParseFromString(entries_[i].bytes));
+    ticks.push_back(TraceTickOf(msg.tick()));
+  }
+  return MakeEvent("trace", TraceJson(ticks));
+}
+
 absl::Status Recording::Chunk(uint64_t from, bool resume, uint64_t count,
                               std::vector<Event>* events) const {
   if (from > end_tick_) {
@@ -102,6 +119,7 @@ absl::Status Recording::Chunk(uint64_t from, bool resume, uint64_t count,
   if (!resume) {
     events->push_back(EventOf(entries_[keyframes_[k]].bytes, true));
     events->push_back(MakeEvent("meter", meter.Full()));
+    events->push_back(TraceBefore(from, keyframes_[k]));
   }
   const uint64_t limit = from + count;
   for (size_t i = keyframes_[k] + 1; i < entries_.size(); ++i) {

@@ -32,8 +32,10 @@ namespace umwelt::web {
 class Recording {
  public:
   // The events of one stretch of the recording:
-  //  - a seek (`resume` false): the newest keyframe at or before `from` and
-  //    a "meter" event of its tick, then every tick from the keyframe's on
+  //  - a seek (`resume` false): the newest keyframe at or before `from`, a
+  //    "meter" event of its tick and a "trace" event of the ticks before
+  //    it that the trace strip shows (trace_strip.h: from kTraceTicks
+  //    before `from`), then every tick from the keyframe's on
   //    (with their "meter" events and the keyframes in between) up to, not
   //    including, tick from + count;
   //  - a continuation (`resume` true): the same without the leading
@@ -60,6 +62,9 @@ class Recording {
   Recording(uint32_t window, const el::Valences& valences)
       : meter_(window, valences) {}
   void Add(const v1::StreamRecordingResponse& msg);
+  // The "trace" event of the ticks from kTraceTicks before `from` up to
+  // the entry `keyframe`.
+  Event TraceBefore(uint64_t from, size_t keyframe) const;
   void Seal(const std::string& name, const std::string& session_id,
             const v1::SessionConfig& config, const std::string& end_message,
             bool complete);

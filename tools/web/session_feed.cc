@@ -211,7 +211,8 @@ std::vector<Event> SessionFeed::Snapshot() {
   k->set_state_hash(state_hash_);
   k->set_status(view_.status());
   snapshot_ = {MakeEvent("keyframe", ToJson(msg)),
-               MakeEvent("meter", meter_.Full())};
+               MakeEvent("meter", meter_.Full()),
+               MakeEvent("trace", trace_.Json())};
   return snapshot_;
 }
 
@@ -292,6 +293,7 @@ void SessionFeed::Take(const v1::StreamTicksResponse& msg, Event event) {
     static_cast<void>(view_.Apply(t));  // DATA_LOSS: fixed by keyframes
     state_hash_ = t.state_hash();
     meter_.Add(t);
+    trace_.Add(t);
     Publish(std::move(event), false);
     Publish(MakeEvent("meter", meter_.Update()), false);
   } else {

@@ -13,8 +13,9 @@
 //   std::vector<Event> events;
 //   while ((*viewer)->Next(absl::Seconds(15), &events)) { write events }
 //
-// The first events a viewer gets are a keyframe and a "meter" event of the
-// same tick; then "tick" and "meter" events (and the server's keyframes);
+// The first events a viewer gets are a keyframe, a "meter" event of the
+// same tick and a "trace" event of the ticks before it (trace_strip.h);
+// then "tick" and "meter" events (and the server's keyframes);
 // at the end the server's "end", or an "error". Keyframes the gateway makes
 // itself (for a new or a lagging viewer) hold everything a view draws but
 // no RNG state.
@@ -43,6 +44,7 @@
 #include "grpcpp/support/status.h"
 #include "tools/web/meter.h"
 #include "tools/web/sse.h"
+#include "tools/web/trace_strip.h"
 #include "umwelt/v1/umwelt.pb.h"
 
 namespace umwelt::web {
@@ -155,6 +157,8 @@ class SessionFeed : public std::enable_shared_from_this<SessionFeed> {
   std::string maze_text_ ABSL_GUARDED_BY(mu_);
   uint64_t state_hash_ ABSL_GUARDED_BY(mu_) = 0;
   WindowMeter meter_ ABSL_GUARDED_BY(mu_);
+  // The last ticks, for the trace strip of a viewer that gets a keyframe.
+  TraceWindow trace_ ABSL_GUARDED_BY(mu_);
   // The end or error event, for viewers that come after it.
   Event final_ ABSL_GUARDED_BY(mu_);
   bool failed_ ABSL_GUARDED_BY(mu_) = false;

@@ -1,7 +1,8 @@
 // The page of `umwelt web` (docs/web.md). It reads the gateway's JSON and
 // Server-Sent Events, whose data are protobuf's JSON mapping of
 // proto/umwelt/v1 (StreamTicksResponse: keyframe, tick, end), plus the
-// gateway's own "meter" (window counts) and "chunk" events.
+// gateway's own "meter" (window counts), "trace" (the ticks before a
+// keyframe, for the trace strip) and "chunk" events.
 //
 // The world is applied as messages arrive (cheap: a tick moves bodies and
 // food), and the canvas is redrawn from it at most 30 times a second in
@@ -167,6 +168,174 @@
       (m.negativeValence || []).forEach((v, i) => this.negative.set(this.agents[i], num(v)));
       for (const w of m.windows || []) this.windows.set(num(w.index), w);
       this.version++;
+    }
+  }
+
+  // ---- the enaction trace of the selected agent ---------------------------
+  // What the strip draws of each tick: per agent its experiment, result and
+  // annotation (Experiment.annotation: the intention the agent announced).
+  const STRIP = 100;  // ticks, one column each (the gateway's kTraceTicks)
+  class Trace {
+    constructor() { this.clear(); }
+    clear() { this.ticks = new Map(); this.newest = -1; this.version = 0; }
+    add(t) {
+      const n = num(t.tick);
+      const byAgent = new Map();
+      for (const e of t.events || []) {
+        byAgent.set(e.agentId, {experiment: e.experiment || '', success: !!e.success,
+                                idle: !!e.idle, annotation: e.annotation || null});
+      }
+      this.ticks.set(n, byAgent);
+      if (n > this.newest) this.newest = n;
+      if (this.ticks.size > 3 * STRIP) {
+        for (const k of [...this.ticks.keys()]) if (k <= this.newest - 2 * STRIP) this.ticks.delete(k);
+      }
+      this.version++;
+    }
+    // A "trace" event: the ticks before a keyframe.
+    load(d) { for (const t of d.ticks || []) this.add(t); }
+    entry(tick, agent) {
+      const m = this.ticks.get(tick);
+      return m ? m.get(agent) || null : null;
+    }
+  }
+  // The letters of the EL memory's primitive names (agents/el/memory.h,
+  // Memory::Label), for short labels and to tell an unexpected result.
+  const PRIMITIVES = {step_ok: 'S', step_fail: 'B', turn_left: 'L', turn_left_fail: 'l',
+                      turn_right: 'R', turn_right_fail: 'r'};
+  const primitivesOf = (text) => {
+    const tokens = (text || '').split(/[<> ]+/).filter((t) => t);
+    return tokens.length && tokens.every((t) => t in PRIMITIVES) ? tokens : [];
+  };
+  const shortLabel = (text) => (primitivesOf(text).length
+    ? text.replace(/[a-z_]+/g, (t) => PRIMITIVES[t]).replace(/ /g, '') : text);
+  const enactedName = (e) => {
+    if (e.experiment === 'EXPERIMENT_TYPE_STEP') return e.success ? 'step_ok' : 'step_fail';
+    const turn = e.experiment === 'EXPERIMENT_TYPE_TURN_LEFT' ? 'turn_left' : 'turn_right';
+    return e.success ? turn : turn + '_fail';
+  };
+  const annotated = (a, name) => {
+    for (const v of (a && a.values) || []) if (v.name === name) return num(v.value);
+    return null;
+  };
+
+  // The strip: the last STRIP ticks up to the state shown, newest on the
+  // right (trace_plot.cc draws the same for `umwelt trace`).
+  const GLYPH = {EXPERIMENT_TYPE_STEP: '#1f4e99', EXPERIMENT_TYPE_TURN_LEFT: '#0f8a7e',
+                 EXPERIMENT_TYPE_TURN_RIGHT: '#7b3fb5'};
+  // Pixels: a column; from the top, the brackets' line (their labels above
+  // it, every other one raised), the glyphs' centre, the valence baseline
+  // and the longest bar.
+  const COL = 12, BRACKET_Y = 30, GLYPH_Y = 48, BASE_Y = 80, BAR = 16;
+  const LABEL_Y = BRACKET_Y - 4, RAISE = 11;
+  class Strip {
+    constructor(canvas) {
+      this.canvas = canvas;
+      this.ctx = canvas.getContext('2d');
+      this.shown = {agent: null, first: 0, last: -1, columns: 0, annotated: 0, brackets: 0, drawnTick: null};
+    }
+    valence(e, valences) {
+      if (e.idle || !e.experiment) return 0;
+      if (e.experiment === 'EXPERIMENT_TYPE_STEP') return e.success ? valences.stepOk : valences.stepFail;
+      return e.experiment === 'EXPERIMENT_TYPE_TURN_LEFT' ? valences.turnLeft : valences.turnRight;
+    }
+    glyph(ctx, e, x) {
+      const w = 4, h = 7;
+      ctx.beginPath();
+      if (e.experiment === 'EXPERIMENT_TYPE_STEP') {
+        ctx.moveTo(x - w, GLYPH_Y + h); ctx.lineTo(x + w, GLYPH_Y + h); ctx.lineTo(x, GLYPH_Y - h);
+      } else {
+        const d = e.experiment === 'EXPERIMENT_TYPE_TURN_LEFT' ? -1 : 1;
+        ctx.moveTo(x - d * w, GLYPH_Y - h); ctx.lineTo(x - d * w, GLYPH_Y + h); ctx.lineTo(x + d * w, GLYPH_Y);
+      }
+      ctx.closePath();
+      const c = GLYPH[e.experiment] || '#1f4e99';
+      if (e.success) { ctx.fillStyle = c; ctx.fill(); }
+      ctx.strokeStyle = c;
+      ctx.lineWidth = 1.2;
+      ctx.stroke();
+    }
+    // Runs of consecutive ticks of one intention: same text, step + 1.
+    intentions(entries, first) {
+      const out = [];
+      let open = null;
+      entries.forEach((e, i) => {
+        const a = e && !e.idle ? e.annotation : null;
+        const step = annotated(a, 'step'), length = annotated(a, 'length');
+        if (step === null || length === null) { open = null; return; }
+        const plan = primitivesOf(a.text);
+        const expected = plan.length !== length || plan[step] === enactedName(e);
+        const completed = step + 1 >= length;
+        if (open && step > 0 && open.step + 1 === step && open.text === (a.text || '')) {
+          open.last = i; open.step = step; open.completed = completed;
+          open.expected = open.expected && expected;
+          return;
+        }
+        open = {first: i, last: i, step, text: a.text || '', started: step === 0, completed,
+                expected, random: annotated(a, 'random') === 1, tick: first + i};
+        out.push(open);
+      });
+      return out;
+    }
+    draw(trace, world, agent, valences) {
+      const ctx = this.ctx, W = this.canvas.width, H = this.canvas.height;
+      ctx.clearRect(0, 0, W, H);
+      ctx.fillStyle = '#ffffff';
+      ctx.fillRect(0, 0, W, H);
+      const last = world.tick - 1, first = Math.max(0, last - STRIP + 1);
+      const entries = [];
+      for (let t = first; t <= last; t++) entries.push(agent ? trace.entry(t, agent) : null);
+      const scale = Math.max(1e-9, Math.abs(valences.stepOk), Math.abs(valences.stepFail),
+                             Math.abs(valences.turnLeft), Math.abs(valences.turnRight));
+      ctx.strokeStyle = '#c8ccd4';
+      ctx.lineWidth = 1;
+      ctx.beginPath(); ctx.moveTo(0, BASE_Y + 0.5); ctx.lineTo(W, BASE_Y + 0.5); ctx.stroke();
+      let columns = 0, notes = 0;
+      entries.forEach((e, i) => {
+        const x = 4 + i * COL + COL / 2;
+        if (!e) return;
+        columns++;
+        if (e.annotation) notes++;
+        if (e.idle || !e.experiment) {
+          ctx.fillStyle = '#999999';
+          ctx.fillRect(x - 3, GLYPH_Y - 1, 6, 2);
+          return;
+        }
+        this.glyph(ctx, e, x);
+        const h = BAR * this.valence(e, valences) / scale;
+        ctx.fillStyle = h >= 0 ? '#2ea043' : '#d1242f';
+        ctx.fillRect(x - 3, h >= 0 ? BASE_Y - h : BASE_Y, 6, Math.max(1.5, Math.abs(h)));
+      });
+      const brackets = this.intentions(entries, first);
+      ctx.font = '9px system-ui, "DejaVu Sans", sans-serif';
+      ctx.textAlign = 'center';
+      brackets.forEach((b, n) => {
+        const x0 = 4 + b.first * COL + 1, x1 = 4 + (b.last + 1) * COL - 1;
+        // Still being enacted at the newest tick, so far as intended.
+        const going = !b.completed && b.expected && b.last === entries.length - 1;
+        const asIntended = b.completed && b.expected;
+        ctx.strokeStyle = b.random ? '#d97706' : '#333333';
+        ctx.lineWidth = 1.5;
+        ctx.setLineDash(asIntended || going ? [] : [3, 2]);
+        ctx.beginPath();
+        ctx.moveTo(x0, BRACKET_Y); ctx.lineTo(x1, BRACKET_Y);
+        if (b.started) { ctx.moveTo(x0, BRACKET_Y); ctx.lineTo(x0, BRACKET_Y + 5); }
+        if (b.completed) { ctx.moveTo(x1, BRACKET_Y); ctx.lineTo(x1, BRACKET_Y + 5); }
+        ctx.stroke();
+        ctx.setLineDash([]);
+        // Neighbours' labels alternate in height: one may reach a column
+        // past each end of its bracket.
+        const text = shortLabel(b.text);
+        if (text && ctx.measureText(text).width <= x1 - x0 + 2 * COL) {
+          ctx.fillStyle = '#333333';
+          ctx.fillText(text, (x0 + x1) / 2, LABEL_Y - (n % 2 ? RAISE : 0));
+        }
+      });
+      this.shown = {agent, first, last, columns, annotated: notes, brackets: brackets.length,
+                    drawnTick: world.tick};
+      $('trace-note').textContent = agent
+        ? `ticks ${first}–${last}` + (columns && !notes ? ' (this agent sends no annotations: no brackets)' : '')
+        : '';
     }
   }
 
@@ -402,13 +571,17 @@
   const meter = new Meter();
   const renderer = new Renderer($('maze'));
   const charts = new Charts();
+  const trace = new Trace();
+  const strip = new Strip($('trace'));
+  let selectedAgent = null;  // whose trace the strip shows
+  let stripVersion = -1;
   let current = null;      // the active LiveView or ReplayView
   let dirty = false;
   let credit = 1;
   let lastFrame = null;
   let lastTable = 0;
   let gateway = {};
-  const stats = {events: 0, keyframes: 0, ticks: 0, errors: 0, tableMs: 0, chartMs: 0};
+  const stats = {events: 0, keyframes: 0, ticks: 0, errors: 0, tableMs: 0, chartMs: 0, stripMs: 0};
   // Averages of how long the page's periodic work takes, for tests/web.
   const timed = (key, fn) => {
     const t0 = performance.now();
@@ -435,8 +608,11 @@
       world.reset(data.keyframe, opts && opts.keepTrails);
     } else if (name === 'tick') {
       if (world.apply(data.tick)) stats.ticks++;
+      trace.add(data.tick);
     } else if (name === 'meter') {
       meter.apply(data);
+    } else if (name === 'trace') {
+      trace.load(data);
     }
     dirty = true;
   }
@@ -453,6 +629,8 @@
       for (const id of ids) {
         const tr = tbody.insertRow();
         tr.dataset.agent = id;
+        tr.title = 'show this agent\'s enaction trace';
+        tr.onclick = () => selectAgent(id);
         tr.insertCell().innerHTML = `<span class="swatch" style="background:${rgb(colorOf(id))}"></span>`;
         tr.insertCell().textContent = id;
         for (const f of ['food', 'bumps', 'negativeValence', 'reward']) {
@@ -472,6 +650,8 @@
       const r = num(b.score.reward);
       cells[5].textContent = Number.isInteger(r) ? String(r) : r.toFixed(2);
     });
+    syncAgentChoice(ids);
+    for (const tr of tbody.rows) tr.classList.toggle('selected', tr.dataset.agent === selectedAgent);
     $('meter-note').textContent = meter.agents.length
       ? `windows of ${meter.window} ticks` + (meter.since > 0 ? `; counted from tick ${meter.since}` : '')
       : '';
@@ -479,8 +659,40 @@
     if (current && current.onTable) current.onTable();
   }
 
+  // The trace strip's agent: the one chosen, else the first.
+  function syncAgentChoice(ids) {
+    $('trace-panel').hidden = ids.length === 0;
+    if (!ids.includes(selectedAgent)) selectedAgent = ids.length ? ids[0] : null;
+    const select = $('trace-agent');
+    if (select.options.length !== ids.length || ids.some((id, i) => select.options[i].value !== id)) {
+      select.textContent = '';
+      for (const id of ids) {
+        const o = document.createElement('option');
+        o.value = id;
+        o.textContent = id;
+        select.appendChild(o);
+      }
+    }
+    if (selectedAgent !== null && select.value !== selectedAgent) select.value = selectedAgent;
+  }
+  function selectAgent(id) {
+    selectedAgent = id;
+    stripVersion = -1;
+    dirty = true;
+  }
+  $('trace-agent').onchange = () => selectAgent($('trace-agent').value);
+  function drawStrip(force) {
+    if (!world.synced) return;
+    const key = `${trace.version}/${world.tick}/${selectedAgent}`;
+    if (!force && key === stripVersion) return;
+    strip.draw(trace, world, selectedAgent, gateway.valences || PAPER_VALENCES);
+    stripVersion = key;
+  }
+  const PAPER_VALENCES = {stepOk: 10, stepFail: -1, turnLeft: -0.3, turnRight: -0.3};
+
   function drawNow() {
     renderer.draw(world);
+    drawStrip(true);
     updateTable(true);
     charts.update(meter, false);
     dirty = false;
@@ -503,6 +715,7 @@
     credit -= 1;
     dirty = false;
     renderer.draw(world);
+    timed('stripMs', () => drawStrip(false));
     timed('tableMs', () => updateTable(false));
     // Charts of many agents cost more to redraw: less often.
     if (now - lastCharts > (meter.agents.length > 16 ? 1000 : 500)) {
@@ -683,6 +896,7 @@
       world.clear();
       meter.clear();
       charts.clear();
+      trace.clear();
       let keyframe = null;
       const signal = this.abort.signal;
       const load = readEvents(
@@ -690,6 +904,9 @@
         '', signal, (name, data) => {
           if (name === 'keyframe' && keyframe === null) {
             keyframe = num(data.keyframe.tick);
+            handleEvent(name, data);
+          } else if (name === 'trace') {
+            // The ticks before the keyframe, for the trace strip.
             handleEvent(name, data);
           } else if (name === 'chunk') {
             this.next = num(data.next);
@@ -872,6 +1089,9 @@
     world.clear();
     meter.clear();
     charts.clear();
+    trace.clear();
+    selectedAgent = null;
+    $('trace-panel').hidden = true;
     $('agents').tBodies[0].textContent = '';
     $('tick').textContent = '0';
     const hash = location.hash.replace(/^#/, '');
@@ -939,6 +1159,18 @@
     },
     drawNow,
     player() { return current instanceof ReplayView ? current : null; },
+    // The strip as last drawn: its agent, ticks, the columns with an
+    // enaction, those annotated, the brackets drawn.
+    trace() { return Object.assign({}, strip.shown); },
+    selectAgent,
+    // How many pixels of the glyph in the strip's column `i` (0: the
+    // oldest) are not its white ground.
+    stripGlyphInk(i) {
+      const d = strip.ctx.getImageData(4 + i * COL, GLYPH_Y - 8, COL, 16).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) if (d[i] < 250 || d[i + 1] < 250 || d[i + 2] < 250) n++;
+      return n;
+    },
   };
 
   getJson('/api/info').then((info) => {
