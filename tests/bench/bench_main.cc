@@ -15,6 +15,10 @@
 //    rate (target: at least 50 times).
 // 4. The process's CPU time per agent-tick (client and server together)
 //    in each stream run: what batching saves when the machine is busy.
+// 5. Both batched runs again with every experiment annotated (an EL
+//    agent's intention: a label and four numbers), in the same rounds:
+//    what annotations cost the server, as a ratio of agent-ticks per
+//    second with them to without.
 //
 // Rates are the best of 10 interleaved rounds; ratios are the median of the
 // rounds' ratios (and the ratio of the best rates, in parentheses).
@@ -431,7 +435,7 @@ int main(int argc, char** argv) {
   umwelt::service::ServerConfig config;
   config.listen = "127.0.0.1:0";
   config.registry.limits.max_sessions =
-      static_cast<uint32_t>(agents + pipelined_agents) + 8;
+      static_cast<uint32_t>(2 * (agents + pipelined_agents)) + 8;
   config.registry.limits.max_tick_limit = uint64_t{1} << 30;
   config.registry.session.tick_history = tick_history;
   auto server = umwelt::service::Server::Start(config);
@@ -449,6 +453,9 @@ int main(int argc, char** argv) {
     umwelt::v1::CreateSessionRequest create;
     create.mutable_config()->set_tick_limit(uint64_t{1} << 30);
     create.mutable_config()->mutable_food()->set_period(1000000);
+    // A session waits for its agent however long the other measurements
+    // (and the joins of the annotated runs' sessions) take before its own.
+    create.mutable_config()->mutable_clock()->set_deadline_ms(3'600'000);
     umwelt::v1::CreateSessionResponse created;
     grpc::ClientContext c1;
     c1.set_deadline(std::chrono::system_clock::now() +
@@ -463,10 +470,22 @@ int main(int argc, char** argv) {
     if (!agent_stub->Join(&c2, join, &joined).ok()) std::abort();
     return joined;
   };
+  // What an annotating EL agent attaches to an experiment.
+  umwelt::v1::Annotation note;
+  note.set_text("<step_ok <turn_left step_ok>>");
+  for (auto [name, value] :
+       {std::pair{"step", 1.0}, std::pair{"length", 3.0},
+        std::pair{"random", 0.0}, std::pair{"proclivity", 3.1}}) {
+    auto* v = note.add_values();
+    v->set_name(name);
+    v->set_value(value);
+  }
   // Builds the batch once; each round only sets tick and seq, as a client
-  // driving many agents would.
-  auto fill_for = [](std::vector<umwelt::v1::JoinResponse> joined) {
-    return [joined](uint64_t round, umwelt::v1::ExperimentStreamRequest* req) {
+  // driving many agents would. `annotated`: each experiment carries `note`.
+  auto fill_for = [&note](std::vector<umwelt::v1::JoinResponse> joined,
+                          bool annotated = false) {
+    return [joined, annotated, note](uint64_t round,
+                                     umwelt::v1::ExperimentStreamRequest* req) {
       if (req->experiments_size() != static_cast<int>(joined.size())) {
         req->Clear();
         for (const auto& j : joined) {
@@ -474,6 +493,7 @@ int main(int argc, char** argv) {
           e->set_session_id(j.session_id());
           e->set_agent_id(j.agent_id());
           e->set_agent_token(j.agent_token());
+          if (annotated) *e->mutable_annotation() = note;
         }
       }
       for (auto& e : *req->mutable_experiments()) {
@@ -540,7 +560,8 @@ int main(int argc, char** argv) {
   // one stream for `secs`; `ticks` holds each group's next tick. Returns
   // agent-ticks per second and CPU seconds per agent-tick.
   auto run_batched = [&](const std::vector<umwelt::v1::JoinResponse>& joined,
-                         std::vector<uint64_t>* ticks, double secs) {
+                         std::vector<uint64_t>* ticks, double secs,
+                         bool annotated = false) {
     const size_t groups = ticks->size();
     std::vector<
         std::function<void(uint64_t, umwelt::v1::ExperimentStreamRequest*)>>
@@ -549,7 +570,8 @@ int main(int argc, char** argv) {
       const size_t from = joined.size() * g / groups;
       const size_t to = joined.size() * (g + 1) / groups;
       fills.push_back(fill_for({joined.begin() + static_cast<long>(from),
-                                joined.begin() + static_cast<long>(to)}));
+                                joined.begin() + static_cast<long>(to)},
+                               annotated));
     }
     Pipelined p(
         static_cast<int>(groups),
@@ -570,16 +592,21 @@ int main(int argc, char** argv) {
     return std::pair{rate, p.cpu_per_agent_tick()};
   };
 
-  std::vector<umwelt::v1::JoinResponse> many, more;
+  // The annotated runs have sessions of their own, as many.
+  std::vector<umwelt::v1::JoinResponse> many, more, many_noted, more_noted;
   if (wanted("batched")) {
     for (int i = 0; i < agents; ++i) many.push_back(join_new_session());
+    for (int i = 0; i < agents; ++i) many_noted.push_back(join_new_session());
   }
   if (wanted("pipelined")) {
     for (int i = 0; i < pipelined_agents; ++i)
       more.push_back(join_new_session());
+    for (int i = 0; i < pipelined_agents; ++i)
+      more_noted.push_back(join_new_session());
   }
-  std::vector<uint64_t> many_ticks(1, 0);
+  std::vector<uint64_t> many_ticks(1, 0), many_noted_ticks(1, 0);
   std::vector<uint64_t> more_ticks(static_cast<size_t>(depth), 0);
+  std::vector<uint64_t> more_noted_ticks(static_cast<size_t>(depth), 0);
 
   // The machine is shared: the measurements are interleaved in rounds, and
   // each rate is the best of its rounds (rate: highest; CPU time per
@@ -590,6 +617,7 @@ int main(int argc, char** argv) {
   constexpr int kRounds = 10;
   const double slice = seconds / kRounds;
   std::vector<double> ping_rates, single_rates, batch_rates, piped_rates;
+  std::vector<double> noted_batch_rates, noted_piped_rates;
   double single_cpu = 0, batch_cpu = 0, piped_cpu = 0;
   auto lowest = [](double* best, double v) {
     if (*best == 0 || v < *best) *best = v;
@@ -605,11 +633,15 @@ int main(int argc, char** argv) {
       auto [rate, cpu] = run_batched(many, &many_ticks, slice);
       batch_rates.push_back(rate);
       lowest(&batch_cpu, cpu);
+      noted_batch_rates.push_back(
+          run_batched(many_noted, &many_noted_ticks, slice, true).first);
     }
     if (wanted("pipelined")) {
       auto [rate, cpu] = run_batched(more, &more_ticks, slice);
       piped_rates.push_back(rate);
       lowest(&piped_cpu, cpu);
+      noted_piped_rates.push_back(
+          run_batched(more_noted, &more_noted_ticks, slice, true).first);
     }
   }
   auto best = [](const std::vector<double>& rates) {
@@ -656,6 +688,18 @@ int main(int argc, char** argv) {
           .c_str(),
       piped_rate, paired(piped_rates, single_rates),
       ratio(piped_rate, single_rate));
+  std::printf("%-62s %10.0f   %.2f x without (best/best %.2f)\n",
+              ("agent-ticks/s, " + std::to_string(agents) +
+               " agents batched, every experiment annotated")
+                  .c_str(),
+              best(noted_batch_rates), paired(noted_batch_rates, batch_rates),
+              ratio(best(noted_batch_rates), batch_rate));
+  std::printf("%-62s %10.0f   %.2f x without (best/best %.2f)\n",
+              ("agent-ticks/s, " + std::to_string(pipelined_agents) +
+               " agents pipelined, every experiment annotated")
+                  .c_str(),
+              best(noted_piped_rates), paired(noted_piped_rates, piped_rates),
+              ratio(best(noted_piped_rates), piped_rate));
   std::printf("%-62s %10.2f\n",
               "CPU us per agent-tick, 1 agent (client + server)",
               single_cpu * 1e6);
