@@ -28,3 +28,8 @@ target_link_libraries(umwelt_experiments
          absl::flat_hash_set spdlog::spdlog Threads::Threads
   PRIVATE umwelt_warnings)
 umwelt_use_pch(umwelt_experiments)
+
+# Enaction traces (trace.h): rows from recordings and tick streams, their
+# CSV and their gnuplot picture.
+target_sources(umwelt_experiments PRIVATE gnuplot.cc trace.cc trace_plot.cc)
+target_link_libraries(umwelt_experiments PUBLIC umwelt_record)

@@ -16,6 +16,8 @@ target_link_libraries(umwelt
   PRIVATE umwelt_client umwelt_experiments umwelt_record umwelt_web
           umwelt_wire CLI11::CLI11 umwelt_warnings)
 umwelt_use_pch(umwelt)
+# `umwelt trace` (trace_commands.h).
+target_sources(umwelt PRIVATE umwelt/trace_commands.cc)
 
 add_executable(umwelt-el umwelt-el/main.cc)
 target_link_libraries(umwelt-el PRIVATE umwelt_embedded umwelt_harness umwelt_el umwelt_warnings)

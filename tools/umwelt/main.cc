@@ -22,6 +22,9 @@
 //     verify FILE
 //     fork FILE --at-tick T [--name TEXT] [--json]
 //     recordings [--json]
+//     trace FILE|SESSION [--out trace.png] [--agent ID] [--from-tick N]
+//           [--to-tick N] [--valences FILE] [--ticks-per-row N]
+//           (tools/umwelt/trace_commands.h)
 //     web [--listen HOST:PORT] [--insecure-listen] [--recordings DIR]
 //         [--window N] [--valences FILE] [--max-viewers N]
 //         (tools/web/web_commands.h)
@@ -38,6 +41,7 @@
 #include "tools/umwelt/commands.h"
 #include "tools/umwelt/recording_commands.h"
 #include "tools/umwelt/sweep_commands.h"
+#include "tools/umwelt/trace_commands.h"
 #include "tools/web/web_commands.h"
 
 namespace {
@@ -68,6 +72,7 @@ int Run(int argc, char** argv) {
   umwelt::client::SessionCommands sessions(app);
   umwelt::experiments::ExperimentCommands experiments(app);
   umwelt::client::RecordingCommands recordings(app);
+  umwelt::client::TraceCommands traces(app);
   umwelt::web::WebCommands web(app);
 
   try {
@@ -90,6 +95,7 @@ int Run(int argc, char** argv) {
   }
   if (auto code = sessions.Run(connect, std::cout, std::cerr)) return *code;
   if (auto code = recordings.Run(connect, std::cout, std::cerr)) return *code;
+  if (auto code = traces.Run(connect, std::cout, std::cerr)) return *code;
   if (auto code =
           web.Run(connect, app.count("--server") > 0, std::cout, std::cerr)) {
     return *code;
