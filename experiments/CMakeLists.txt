@@ -35,5 +35,6 @@ umwelt_use_pch(umwelt_experiments)
 
 # Enaction traces (trace.h): rows from recordings and tick streams, their
 # CSV and their gnuplot picture.
-target_sources(umwelt_experiments PRIVATE gnuplot.cc trace.cc trace_plot.cc)
+target_sources(umwelt_experiments PRIVATE gnuplot.cc trace.cc trace_plot.cc
+  trap_traces.cc)
 target_link_libraries(umwelt_experiments PUBLIC umwelt_record)

@@ -251,8 +251,7 @@ el::Options TrialElOptions(const SweepArm& arm, const Trial& trial) {
   options.depth = trial.depth.value_or(options.depth);
   options.alpha = trial.alpha;
   options.seed = trial.agent_seed;
-  options.valences = {v.step_ok(), v.step_fail(), v.turn_left(),
-                      v.turn_right()};
+  options.valences = ElValences(v);
   options.proclivity =
       arm.proclivity() == sv1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE
           ? el::Proclivity::kWeightTimesValence

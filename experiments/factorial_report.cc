@@ -15,6 +15,7 @@
 #include "experiments/report.h"
 #include "experiments/results.h"
 #include "experiments/trap_stats.h"
+#include "experiments/trap_traces.h"
 #include "world/maze.h"
 
 namespace umwelt::experiments {
@@ -370,6 +371,19 @@ const ReadingResult* WithLaplace(const Results& results,
   return nullptr;
 }
 
+// A trapped and a free run of `reading` on seed set 1, as enaction traces
+// in figures/`sub`.
+std::string Traces(const FactorialReportInput& in, const Reading& reading,
+                   const PaperData& data, const char* sub) {
+  const std::string traces = TrapTracesSection(
+      data.el_traps, absl::StrCat(ChooseDir(in.dir, 1), "/el/", reading.el_key),
+      absl::StrCat(in.dir, "/figures/", sub),
+      absl::StrCat("figures/", sub, "/"), el::Valences(), in.gnuplot);
+  return traces.empty()
+             ? ""
+             : absl::StrCat("\nA trapped run and a free one: ", traces);
+}
+
 std::string TrapsSection(const FactorialReportInput& in,
                          const PaperData& defaults, const PaperData& best,
                          const absl::Status& plotted) {
@@ -400,8 +414,10 @@ std::string TrapsSection(const FactorialReportInput& in,
   };
   absl::StrAppend(&md, "\n\n### The defaults, seed set 1\n\n",
                   figure("defaults"), TrapTables(defaults.el_traps),
+                  Traces(in, *d.reading, defaults, "defaults"),
                   "\n### The best reading, seed set 1\n\n", figure("best"),
-                  TrapTables(best.el_traps), "\n");
+                  TrapTables(best.el_traps),
+                  Traces(in, *b.reading, best, "best"), "\n");
   return md;
 }
 

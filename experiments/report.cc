@@ -16,6 +16,7 @@
 #include "experiments/spec_words.h"
 #include "experiments/statistics.h"
 #include "experiments/trap_stats.h"
+#include "experiments/trap_traces.h"
 #include "wire/config.h"
 
 namespace umwelt::experiments {
@@ -242,6 +243,17 @@ std::string TrapDefinition() {
 
 namespace {
 
+// Seed set 1's trapped and free run of one setting, as enaction traces.
+std::string TracesPart(const ReportContext& r) {
+  const std::string traces = TrapTracesSection(
+      r.data.el_traps, SeedSetDir(r.options.dir, 1), r.options.dir + "/figures",
+      "figures/", ElValences(r.arm(kElForagingArm).valences()),
+      r.options.gnuplot);
+  return traces.empty()
+             ? ""
+             : absl::StrCat("\n### A trapped run and a free one\n\n", traces);
+}
+
 std::string TrapSection(const ReportContext& r,
                         const std::vector<PaperData>& sets) {
   if (r.data.el_traps.empty()) return "";
@@ -256,7 +268,7 @@ std::string TrapSection(const ReportContext& r,
       TrapDefinition(), " At α = 0, ", absl::StrJoin(shares, ", "),
       " of the EL foraging runs were trapped on the seed sets in turn; by d "
       "on seed set 1:\n\n",
-      r.Figure(FigureId::kElTraps), TrapTables(r.data.el_traps));
+      r.Figure(FigureId::kElTraps), TrapTables(r.data.el_traps), TracesPart(r));
 }
 
 std::string ClaimsSection(const std::vector<Verdict>& claims) {

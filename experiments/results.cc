@@ -13,6 +13,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/config_file.h"
+#include "experiments/spec.h"
 #include "wire/convert.h"
 
 namespace umwelt::experiments {
@@ -117,7 +118,7 @@ char EnactionLetter(world::Experiment experiment, bool success) {
 
 Meter::Meter(const sweep::v1::Valences& v, uint32_t window,
              bool record_enactions)
-    : valences_{v.step_ok(), v.step_fail(), v.turn_left(), v.turn_right()},
+    : valences_(ElValences(v)),
       window_(window),
       record_enactions_(record_enactions) {}
 

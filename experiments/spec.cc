@@ -333,6 +333,10 @@ std::vector<Trial> ListTrials(const sweep::v1::SweepSpec& spec,
 
 }  // namespace
 
+el::Valences ElValences(const sweep::v1::Valences& v) {
+  return {v.step_ok(), v.step_fail(), v.turn_left(), v.turn_right()};
+}
+
 std::string FormatNumber(double value) {
   char buf[64];
   auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), value);

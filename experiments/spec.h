@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "agents/el/valences.h"
 #include "umwelt/sweep/v1/sweep.pb.h"
 
 namespace umwelt::experiments {
@@ -80,6 +81,9 @@ uint32_t TrialsInFlight(const sweep::v1::SweepSpec& spec, bool built_in);
 // A number as the CSV files and command templates write it: the shortest
 // decimal that reads back as the same double ("0.5", "2048", "1e-05").
 std::string FormatNumber(double value);
+
+// An arm's valences (resolved: every field set) as the EL agent's.
+el::Valences ElValences(const sweep::v1::Valences& v);
 
 // The command of trial `trial` of `sweep`: the template (the arm's command,
 // or `agent_cmd` when not empty) with its placeholders replaced.

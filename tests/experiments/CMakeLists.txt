@@ -6,6 +6,7 @@ add_executable(experiments_test
   results_test.cc
   runner_test.cc
   traps_test.cc
+  trap_traces_test.cc
   ../agents/test_support.cc)
 target_link_libraries(experiments_test
   PRIVATE umwelt_experiments umwelt_record GTest::gtest_main GTest::gmock umwelt_warnings)

@@ -144,15 +144,27 @@ TEST(SweepCliTest, ReproduceWritesTheReport) {
   EXPECT_THAT(r.out, HasSubstr("The paper's claims ("));
   EXPECT_THAT(r.out, HasSubstr("each tested on 3 seed sets"));
   const std::string report = Read(out + "/REPORT.md");
-  for (const char* part :
-       {"## The maze", "S...#.....", "## 1. Reduction in negative valence",
-        "## 2. Foraging of the RL agent", "## 3. Foraging of the EL agent",
-        "## 5. The paper's claims", "## 4. When the EL agent is trapped",
-        "figures/fig1-negative-valence.png", "figures/fig2-rl-foraging.png",
-        "figures/fig3-el-foraging.png", "figures/fig4-el-traps.png",
-        "each 2 runs per setting", "366 trials", "base seeds 1, 2, 3",
-        "EL proclivity `EL_PROCLIVITY_EXPECTED_VALENCE`", "(the defaults)",
-        "Placed, as the server counted", "ticks 0–9"}) {
+  for (const char* part : {"## The maze",
+                           "S...#.....",
+                           "## 1. Reduction in negative valence",
+                           "## 2. Foraging of the RL agent",
+                           "## 3. Foraging of the EL agent",
+                           "## 5. The paper's claims",
+                           "## 4. When the EL agent is trapped",
+                           "figures/fig1-negative-valence.png",
+                           "figures/fig2-rl-foraging.png",
+                           "figures/fig3-el-foraging.png",
+                           "figures/fig4-el-traps.png",
+                           "### A trapped run and a free one",
+                           "figures/trace-trapped.png",
+                           "figures/trace-free.png",
+                           "each 2 runs per setting",
+                           "366 trials",
+                           "base seeds 1, 2, 3",
+                           "EL proclivity `EL_PROCLIVITY_EXPECTED_VALENCE`",
+                           "(the defaults)",
+                           "Placed, as the server counted",
+                           "ticks 0–9"}) {
     EXPECT_THAT(report, HasSubstr(part));
   }
   int verdicts = 0;

@@ -101,7 +101,8 @@ TEST(FactorialCliTest, WritesTheReportChecksAgainAndShardsMergeToTheSame) {
         "## The choices", "144 readings", "`paper-8x20` from δ = 21.5",
         "## Every reading", "## Which choice decides which claim",
         "## Can every claim hold?", "## The paper's numbers", "## Traps",
-        "figures/defaults/fig4-el-traps.png", "### The best reading"}) {
+        "figures/defaults/fig4-el-traps.png", "### The best reading",
+        "A trapped run and a free one"}) {
     EXPECT_THAT(report, HasSubstr(part));
   }
   int readings = 0;
