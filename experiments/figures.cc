@@ -4,11 +4,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "experiments/gnuplot.h"
 #include "experiments/results.h"
 #include "experiments/settings.h"
 #include "experiments/spec_words.h"
 #include "experiments/statistics.h"
-#include "experiments/subprocess.h"
 #include "experiments/trap_stats.h"
 
 namespace umwelt::experiments {
@@ -198,24 +198,6 @@ const FigureSpec kFigures[] = {
 
 constexpr char kPreamble[] =
     "set terminal pngcairo size 800,500 font ',11'\nset grid\nset key below\n";
-
-// Runs `gnuplot script` in `dir`; its messages go to dir/gnuplot.log.
-absl::Status RunGnuplot(const std::string& gnuplot, const std::string& dir,
-                        const std::string& script) {
-  auto child = Subprocess::Start(
-      {.argv = {gnuplot, script}, .dir = dir, .log = "gnuplot.log"});
-  if (!child.ok()) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("cannot run ", gnuplot, ": ", child.status().message(),
-                     " (deploy/install-deps.sh installs gnuplot)"));
-  }
-  if (!DescribeExit(child->Wait()).empty()) {
-    return absl::InternalError(absl::StrCat(gnuplot, " failed on ", dir, "/",
-                                            script, "; see ", dir,
-                                            "/gnuplot.log"));
-  }
-  return absl::OkStatus();
-}
 
 }  // namespace
 

@@ -1,5 +1,5 @@
-// Running gnuplot on a script, for enaction traces (trace.h); the report's
-// figures (figures.cc) still run their own copy of it.
+// Running gnuplot on a script: for the report's figures (figures.h) and
+// enaction traces (trace.h).
 #ifndef UMWELT_EXPERIMENTS_GNUPLOT_H_
 #define UMWELT_EXPERIMENTS_GNUPLOT_H_
 

@@ -32,9 +32,9 @@ int Report(const FactorialOutcome& outcome) {
     return kExitOk;
   }
   std::cout << absl::StrFormat(
-      "The factorial, in %.1f s: the defaults hold %d claims; the best "
-      "reading (%s) holds %d on the seed sets it was chosen on and %d on "
-      "fresh ones.\nReport: %s\n",
+      "The factorial, in %.1f s: the defaults hold %d of 7 claims; the best "
+      "reading (%s) holds %d of 7 on the seed sets it was chosen on and %d "
+      "on fresh ones.\nReport: %s\n",
       outcome.wall_s, outcome.default_held, outcome.best, outcome.best_held,
       outcome.best_confirmed, outcome.report_path);
   return kExitOk;
@@ -63,6 +63,11 @@ int ExperimentCommands::Factorial(const client::ConnectOptions& connect,
   options.spec = *spec;
   options.sweep = FlagsSweepOptions(connect, server_given);
   options.sweep.shard = *shard;
+  // Thousands of short trials whose rows do not depend on the transport:
+  // in process unless --transport says otherwise (gRPC adds about a third).
+  if (!server_given && reproduce_->get_option("--transport")->count() == 0) {
+    options.sweep.transport = TrialTransport::kInProcess;
+  }
   options.resume = resume_;
   options.command_line =
       absl::StrCat("umwelt reproduce --factorial --reps ", reps_,

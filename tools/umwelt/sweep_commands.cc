@@ -82,12 +82,14 @@ ExperimentCommands::ExperimentCommands(CLI::App& app) {
 
 void ExperimentCommands::AddTransport(CLI::App& command) {
   command
-      .add_option("--transport", transport_,
-                  "how the built-in agents reach their trials: batched (a "
-                  "few batched streams, one request per round for every "
-                  "trial in flight), per-trial (a thread, a stream and a "
-                  "watcher per trial: slow, for comparison), in-process (no "
-                  "server at all: the world and the agents called directly)")
+      .add_option(
+          "--transport", transport_,
+          "how the built-in agents reach their trials: batched (a "
+          "few batched streams, one request per round for every "
+          "trial in flight), per-trial (a thread, a stream and a "
+          "watcher per trial: slow, for comparison), in-process (no "
+          "server at all: the world and the agents called directly; the "
+          "default of reproduce --factorial)")
       ->capture_default_str()
       ->check(CLI::IsMember({"batched", "per-trial", "in-process"}));
   command
