@@ -340,6 +340,57 @@ bool RanksAbove(const ReadingResult& a, const ReadingResult& b) {
   return a.distance < b.distance;
 }
 
+namespace {
+
+// After every choose sweep: the readings ranked, the defaults and the best
+// rerun on fresh seed sets, and the report.
+absl::StatusOr<FactorialOutcome> ConfirmAndReport(
+    const FactorialOptions& options, const std::vector<Reading>& readings,
+    Progress* progress, absl::Time start) {
+  std::vector<const Reading*> all;
+  for (const Reading& r : readings) all.push_back(&r);
+  const int sets = static_cast<int>(options.spec.seed_sets());
+  auto chosen = EvaluateAll(options, all, 1, sets, ChooseDir);
+  if (!chosen.ok()) return chosen.status();
+  const ReadingResult& best = *std::min_element(
+      chosen->begin(), chosen->end(),
+      [](const auto& a, const auto& b) { return RanksAbove(a, b); });
+  std::vector<const Reading*> confirm = {&readings.front()};
+  if (best.reading != &readings.front()) confirm.push_back(best.reading);
+  const auto [more, more_done] =
+      CountTrials(options, confirm, sets + 1, 2 * sets, ConfirmDir);
+  progress->AddToTotal(more - more_done);
+  if (absl::Status s =
+          RunArms(options, confirm, sets + 1, 2 * sets, ConfirmDir, progress);
+      !s.ok()) {
+    return s;
+  }
+  progress->Finish();
+  auto confirmed =
+      EvaluateAll(options, confirm, sets + 1, 2 * sets, ConfirmDir);
+  if (!confirmed.ok()) return confirmed.status();
+  FactorialReportInput input{
+      .dir = options.dir,
+      .spec = options.spec,
+      .command_line = options.command_line,
+      .gnuplot = options.gnuplot,
+      .chosen = *chosen,
+      .confirmed = *confirmed,
+      .wall_s = absl::ToDoubleSeconds(absl::Now() - start)};
+  auto written = WriteFactorialReport(input);
+  if (!written.ok()) return written.status();
+  FactorialOutcome outcome;
+  outcome.report_path = *written;
+  outcome.default_held = chosen->front().held;
+  outcome.best_held = best.held;
+  outcome.best_confirmed = confirmed->back().held;
+  outcome.best = absl::StrJoin(best.reading->values, " · ");
+  outcome.wall_s = input.wall_s;
+  return outcome;
+}
+
+}  // namespace
+
 absl::StatusOr<FactorialOutcome> RunFactorial(const FactorialOptions& options) {
   const absl::Time start = absl::Now();
   if (!options.resume && IsFactorialDir(options.dir)) {
@@ -361,50 +412,14 @@ absl::StatusOr<FactorialOutcome> RunFactorial(const FactorialOptions& options) {
       !s.ok()) {
     return s;
   }
-  FactorialOutcome outcome;
-  if (options.sweep.shard.count > 1) {
+  if (options.sweep.shard.count > 1) {  // the merge finishes the run
     progress.Finish();
+    FactorialOutcome outcome;
     outcome.sharded = true;
     outcome.wall_s = absl::ToDoubleSeconds(absl::Now() - start);
     return outcome;
   }
-  auto chosen = EvaluateAll(options, all, 1, sets, ChooseDir);
-  if (!chosen.ok()) return chosen.status();
-  const ReadingResult& best = *std::min_element(
-      chosen->begin(), chosen->end(),
-      [](const auto& a, const auto& b) { return RanksAbove(a, b); });
-  // The defaults and the best reading on fresh seed sets.
-  std::vector<const Reading*> confirm = {&readings.front()};
-  if (best.reading != &readings.front()) confirm.push_back(best.reading);
-  const auto [more, more_done] =
-      CountTrials(options, confirm, sets + 1, 2 * sets, ConfirmDir);
-  progress.AddToTotal(more - more_done);
-  if (absl::Status s =
-          RunArms(options, confirm, sets + 1, 2 * sets, ConfirmDir, &progress);
-      !s.ok()) {
-    return s;
-  }
-  progress.Finish();
-  auto confirmed =
-      EvaluateAll(options, confirm, sets + 1, 2 * sets, ConfirmDir);
-  if (!confirmed.ok()) return confirmed.status();
-  FactorialReportInput input{
-      .dir = options.dir,
-      .spec = options.spec,
-      .command_line = options.command_line,
-      .gnuplot = options.gnuplot,
-      .chosen = *chosen,
-      .confirmed = *confirmed,
-      .wall_s = absl::ToDoubleSeconds(absl::Now() - start)};
-  auto written = WriteFactorialReport(input);
-  if (!written.ok()) return written.status();
-  outcome.report_path = *written;
-  outcome.default_held = chosen->front().held;
-  outcome.best_held = best.held;
-  outcome.best_confirmed = confirmed->back().held;
-  outcome.best = absl::StrJoin(best.reading->values, " · ");
-  outcome.wall_s = input.wall_s;
-  return outcome;
+  return ConfirmAndReport(options, readings, &progress, start);
 }
 
 bool IsFactorialDir(const std::string& dir) {
