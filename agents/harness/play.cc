@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/status/status.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "spdlog/spdlog.h"
 #include "wire/convert.h"
@@ -98,6 +99,9 @@ class Game {
       }
       const v1::Experiment e = ExperimentFor(tick, seq, experiment);
       auto result = link_.Enact(e);
+      if (!result.ok() && RefusedForItsAnnotation(e, result.status())) {
+        continue;  // the same (tick, seq) again, without it
+      }
       if (!result.ok()) {
         if (result.status().code() != absl::StatusCode::kFailedPrecondition) {
           return Annotate(result.status(), tick);
@@ -139,10 +143,30 @@ class Game {
     e.set_tick(tick);
     e.set_seq(seq);
     e.set_experiment(wire::ToProto(experiment));
-    if (options_.annotate && !policy_.Annotate(e.mutable_annotation())) {
+    if (options_.annotate && !annotations_refused_ &&
+        !policy_.Annotate(e.mutable_annotation())) {
       e.clear_annotation();
     }
     return e;
+  }
+
+  // Whether the server refused `e` for its annotation (over the server's
+  // max_annotation_bytes, or malformed): then the agent plays on without
+  // annotations, warning once, and sends the tick's experiment again.
+  bool RefusedForItsAnnotation(const v1::Experiment& e,
+                               const absl::Status& status) {
+    if (!e.has_annotation() || annotations_refused_ ||
+        (!absl::IsResourceExhausted(status) &&
+         !absl::IsInvalidArgument(status)) ||
+        !absl::StrContains(status.message(), "annotation")) {
+      return false;
+    }
+    spdlog::warn(
+        "{}: the server refused an annotation ({}); playing on "
+        "without annotations",
+        join_.agent_id(), std::string(status.message()));
+    annotations_refused_ = true;
+    return true;
   }
 
   // The server refused the experiment for `*tick` with FAILED_PRECONDITION
@@ -256,6 +280,7 @@ class Game {
   PlayObserver* const observer_;
   v1::JoinResponse join_;
   Report report_;
+  bool annotations_refused_ = false;  // RefusedForItsAnnotation
   uint64_t window_first_ = 0;
   Totals window_;
   uint64_t window_last_ = 0;

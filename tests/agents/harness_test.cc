@@ -206,13 +206,14 @@ struct Annotated {
   std::vector<v1::Annotation> notes;  // by tick
 };
 
-Annotated PlayAnnotated(Policy& policy, bool annotate) {
+Annotated PlayAnnotated(Policy& policy, bool annotate,
+                        service::SessionOptions options = {}) {
   service::Timers timers;
   auto resolved =
       wire::Resolve(Config("seed: 5 tick_limit: 200"), wire::Limits(), 0);
   EXPECT_TRUE(resolved.ok()) << resolved.status();
-  auto session = service::Session::Create("s-notes", *resolved,
-                                          service::SessionOptions(), &timers);
+  auto session =
+      service::Session::Create("s-notes", *resolved, options, &timers);
   EXPECT_TRUE(session.ok());
   auto watcher = (*session)->Watch(std::nullopt, [] {});
   EXPECT_TRUE(watcher.ok());
@@ -234,6 +235,21 @@ std::map<std::string, double> ValuesOf(const v1::Annotation& a) {
   std::map<std::string, double> out;
   for (const auto& v : a.values()) out[v.name()] = v.value();
   return out;
+}
+
+// A server whose annotation limit is below what the agent sends: the agent
+// plays the whole session on, without annotations, as it would without
+// --annotate.
+TEST(InProcessPlayTest, AnAnnotationTheServerRefusesIsDroppedAndPlayGoesOn) {
+  auto el = MakeEl(3, 0.2), el_plain = MakeEl(3, 0.2);
+  service::SessionOptions tight;
+  tight.max_annotation_bytes = 4;
+  const Annotated refused = PlayAnnotated(*el, true, tight);
+  const Annotated plain = PlayAnnotated(*el_plain, false);
+  EXPECT_EQ(refused.report.score.SerializeAsString(),
+            plain.report.score.SerializeAsString());
+  ASSERT_EQ(refused.notes.size(), 200u);
+  for (const auto& note : refused.notes) EXPECT_EQ(note.ByteSizeLong(), 0u);
 }
 
 TEST(InProcessPlayTest, AnnotationsSayWhatTheAgentsMeantAndChangeNothing) {
