@@ -468,7 +468,14 @@ def log(text):
 def main(argv):
     args = parse_args(argv)
 
+    stopping = []
+
     def stop(signum, _frame):
+        # Once: a repeat while leaving (`timeout` and other supervisors
+        # signal the child and then its process group) changes nothing.
+        if stopping:
+            return
+        stopping.append(signum)
         raise Stopped(signal.Signals(signum).name)
 
     signal.signal(signal.SIGTERM, stop)

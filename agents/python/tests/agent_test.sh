@@ -296,6 +296,10 @@ EOF
     sleep 0.3
     start=$(date +%s%N)
     kill -TERM "$agent_pid"
+    # A supervisor may signal twice (timeout: the child, then its group):
+    # the second, while the agent leaves, must not change how it ends.
+    sleep 0.02
+    kill -TERM "$agent_pid" 2>/dev/null || true
     rc=0; wait "$agent_pid" || rc=$?
     ms=$((($(date +%s%N) - start) / 1000000))
     expect_rc 143 agent "SIGTERM while reconnecting"
