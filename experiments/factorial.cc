@@ -46,6 +46,31 @@ std::string MazeWord(const std::string& maze) {
   return maze.substr(maze.rfind('-') + 1);  // "8x10"
 }
 
+// Each choice's values, the default first: the readings and the report's
+// table of choices are both made from these.
+constexpr sv1::RlTieOrder kTies[] = {sv1::RL_TIE_ORDER_STEP_FIRST,
+                                     sv1::RL_TIE_ORDER_TURNS_FIRST,
+                                     sv1::RL_TIE_ORDER_RANDOM};
+constexpr sv1::RlScopeMode kScopes[] = {sv1::RL_SCOPE_MODE_MOVING,
+                                        sv1::RL_SCOPE_MODE_FIXED_DISC};
+constexpr sv1::ElProclivity kProclivities[] = {
+    sv1::EL_PROCLIVITY_EXPECTED_VALENCE,
+    sv1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE};
+constexpr sv1::ElProbability kProbabilities[] = {sv1::EL_PROBABILITY_SHARE,
+                                                 sv1::EL_PROBABILITY_LAPLACE};
+constexpr sv1::ElDepthCounts kDepths[] = {sv1::EL_DEPTH_COUNTS_INTENDED_STEPS,
+                                          sv1::EL_DEPTH_COUNTS_LEARNED_STEPS};
+constexpr const char* kMazes[] = {"paper-8x10", "paper-8x20"};
+constexpr FoodReading kFoods[] = {FoodReading::kBatch, FoodReading::kSpread};
+
+// The words of `values` under `word`.
+template <typename T, size_t N, typename Word>
+std::vector<std::string> WordsOf(const T (&values)[N], Word word) {
+  std::vector<std::string> out;
+  for (const T& v : values) out.push_back(word(v));
+  return out;
+}
+
 bool Moot(const Setting& s) {
   return s.proclivity == sv1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE;
 }
@@ -205,36 +230,30 @@ absl::Status WriteSpec(const std::string& dir, const sv1::FactorialSpec& spec) {
 
 const std::vector<Factor>& Factors() {
   static const std::vector<Factor> factors = {
-      {"RL ties", {"step-first", "turns-first", "random"}, false, true},
-      {"RL scope", {"moving", "fixed-disc"}, false, true},
-      {"EL proclivity", {"expected", "weight×valence"}, true, false},
-      {"EL probability", {"share", "laplace"}, true, false},
-      {"EL d counts", {"intended", "learned"}, true, false},
-      {"maze", {"8x10", "8x20"}, true, true},
-      {"food", {"batch", "spread"}, true, true},
+      {"RL ties", WordsOf(kTies, TiesWord), false, true},
+      {"RL scope", WordsOf(kScopes, ScopeWord), false, true},
+      {"EL proclivity", WordsOf(kProclivities, ProclivityWord), true, false},
+      {"EL probability", WordsOf(kProbabilities, ProbabilityWord), true, false},
+      {"EL d counts", WordsOf(kDepths, DepthWord), true, false},
+      {"maze", WordsOf(kMazes, MazeWord), true, true},
+      {"food", WordsOf(kFoods, FoodReadingName), true, true},
   };
   return factors;
 }
 
 std::vector<Reading> Readings() {
   std::vector<Reading> out;
-  for (auto food : {FoodReading::kBatch, FoodReading::kSpread}) {
-    for (const char* maze : {"paper-8x10", "paper-8x20"}) {
-      for (auto ties :
-           {sv1::RL_TIE_ORDER_STEP_FIRST, sv1::RL_TIE_ORDER_TURNS_FIRST,
-            sv1::RL_TIE_ORDER_RANDOM}) {
-        for (auto scope :
-             {sv1::RL_SCOPE_MODE_MOVING, sv1::RL_SCOPE_MODE_FIXED_DISC}) {
-          for (auto proclivity : {sv1::EL_PROCLIVITY_EXPECTED_VALENCE,
-                                  sv1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE}) {
-            for (auto probability :
-                 {sv1::EL_PROBABILITY_SHARE, sv1::EL_PROBABILITY_LAPLACE}) {
+  for (auto food : kFoods) {
+    for (const char* maze : kMazes) {
+      for (auto ties : kTies) {
+        for (auto scope : kScopes) {
+          for (auto proclivity : kProclivities) {
+            for (auto probability : kProbabilities) {
               if (proclivity == sv1::EL_PROCLIVITY_WEIGHT_TIMES_VALENCE &&
-                  probability != sv1::EL_PROBABILITY_SHARE) {
+                  probability != kProbabilities[0]) {
                 continue;  // moot: one reading
               }
-              for (auto depth : {sv1::EL_DEPTH_COUNTS_INTENDED_STEPS,
-                                 sv1::EL_DEPTH_COUNTS_LEARNED_STEPS}) {
+              for (auto depth : kDepths) {
                 Setting s = DefaultSetting();
                 s.food = food;
                 s.maze = maze;

@@ -1,5 +1,6 @@
 #include "experiments/trap_traces.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/status/statusor.h"
@@ -11,30 +12,35 @@
 namespace umwelt::experiments {
 namespace {
 
-// The letters of `trial` in `set_dir`/enactions.csv.
-absl::StatusOr<std::string> LettersOf(const std::string& set_dir,
-                                      uint64_t trial) {
+// The letters of `trials` in `set_dir`/enactions.csv, in that order.
+absl::StatusOr<std::vector<std::string>> LettersOf(
+    const std::string& set_dir, const std::vector<uint64_t>& trials) {
   const std::string path = set_dir + "/enactions.csv";
   auto table = ReadTable(path, kEnactionsHeader);
   if (!table.ok()) return table.status();
-  const std::string key = absl::StrCat(trial);
-  for (const auto& row : table->rows) {
-    if (row[0] == key) return row[1];
+  std::vector<std::string> out;
+  for (uint64_t trial : trials) {
+    const std::string key = absl::StrCat(trial);
+    const auto row = std::find_if(
+        table->rows.begin(), table->rows.end(),
+        [&](const std::vector<std::string>& r) { return r[0] == key; });
+    if (row == table->rows.end()) {
+      return absl::NotFoundError(
+          absl::StrCat(path, " holds no enactions of trial ", trial));
+    }
+    out.push_back((*row)[1]);
   }
-  return absl::NotFoundError(
-      absl::StrCat(path, " holds no enactions of trial ", trial));
+  return out;
 }
 
-absl::Status DrawRun(const RunTrap& run, const std::string& title,
-                     const std::string& set_dir, const std::string& png,
-                     const el::Valences& valences, const std::string& gnuplot) {
-  auto letters = LettersOf(set_dir, run.trial);
-  if (!letters.ok()) return letters.status();
+absl::Status DrawRun(std::string_view letters, const std::string& title,
+                     const std::string& png, const el::Valences& valences,
+                     const std::string& gnuplot) {
   TraceOptions options;
   options.gnuplot = gnuplot;
   options.valences = valences;
   options.title = title;
-  return WriteTrace(RowsOfEnactions(*letters, valences), options, png);
+  return WriteTrace(RowsOfEnactions(letters, valences), options, png);
 }
 
 std::string Describe(const RunTrap& run) {
@@ -103,11 +109,16 @@ std::string TrapTracesSection(const TrapsByPoint& traps,
       FormatNumber(pair->alpha), FormatNumber(pair->depth));
   const std::pair<const RunTrap*, const char*> runs[] = {
       {&pair->trapped, kTrappedTracePng}, {&pair->free, kFreeTracePng}};
-  for (const auto& [run, png] : runs) {
+  const auto letters =
+      LettersOf(set_dir, {pair->trapped.trial, pair->free.trial});
+  for (size_t i = 0; i < 2; ++i) {
+    const auto& [run, png] = runs[i];
     const std::string title = Describe(*run);
     const absl::Status drawn =
-        DrawRun(*run, title, set_dir, absl::StrCat(figures_dir, "/", png),
-                valences, gnuplot);
+        letters.ok()
+            ? DrawRun((*letters)[i], title, absl::StrCat(figures_dir, "/", png),
+                      valences, gnuplot)
+            : letters.status();
     absl::StrAppend(
         &md, "- ", title, ":\n\n",
         drawn.ok()

@@ -3,13 +3,12 @@
 #include <sys/stat.h>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "client/config_file.h"
 #include "client/describe.h"
 #include "client/exit_codes.h"
 #include "experiments/trace.h"
@@ -28,16 +27,16 @@ int Fail(std::ostream& err, const absl::Status& status) {
   return absl::IsInvalidArgument(status) ? kExitUsage : kExitError;
 }
 
+// The --valences file, read as umwelt-el reads it; a file that cannot be
+// read is a usage error.
 absl::StatusOr<el::Valences> LoadValences(const std::string& file) {
   if (file.empty()) return el::Valences();
-  std::ifstream in(file);
-  if (!in) {
+  auto text = client::ReadTextFile(file);
+  if (!text.ok()) {
     return absl::InvalidArgumentError(
-        absl::StrCat("cannot read --valences file ", file));
+        absl::StrCat("--valences: ", text.status().message()));
   }
-  std::stringstream text;
-  text << in.rdbuf();
-  return el::ParseValences(text.str(), file);
+  return el::ParseValences(*text, file);
 }
 
 absl::Status CheckFlags(const TraceFlags& flags) {

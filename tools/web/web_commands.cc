@@ -3,9 +3,7 @@
 #include <pthread.h>
 #include <signal.h>
 
-#include <fstream>
-#include <sstream>
-
+#include "client/config_file.h"
 #include "client/exit_codes.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
@@ -85,10 +83,9 @@ std::optional<int> WebCommands::Run(const client::ConnectOptions& connect,
   options.library.window = window_;
   options.library.cache_bytes = size_t{cache_mb_} << 20;
   if (!valences_file_.empty()) {
-    std::ifstream in(valences_file_);
-    std::stringstream text;
-    text << in.rdbuf();
-    auto valences = el::ParseValences(text.str(), valences_file_);
+    auto text = client::ReadTextFile(valences_file_);
+    auto valences = text.ok() ? el::ParseValences(*text, valences_file_)
+                              : absl::StatusOr<el::Valences>(text.status());
     if (!valences.ok()) {
       err << "umwelt web: " << valences.status().message() << std::endl;
       return client::kExitUsage;
