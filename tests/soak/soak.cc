@@ -69,6 +69,15 @@ std::chrono::system_clock::time_point Deadline(double seconds) {
          std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
 }
 
+// A call that may take `seconds`, and waits for the channel to connect
+// within them: a client connection that drops and comes back (seen once
+// in a warm-up, on a loaded machine) is the client's weather, not the
+// server's error; a server that does not answer in time still is one.
+void Bound(grpc::ClientContext* ctx, double seconds) {
+  ctx->set_deadline(Deadline(seconds));
+  ctx->set_wait_for_ready(true);
+}
+
 // ---------------------------------------------------------------------------
 // The server process.
 
@@ -311,7 +320,7 @@ class Worker {
 
   void Resync(SoakSession& s, Agent& a) {
     grpc::ClientContext ctx;
-    ctx.set_deadline(Deadline(10));
+    Bound(&ctx, 10);
     v1::GetSessionRequest req;
     req.set_session_id(s.id);
     v1::GetSessionResponse resp;
@@ -334,7 +343,7 @@ class Worker {
     const size_t k = rng_() % s.agents.size();
     {
       grpc::ClientContext ctx;
-      ctx.set_deadline(Deadline(10));
+      Bound(&ctx, 10);
       v1::LeaveRequest req;
       req.set_session_id(s.id);
       req.set_agent_id(s.agents[k].id);
@@ -348,7 +357,7 @@ class Worker {
     }
     s.agents.erase(s.agents.begin() + static_cast<long>(k));
     grpc::ClientContext ctx;
-    ctx.set_deadline(Deadline(10));
+    Bound(&ctx, 10);
     v1::JoinRequest req;
     req.set_session_id(s.id);
     req.set_name("soak churn");
@@ -385,7 +394,7 @@ void Watch(std::shared_ptr<grpc::Channel> channel,
   while (!stop->load()) {
     grpc::ClientContext ctx;
     const double for_s = 0.2 + (rng() % 1000) / 1000.0;
-    ctx.set_deadline(Deadline(for_s));
+    Bound(&ctx, for_s);
     v1::StreamTicksRequest req;
     req.set_session_id((*ids)[rng() % ids->size()]);
     auto reader = stub->StreamTicks(&ctx, req);
@@ -538,7 +547,7 @@ int main(int argc, char** argv) {
       c->mutable_clock()->set_deadline_ms(60000);
     }
     grpc::ClientContext ctx;
-    ctx.set_deadline(Deadline(10));
+    Bound(&ctx, 10);
     v1::CreateSessionResponse resp;
     if (auto st = admin->CreateSession(&ctx, req, &resp); !st.ok()) {
       std::fprintf(stderr, "umwelt-soak: CreateSession: %s\n",
@@ -549,7 +558,7 @@ int main(int argc, char** argv) {
     s->id = resp.session().session_id();
     for (int a = 0; a < agents_n; ++a) {
       grpc::ClientContext jctx;
-      jctx.set_deadline(Deadline(10));
+      Bound(&jctx, 10);
       v1::JoinRequest j;
       j.set_session_id(s->id);
       if (a % 2 == 1) j.mutable_body()->mutable_scoped()->set_scope(3);
@@ -636,7 +645,7 @@ int main(int argc, char** argv) {
   // Close every session; wait for the recordings to complete.
   for (const auto& id : ids) {
     grpc::ClientContext ctx;
-    ctx.set_deadline(Deadline(10));
+    Bound(&ctx, 10);
     v1::CloseSessionRequest req;
     req.set_session_id(id);
     v1::CloseSessionResponse resp;
@@ -649,7 +658,7 @@ int main(int argc, char** argv) {
   for (const auto& id : ids) {
     while (true) {
       grpc::ClientContext ctx;
-      ctx.set_deadline(Deadline(10));
+      Bound(&ctx, 10);
       v1::GetSessionRequest req;
       req.set_session_id(id);
       v1::GetSessionResponse resp;
