@@ -12,6 +12,13 @@ double SampleStats::se() const {
   return n == 0 ? 0 : sd / std::sqrt(static_cast<double>(n));
 }
 
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const size_t m = values.size() / 2;
+  return values.size() % 2 == 1 ? values[m] : (values[m - 1] + values[m]) / 2;
+}
+
 SampleStats Summarize(const std::vector<double>& values) {
   SampleStats s;
   s.n = values.size();

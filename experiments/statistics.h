@@ -1,7 +1,7 @@
-// The statistics the reports are made of: a sample's mean and spread, the
-// ratio of two paired samples' spreads with a bootstrap interval, a
-// least-squares slope, and "a beats b" by two standard errors. Pure
-// functions.
+// The statistics the reports are made of: a sample's mean, median and
+// spread, the ratio of two paired samples' spreads with a bootstrap
+// interval, a least-squares slope, and "a beats b" by two standard errors.
+// Pure functions.
 #ifndef UMWELT_EXPERIMENTS_STATISTICS_H_
 #define UMWELT_EXPERIMENTS_STATISTICS_H_
 
@@ -22,6 +22,9 @@ struct SampleStats {
   double se() const;  // sd / √n
 };
 SampleStats Summarize(const std::vector<double>& values);
+// The middle value (the mean of the two middle ones for an even count);
+// 0 for an empty sample.
+double Median(std::vector<double> values);
 
 // "12.3 ± 4.5": mean ± sd, one decimal each.
 std::string MeanSd(const SampleStats& s);

@@ -7,16 +7,10 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "experiments/spec.h"
+#include "experiments/statistics.h"
 
 namespace umwelt::experiments {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : (v[m - 1] + v[m]) / 2;
-}
 
 TrapRow RowOf(double alpha, double depth, const std::vector<RunTrap>& runs) {
   TrapRow row{.alpha = alpha, .depth = depth, .runs = runs.size()};

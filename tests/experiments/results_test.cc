@@ -375,5 +375,12 @@ TEST(StatsTest, MeanAndSampleStandardDeviation) {
   EXPECT_EQ(Summarize({}).n, 0u);
 }
 
+TEST(StatsTest, MedianOfOddAndEvenCounts) {
+  EXPECT_EQ(Median({5, 1, 3}), 3);
+  EXPECT_EQ(Median({4, 1, 3, 2}), 2.5);
+  EXPECT_EQ(Median({7}), 7);
+  EXPECT_EQ(Median({}), 0);
+}
+
 }  // namespace
 }  // namespace umwelt::experiments
