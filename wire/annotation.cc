@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 
 namespace umwelt::wire {
@@ -80,6 +81,12 @@ absl::Status ValidateAnnotation(const v1::Annotation& annotation,
         max_bytes == 0 ? " (this server accepts no annotations)" : ""));
   }
   return absl::OkStatus();
+}
+
+bool RefusesAnnotation(const absl::Status& status) {
+  return (absl::IsInvalidArgument(status) ||
+          absl::IsResourceExhausted(status)) &&
+         absl::StartsWith(status.message(), kAnnotationField);
 }
 
 }  // namespace umwelt::wire

@@ -31,9 +31,15 @@ bool ValidAnnotationName(absl::string_view name);
 // nan; …") for too many values, a bad or repeated name or a value that is
 // not finite; RESOURCE_EXHAUSTED naming max_annotation_bytes when its
 // serialized size is over `max_bytes` (0: every annotation is).
-absl::Status ValidateAnnotation(
-    const v1::Annotation& annotation, uint32_t max_bytes,
-    absl::string_view field = "experiment.annotation");
+inline constexpr char kAnnotationField[] = "experiment.annotation";
+absl::Status ValidateAnnotation(const v1::Annotation& annotation,
+                                uint32_t max_bytes,
+                                absl::string_view field = kAnnotationField);
+
+// Whether `status` is the server's refusal of an experiment's annotation
+// (what ValidateAnnotation returns, as an agent receives it): an agent
+// then plays on without annotations.
+bool RefusesAnnotation(const absl::Status& status);
 
 }  // namespace umwelt::wire
 

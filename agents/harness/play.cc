@@ -4,9 +4,9 @@
 #include <utility>
 
 #include "absl/status/status.h"
-#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "spdlog/spdlog.h"
+#include "wire/annotation.h"
 #include "wire/convert.h"
 
 namespace umwelt::harness {
@@ -156,9 +156,7 @@ class Game {
   bool RefusedForItsAnnotation(const v1::Experiment& e,
                                const absl::Status& status) {
     if (!e.has_annotation() || annotations_refused_ ||
-        (!absl::IsResourceExhausted(status) &&
-         !absl::IsInvalidArgument(status)) ||
-        !absl::StrContains(status.message(), "annotation")) {
+        !wire::RefusesAnnotation(status)) {
       return false;
     }
     spdlog::warn(

@@ -88,5 +88,21 @@ TEST(Annotation, OverTheSizeLimitIsResourceExhaustedNamingIt) {
   EXPECT_NE(Message(s).find("accepts no annotations"), std::string::npos);
 }
 
+// What an agent recognizes as the refusal of its annotation: every status
+// ValidateAnnotation refuses with, and no other.
+TEST(Annotation, ARefusalIsRecognizedAsOne) {
+  v1::Annotation big;
+  big.set_text(std::string(100, 'x'));
+  EXPECT_TRUE(RefusesAnnotation(ValidateAnnotation(big, 10)));
+  EXPECT_TRUE(RefusesAnnotation(
+      ValidateAnnotation(WithValues(kMaxAnnotationValues + 1), 4096)));
+  EXPECT_FALSE(RefusesAnnotation(ValidateAnnotation(big, 4096)));
+  EXPECT_FALSE(RefusesAnnotation(
+      absl::ResourceExhaustedError("max_experiments_per_second=100")));
+  EXPECT_FALSE(RefusesAnnotation(
+      absl::FailedPreconditionError("experiment.annotation: tick 3 has "
+                                    "already resolved")));
+}
+
 }  // namespace
 }  // namespace umwelt::wire
